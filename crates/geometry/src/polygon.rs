@@ -1,0 +1,449 @@
+//! The regular polygon circumscribing an inflated disc, with O(1) queries.
+
+use crate::{EPS, GeometryError, MAX_SIDES, Obstacle, Point2, Vector2, distance_to_segment, finite};
+use std::f64::consts::PI;
+
+/// The regular `n`-gon circumscribing a disc of radius `apothem` (SPEC §1).
+///
+/// Vertex `k` is `c + R (cos 2πk/n, sin 2πk/n)` with `R = apothem / cos(π/n)`,
+/// counter-clockwise; edge `k` joins vertices `k` and `k + 1` and has the
+/// outward normal at angle `(k + ½)·2π/n`.
+///
+/// Every query is O(1) in the number of sides: the support function of a
+/// regular polygon in a direction is attained at the vertex nearest that
+/// direction, and the best separating edge normal brackets one of three known
+/// angles (see [`RegularPolygon::separation`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RegularPolygon {
+    center: Point2<f64>,
+    apothem: f64,
+    circumradius: f64,
+    sides: usize,
+    step: f64,
+}
+
+impl RegularPolygon {
+    /// The polygon with `sides` sides circumscribing `obstacle` inflated by
+    /// `robot_radius`.
+    ///
+    /// # Errors
+    /// As [`Obstacle::inflated_radius`] and [`RegularPolygon::new`].
+    pub fn circumscribing(
+        obstacle: &Obstacle,
+        robot_radius: f64,
+        sides: usize,
+    ) -> Result<Self, GeometryError> {
+        Self::new(obstacle.center(), obstacle.inflated_radius(robot_radius)?, sides)
+    }
+
+    /// The regular polygon with `sides` sides circumscribing the disc of
+    /// radius `apothem` about `center`.
+    ///
+    /// # Errors
+    /// [`GeometryError::BadSides`] unless `3 ≤ sides ≤ 4096`;
+    /// [`GeometryError::NotFinite`] / [`GeometryError::BadRadius`] for a bad
+    /// centre or a non-positive apothem.
+    pub fn new(center: Point2<f64>, apothem: f64, sides: usize) -> Result<Self, GeometryError> {
+        if !(3..=MAX_SIDES).contains(&sides) {
+            return Err(GeometryError::BadSides(sides));
+        }
+        finite("obstacle.x", center.x)?;
+        finite("obstacle.y", center.y)?;
+        finite("inflated radius", apothem)?;
+        if apothem <= 0.0 {
+            return Err(GeometryError::BadRadius {
+                field: "inflated radius",
+                requirement: "> 0",
+                value: apothem,
+            });
+        }
+        let n = sides as f64;
+        Ok(Self {
+            center,
+            apothem,
+            circumradius: apothem / (PI / n).cos(),
+            sides,
+            step: 2.0 * PI / n,
+        })
+    }
+
+    /// Centre.
+    #[must_use]
+    pub fn center(&self) -> Point2<f64> {
+        self.center
+    }
+
+    /// Apothem: the inflated disc radius `ρ`.
+    #[must_use]
+    pub fn apothem(&self) -> f64 {
+        self.apothem
+    }
+
+    /// Circumradius `R = ρ / cos(π/n)`.
+    #[must_use]
+    pub fn circumradius(&self) -> f64 {
+        self.circumradius
+    }
+
+    /// Number of sides.
+    #[must_use]
+    pub fn sides(&self) -> usize {
+        self.sides
+    }
+
+    /// Vertex `k` (taken modulo the number of sides).
+    #[must_use]
+    pub fn vertex(&self, k: usize) -> Point2<f64> {
+        self.center + unit_vertex(k % self.sides, self.sides) * self.circumradius
+    }
+
+    /// All vertices, counter-clockwise from vertex 0.
+    pub fn vertices(&self) -> impl ExactSizeIterator<Item = Point2<f64>> + '_ {
+        (0..self.sides).map(|k| self.vertex(k))
+    }
+
+    /// Index modulo `n` of a possibly negative or overflowing vertex index.
+    fn wrap_index(&self, k: i64) -> usize {
+        k.rem_euclid(self.sides as i64) as usize
+    }
+
+    /// `max_k (p − c)·u_k − ρ` over the edges near angle `theta` of `p − c`
+    /// (the signed distance of `p` beyond the best edge line).
+    fn edge_gap_near(&self, theta: f64, gap: impl Fn(f64) -> f64) -> f64 {
+        // Normals sit at (k + ½)·step; the two bracketing theta.
+        let k = (theta / self.step - 0.5).floor() as i64;
+        let phi = |k: i64| (self.wrap_index(k) as f64 + 0.5) * self.step;
+        gap(phi(k)).max(gap(phi(k + 1)))
+    }
+
+    /// Largest projection of a vertex onto the unit direction at angle `theta`
+    /// (the support function, measured from the centre).
+    fn support(&self, theta: f64) -> f64 {
+        let k = (theta / self.step).round() as i64;
+        let r = self.circumradius;
+        let proj = |k: i64| r * (self.wrap_index(k) as f64 * self.step - theta).cos();
+        proj(k - 1).max(proj(k)).max(proj(k + 1))
+    }
+
+    /// Signed distance of `p` beyond the polygon boundary along the best edge
+    /// normal: positive outside, negative inside, zero on an edge line.
+    #[must_use]
+    pub fn point_gap(&self, p: Point2<f64>) -> f64 {
+        let v = p - self.center;
+        let d = v.norm();
+        if d < self.apothem - EPS || d * (PI / self.sides as f64).cos() > self.apothem + EPS {
+            // Inside the inscribed disc, or far enough out: cheap and exact in sign.
+            return d * if d < self.apothem { 1.0 } else { (PI / self.sides as f64).cos() }
+                - self.apothem;
+        }
+        let theta = v.y.atan2(v.x);
+        self.edge_gap_near(theta, |phi| d * (theta - phi).cos() - self.apothem)
+    }
+
+    /// `p` lies strictly inside, by more than [`EPS`] (SPEC §1 "covered").
+    #[must_use]
+    pub fn covers(&self, p: Point2<f64>) -> bool {
+        self.point_gap(p) < -EPS
+    }
+
+    /// How far the closed segment `a b` is from the polygon along the best
+    /// separating axis: positive when apart, negative when it cuts the
+    /// interior (a lower bound on the depth). Only its comparison with ±[`EPS`]
+    /// is meaningful.
+    ///
+    /// Separating-axis test with the polygon's edge normals and the segment's
+    /// normal. For the edge normals, `min((a−c)·u(φ), (b−c)·u(φ))` is unimodal
+    /// in φ with its maximum at the angle of `a − c`, of `b − c`, or of the
+    /// segment normal; the best edge is one of the two bracketing that angle,
+    /// so six candidates stand in for all `n`.
+    #[must_use]
+    pub fn separation(&self, a: Point2<f64>, b: Point2<f64>) -> f64 {
+        let c = self.center;
+        let dist = distance_to_segment(c, a, b);
+        if dist > self.circumradius + EPS {
+            return dist - self.circumradius;
+        }
+        if dist < self.apothem - EPS {
+            return dist - self.apothem;
+        }
+        let (va, vb) = (a - c, b - c);
+        let (da, db) = (va.norm(), vb.norm());
+        let (ta, tb) = (va.y.atan2(va.x), vb.y.atan2(vb.x));
+        let gap = |phi: f64| (da * (ta - phi).cos()).min(db * (tb - phi).cos()) - self.apothem;
+        let mut best = self.edge_gap_near(ta, gap).max(self.edge_gap_near(tb, gap));
+        let ab = b - a;
+        let len = ab.norm();
+        if len > EPS {
+            // Unit normal of the segment pointing from the centre to the line.
+            let mut m = Vector2::new(-ab.y, ab.x) / len;
+            let s = m.dot(&(a - c)); // signed distance of the line from c along m
+            if s < 0.0 {
+                m = -m;
+            }
+            let s = s.abs();
+            let tm = m.y.atan2(m.x);
+            best = best.max(self.edge_gap_near(tm, gap));
+            // Segment line as the separating axis: polygon entirely behind it.
+            best = best.max(s - self.support(tm));
+        }
+        best
+    }
+
+    /// The open segment `a b` passes through the interior (deeper than [`EPS`]).
+    /// Touching a vertex or running along an edge does not block.
+    #[must_use]
+    pub fn blocks(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
+        self.separation(a, b) < -EPS
+    }
+
+    /// The closed polygon meets the closed segment `a b` (touching counts).
+    #[must_use]
+    pub fn meets_segment(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
+        self.separation(a, b) <= EPS
+    }
+
+    /// The closed polygon meets the closed rectangle `{origin + s·u + t·v :
+    /// s ∈ s_range, t ∈ t_range}` for orthonormal `u`, `v` (touching counts).
+    #[must_use]
+    pub fn meets_rectangle(
+        &self,
+        origin: Point2<f64>,
+        u: Vector2<f64>,
+        v: Vector2<f64>,
+        s_range: (f64, f64),
+        t_range: (f64, f64),
+    ) -> bool {
+        let rc = self.center - origin;
+        let reach = |axis: Vector2<f64>| self.support(axis.y.atan2(axis.x));
+        let (cu, cv) = (rc.dot(&u), rc.dot(&v));
+        // Broad phase with the circumcircle against the rectangle's axes.
+        if cu - self.circumradius > s_range.1 + EPS
+            || cu + self.circumradius < s_range.0 - EPS
+            || cv - self.circumradius > t_range.1 + EPS
+            || cv + self.circumradius < t_range.0 - EPS
+        {
+            return false;
+        }
+        // Rectangle axes with the exact support function.
+        if cu - reach(-u) > s_range.1 + EPS
+            || cu + reach(u) < s_range.0 - EPS
+            || cv - reach(-v) > t_range.1 + EPS
+            || cv + reach(v) < t_range.0 - EPS
+        {
+            return false;
+        }
+        // Polygon edge normals: is every rectangle corner beyond one edge?
+        let corners = [
+            origin + u * s_range.0 + v * t_range.0,
+            origin + u * s_range.1 + v * t_range.0,
+            origin + u * s_range.1 + v * t_range.1,
+            origin + u * s_range.0 + v * t_range.1,
+        ];
+        !(0..self.sides).any(|k| {
+            let n = unit_normal(k, self.sides);
+            corners
+                .iter()
+                .all(|q| (q - self.center).dot(&n) > self.apothem + EPS)
+        })
+    }
+
+    /// Vertex `k` is tangent as seen from `p`: the line through `p` and the
+    /// vertex leaves both neighbours of the vertex on one side (or on it).
+    #[must_use]
+    pub fn is_tangent_at(&self, p: Point2<f64>, k: usize) -> bool {
+        let n = self.sides;
+        tangent_at(
+            p,
+            self.vertex(k),
+            self.vertex(k + n - 1),
+            self.vertex(k + 1),
+        )
+    }
+
+    /// Calls `found(k)` once for every vertex `k` tangent from `p` (see
+    /// [`RegularPolygon::is_tangent_at`]), in increasing `k`. Outside the
+    /// circumcircle only the four vertices bracketing each tangent of the
+    /// circle are tested (O(1)); elsewhere all vertices are. The vertex
+    /// positions come from `vertex` so that a caller may cache them.
+    pub fn tangent_vertices_with(
+        &self,
+        p: Point2<f64>,
+        vertex: impl Fn(usize) -> Point2<f64>,
+        mut found: impl FnMut(usize),
+    ) {
+        let n = self.sides;
+        let test = |k: usize| {
+            let v = vertex(k);
+            (v - p).norm() > EPS && tangent_at(p, v, vertex((k + n - 1) % n), vertex((k + 1) % n))
+        };
+        let rel = p - self.center;
+        let d = rel.norm();
+        if d > self.circumradius * (1.0 + 1e-6) && n > 8 {
+            let phi = rel.y.atan2(rel.x);
+            let beta = (self.circumradius / d).acos();
+            let mut seen = [usize::MAX; 8];
+            let mut count = 0;
+            let mut sides_found = 0;
+            for theta in [phi + beta, phi - beta] {
+                let k0 = (theta / self.step).floor() as i64;
+                let before = count;
+                for k in (k0 - 1)..=(k0 + 2) {
+                    let k = self.wrap_index(k);
+                    if !seen[..count].contains(&k) && test(k) {
+                        seen[count] = k;
+                        count += 1;
+                    }
+                }
+                if count > before {
+                    sides_found += 1;
+                }
+            }
+            if sides_found == 2 {
+                seen[..count].sort_unstable();
+                seen[..count].iter().for_each(|&k| found(k));
+                return;
+            }
+        }
+        (0..n).filter(|&k| test(k)).for_each(found);
+    }
+}
+
+/// The line through `p` and `v` leaves `prev` and `next` (the neighbours of
+/// vertex `v`) on one side or on it, with the [`EPS`] tolerance.
+#[must_use]
+pub fn tangent_at(p: Point2<f64>, v: Point2<f64>, prev: Point2<f64>, next: Point2<f64>) -> bool {
+    let s1 = crate::orientation(p, v, prev);
+    let s2 = crate::orientation(p, v, next);
+    s1 * s2 >= 0
+}
+
+/// Unit vector towards vertex `k` of an `n`-gon.
+fn unit_vertex(k: usize, n: usize) -> Vector2<f64> {
+    let (s, c) = (2.0 * PI * k as f64 / n as f64).sin_cos();
+    Vector2::new(c, s)
+}
+
+/// Outward unit normal of edge `k` of an `n`-gon.
+fn unit_normal(k: usize, n: usize) -> Vector2<f64> {
+    let (s, c) = ((2 * k + 1) as f64 * PI / n as f64).sin_cos();
+    Vector2::new(c, s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn square() -> RegularPolygon {
+        RegularPolygon::new(Point2::origin(), 1.0, 4).unwrap()
+    }
+
+    /// Brute-force reference: `p` strictly inside all edge half-planes.
+    fn covers_brute(poly: &RegularPolygon, p: Point2<f64>) -> bool {
+        (0..poly.sides()).all(|k| {
+            (p - poly.center()).dot(&unit_normal(k, poly.sides())) < poly.apothem() - EPS
+        })
+    }
+
+    /// Brute-force reference: sample the open segment densely.
+    fn blocks_sampled(poly: &RegularPolygon, a: Point2<f64>, b: Point2<f64>) -> Option<bool> {
+        let n = 4000;
+        let mut deepest = f64::INFINITY;
+        for i in 1..n {
+            let t = i as f64 / n as f64;
+            let q = a + (b - a) * t;
+            let g = (0..poly.sides())
+                .map(|k| (q - poly.center()).dot(&unit_normal(k, poly.sides())) - poly.apothem())
+                .fold(f64::NEG_INFINITY, f64::max);
+            deepest = deepest.min(g);
+        }
+        // Ambiguous when the sampled depth is too close to zero to decide.
+        if deepest < -1e-4 {
+            Some(true)
+        } else if deepest > 1e-4 {
+            Some(false)
+        } else {
+            None
+        }
+    }
+
+    #[test]
+    fn square_geometry_by_hand() {
+        let sq = square();
+        let r = 2f64.sqrt();
+        assert!((sq.circumradius() - r).abs() < 1e-15);
+        assert!((sq.vertex(1) - Point2::new(0.0, r)).norm() < 1e-15);
+        // Diamond: |x| + |y| < sqrt(2) inside.
+        assert!(sq.covers(Point2::new(0.7, 0.7)));
+        assert!(!sq.covers(Point2::new(0.71, 0.71)));
+        assert!(!sq.covers(Point2::new(r, 0.0)));
+        assert!(!sq.covers(Point2::new(r / 2.0, r / 2.0))); // on the edge
+        // Along the edge from vertex 0 to vertex 1: free.
+        assert!(!sq.blocks(sq.vertex(0), sq.vertex(1)));
+        // Vertex 0 to vertex 2 crosses the interior.
+        assert!(sq.blocks(sq.vertex(0), sq.vertex(2)));
+        // Touching vertex 1 from above.
+        assert!(!sq.blocks(Point2::new(-3.0, r), Point2::new(3.0, r)));
+        assert!(sq.meets_segment(Point2::new(-3.0, r), Point2::new(3.0, r)));
+        assert!(!sq.meets_segment(Point2::new(-3.0, r + 1e-6), Point2::new(3.0, r + 1e-6)));
+        // A segment that stops short of the square on a line that crosses it.
+        assert!(!sq.blocks(Point2::new(3.0, 0.0), Point2::new(2.0, 0.0)));
+    }
+
+    #[test]
+    fn tangents_by_hand() {
+        let sq = square();
+        let mut got = vec![];
+        sq.tangent_vertices_with(Point2::new(5.0, 0.0), |k| sq.vertex(k), |k| got.push(k));
+        assert_eq!(got, vec![1, 3]);
+        let mut got = vec![];
+        // On the extension of edge 0 (through vertices 0 and 1): both are tangent.
+        let p = sq.vertex(0) + (sq.vertex(0) - sq.vertex(1));
+        sq.tangent_vertices_with(p, |k| sq.vertex(k), |k| got.push(k));
+        assert_eq!(got, vec![0, 1, 3]);
+    }
+
+    #[test]
+    fn bad_sides_and_radius() {
+        assert_eq!(
+            RegularPolygon::new(Point2::origin(), 1.0, 2),
+            Err(GeometryError::BadSides(2))
+        );
+        assert!(RegularPolygon::new(Point2::origin(), 1.0, 4097).is_err());
+        assert!(RegularPolygon::new(Point2::origin(), 0.0, 4).is_err());
+        assert!(RegularPolygon::new(Point2::new(f64::NAN, 0.0), 1.0, 4).is_err());
+    }
+
+    proptest! {
+        #[test]
+        fn covers_matches_brute_force(n in 3usize..40, x in -2.0..2.0f64, y in -2.0..2.0f64) {
+            let poly = RegularPolygon::new(Point2::new(0.1, -0.2), 1.0, n).unwrap();
+            let p = Point2::new(x, y);
+            prop_assert_eq!(poly.covers(p), covers_brute(&poly, p));
+        }
+
+        #[test]
+        fn blocks_matches_sampling(
+            n in 3usize..24,
+            ax in -3.0..3.0f64, ay in -3.0..3.0f64,
+            bx in -3.0..3.0f64, by in -3.0..3.0f64,
+        ) {
+            let poly = RegularPolygon::new(Point2::origin(), 1.0, n).unwrap();
+            let (a, b) = (Point2::new(ax, ay), Point2::new(bx, by));
+            prop_assume!(!covers_brute(&poly, a) && !covers_brute(&poly, b));
+            if let Some(expected) = blocks_sampled(&poly, a, b) {
+                prop_assert_eq!(poly.blocks(a, b), expected);
+            }
+        }
+
+        #[test]
+        fn fast_tangents_match_full_scan(n in 3usize..64, r in 1.05..20.0f64, phi in -4.0..4.0f64) {
+            let poly = RegularPolygon::new(Point2::new(1.0, 2.0), 1.0, n).unwrap();
+            let p = poly.center() + Vector2::new(phi.cos(), phi.sin()) * r * poly.circumradius();
+            let mut fast = vec![];
+            poly.tangent_vertices_with(p, |k| poly.vertex(k), |k| fast.push(k));
+            let full: Vec<usize> = (0..n).filter(|&k| poly.is_tangent_at(p, k)).collect();
+            prop_assert_eq!(fast, full);
+        }
+    }
+}
