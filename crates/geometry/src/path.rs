@@ -133,7 +133,10 @@ mod tests {
         let p = Path::from_points([Point2::new(1.0, 1.0)], 0.5, Some(-0.5), 1.0);
         assert_eq!(p.length, 0.0);
         assert!((p.turn - 1.0).abs() < 1e-15);
-        assert_eq!(Path::from_points([Point2::origin()], 0.5, None, 1.0).turn, 0.0);
+        assert_eq!(
+            Path::from_points([Point2::origin()], 0.5, None, 1.0).turn,
+            0.0
+        );
     }
 
     #[test]

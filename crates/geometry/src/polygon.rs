@@ -1,6 +1,8 @@
 //! The regular polygon circumscribing an inflated disc, with O(1) queries.
 
-use crate::{EPS, GeometryError, MAX_SIDES, Obstacle, Point2, Vector2, distance_to_segment, finite};
+use crate::{
+    EPS, GeometryError, MAX_SIDES, Obstacle, Point2, Vector2, distance_to_segment, finite,
+};
 use std::f64::consts::PI;
 
 /// The regular `n`-gon circumscribing a disc of radius `apothem` (SPEC §1).
@@ -33,7 +35,11 @@ impl RegularPolygon {
         robot_radius: f64,
         sides: usize,
     ) -> Result<Self, GeometryError> {
-        Self::new(obstacle.center(), obstacle.inflated_radius(robot_radius)?, sides)
+        Self::new(
+            obstacle.center(),
+            obstacle.inflated_radius(robot_radius)?,
+            sides,
+        )
     }
 
     /// The regular polygon with `sides` sides circumscribing the disc of
@@ -116,6 +122,13 @@ impl RegularPolygon {
         gap(phi(k)).max(gap(phi(k + 1)))
     }
 
+    /// Largest projection `max_k (V_k − c)·d` of a vertex onto the unit
+    /// direction `d` (the support function, measured from the centre).
+    #[must_use]
+    pub fn support_along(&self, d: Vector2<f64>) -> f64 {
+        self.support(d.y.atan2(d.x))
+    }
+
     /// Largest projection of a vertex onto the unit direction at angle `theta`
     /// (the support function, measured from the centre).
     fn support(&self, theta: f64) -> f64 {
@@ -133,8 +146,11 @@ impl RegularPolygon {
         let d = v.norm();
         if d < self.apothem - EPS || d * (PI / self.sides as f64).cos() > self.apothem + EPS {
             // Inside the inscribed disc, or far enough out: cheap and exact in sign.
-            return d * if d < self.apothem { 1.0 } else { (PI / self.sides as f64).cos() }
-                - self.apothem;
+            return d * if d < self.apothem {
+                1.0
+            } else {
+                (PI / self.sides as f64).cos()
+            } - self.apothem;
         }
         let theta = v.y.atan2(v.x);
         self.edge_gap_near(theta, |phi| d * (theta - phi).cos() - self.apothem)
@@ -340,9 +356,8 @@ mod tests {
 
     /// Brute-force reference: `p` strictly inside all edge half-planes.
     fn covers_brute(poly: &RegularPolygon, p: Point2<f64>) -> bool {
-        (0..poly.sides()).all(|k| {
-            (p - poly.center()).dot(&unit_normal(k, poly.sides())) < poly.apothem() - EPS
-        })
+        (0..poly.sides())
+            .all(|k| (p - poly.center()).dot(&unit_normal(k, poly.sides())) < poly.apothem() - EPS)
     }
 
     /// Brute-force reference: sample the open segment densely.

@@ -1,0 +1,577 @@
+//! Visibility-graph planners of sidestep (SPEC §2): [`Vg`], [`Avg`] and
+//! [`Davg`], all behind one [`Planner`] trait.
+//!
+//! * **VG** — the Euclidean shortest path among the polygonised obstacles.
+//! * **AVG** — the state is the directed edge `(previous, current)`, so every
+//!   turn costs `turn_weight` metres per radian.
+//! * **DAVG** — AVG on the obstacles of an *active region* grown from the
+//!   start–goal line; also reports which obstacles were active.
+//!
+//! A start or goal inside an obstacle gets an escape vertex (SPEC §2.4).
+//! Planners keep their buffers between calls, so re-planning at 100+ Hz with
+//! [`Planner::plan_into`] allocates nothing once warmed up.
+//!
+//! ```
+//! use sidestep_geometry::{Obstacle, Point2, Pose};
+//! use sidestep_graph::{Davg, Planner, PlannerSettings, Query};
+//!
+//! let obstacles = [Obstacle::new(Point2::new(0.0, 0.0), 0.4)?];
+//! let query = Query::new(Pose::new(-5.0, 0.0, 0.0)?, Point2::new(5.0, 0.0), None)?;
+//! let mut davg = Davg::new(PlannerSettings { sides: 10, turn_weight: 0.3, ..Default::default() })?;
+//! let path = davg.plan(&obstacles, &query)?;
+//! assert!(path.length > 10.0 && path.length < 10.2);
+//! assert_eq!(davg.active_obstacles(), Some(&[0][..]));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! # Implementation notes
+//!
+//! The graph is never built in full. A* (Euclidean heuristic) runs over the
+//! AVG states, or over nodes when the turn weight is 0; the edges leaving a
+//! node are generated the first time the search leaves it, restricted to
+//! edges tangent at both ends (only those can lie on a shortest path around
+//! convex obstacles; a tangent vertex of a regular polygon is found in O(1)),
+//! and each edge's visibility is checked only when the search pops it. The
+//! brute-force [`reference`] planner (full graph, petgraph A*) is the oracle
+//! the tests compare against, and the `planners` bench times both.
+#![deny(missing_docs)]
+
+mod engine;
+pub mod reference;
+pub mod scenes;
+
+use engine::Engine;
+pub use engine::GraphStats;
+use sidestep_geometry::{
+    EPS, GeometryError, MAX_SIDES, Obstacle, Path, Point2, Pose, RegularPolygon, Vector2, finite,
+    wrap_angle,
+};
+use std::fmt;
+use std::str::FromStr;
+
+/// Errors of the planners. Bad input is named by field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// A planner setting is out of range.
+    #[error("planner.{field} must be {requirement}, got {value}")]
+    BadSetting {
+        /// The setting.
+        field: &'static str,
+        /// What it must satisfy.
+        requirement: &'static str,
+        /// The bad value.
+        value: f64,
+    },
+    /// An obstacle is invalid (for example its inflated radius is not positive).
+    #[error("obstacles[{index}]: {source}")]
+    Obstacle {
+        /// 0-based index into the obstacle list.
+        index: usize,
+        /// What is wrong with it.
+        source: GeometryError,
+    },
+    /// The query holds a NaN or infinite value.
+    #[error("{0}")]
+    Query(#[from] GeometryError),
+    /// The start or goal is covered and none of the covering polygons has a
+    /// free vertex to escape to.
+    #[error("the {which} is inside obstacles that have no free vertex")]
+    NoEscape {
+        /// `"start"` or `"goal"`.
+        which: &'static str,
+    },
+    /// No collision-free path joins start and goal.
+    #[error("no path from start to goal")]
+    NoPath,
+}
+
+/// Settings shared by the three planners (SPEC §6 `planner`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannerSettings {
+    /// Sides of each obstacle polygon, 3..=4096.
+    pub sides: usize,
+    /// Turning cost `w` in metres per radian (AVG, DAVG), ≥ 0.
+    pub turn_weight: f64,
+    /// Robot radius added to every obstacle radius (m).
+    pub robot_radius: f64,
+}
+
+impl Default for PlannerSettings {
+    /// 10 sides, no turning cost, the ARTEMIS radius 0.3 m.
+    fn default() -> Self {
+        Self {
+            sides: 10,
+            turn_weight: 0.0,
+            robot_radius: 0.3,
+        }
+    }
+}
+
+impl PlannerSettings {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`PlanError::BadSetting`] naming the field.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        if !(3..=MAX_SIDES).contains(&self.sides) {
+            return Err(PlanError::BadSetting {
+                field: "sides",
+                requirement: "between 3 and 4096",
+                value: self.sides as f64,
+            });
+        }
+        if !(self.turn_weight.is_finite() && self.turn_weight >= 0.0) {
+            return Err(PlanError::BadSetting {
+                field: "turn_weight",
+                requirement: "finite and >= 0",
+                value: self.turn_weight,
+            });
+        }
+        if !(self.robot_radius.is_finite() && self.robot_radius >= 0.0) {
+            return Err(PlanError::BadSetting {
+                field: "robot_radius",
+                requirement: "finite and >= 0",
+                value: self.robot_radius,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A planning query: start pose, goal position and optional goal heading.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Query {
+    /// Start pose; its heading is charged by AVG and DAVG.
+    pub start: Pose,
+    /// Goal position.
+    pub goal: Point2<f64>,
+    /// Goal heading θ_g, when the robot must arrive facing a direction.
+    pub goal_heading: Option<f64>,
+}
+
+impl Query {
+    /// A validated query; headings are wrapped to (-π, π].
+    ///
+    /// # Errors
+    /// [`PlanError::Query`] for a NaN or infinite value.
+    pub fn new(
+        start: Pose,
+        goal: Point2<f64>,
+        goal_heading: Option<f64>,
+    ) -> Result<Self, PlanError> {
+        let start = Pose::new(start.position.x, start.position.y, start.theta)?;
+        finite("goal.x", goal.x)?;
+        finite("goal.y", goal.y)?;
+        let goal_heading = goal_heading
+            .map(|t| finite("goal.theta", t).map(wrap_angle))
+            .transpose()?;
+        Ok(Self {
+            start,
+            goal,
+            goal_heading,
+        })
+    }
+}
+
+/// Which planner (for configuration files and command lines).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum PlannerKind {
+    /// [`Vg`].
+    Vg,
+    /// [`Avg`].
+    Avg,
+    /// [`Davg`].
+    Davg,
+}
+
+impl PlannerKind {
+    /// All kinds, in the order VG, AVG, DAVG.
+    pub const ALL: [Self; 3] = [Self::Vg, Self::Avg, Self::Davg];
+
+    /// A boxed planner of this kind.
+    ///
+    /// # Errors
+    /// As [`PlannerSettings::validate`].
+    pub fn build(self, settings: PlannerSettings) -> Result<Box<dyn Planner + Send>, PlanError> {
+        Ok(match self {
+            Self::Vg => Box::new(Vg::new(settings)?),
+            Self::Avg => Box::new(Avg::new(settings)?),
+            Self::Davg => Box::new(Davg::new(settings)?),
+        })
+    }
+
+    /// Lower-case name: `vg`, `avg` or `davg`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Vg => "vg",
+            Self::Avg => "avg",
+            Self::Davg => "davg",
+        }
+    }
+}
+
+impl fmt::Display for PlannerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An unknown planner name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown planner {0:?} (expected vg, avg or davg)")]
+pub struct UnknownPlanner(pub String);
+
+impl FromStr for PlannerKind {
+    type Err = UnknownPlanner;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| UnknownPlanner(s.to_owned()))
+    }
+}
+
+/// A path planner over disc obstacles (SPEC §2).
+pub trait Planner {
+    /// Which planner this is.
+    fn kind(&self) -> PlannerKind;
+
+    /// The settings it was built with.
+    fn settings(&self) -> &PlannerSettings;
+
+    /// Plans from `query.start` to `query.goal` around `obstacles` (radii not
+    /// inflated), writing the path into `out` and reusing its buffer.
+    ///
+    /// # Errors
+    /// [`PlanError::Obstacle`] for an invalid obstacle, [`PlanError::NoEscape`]
+    /// or [`PlanError::NoPath`] when no path exists.
+    fn plan_into(
+        &mut self,
+        obstacles: &[Obstacle],
+        query: &Query,
+        out: &mut Path,
+    ) -> Result<GraphStats, PlanError>;
+
+    /// As [`Planner::plan_into`], returning a new path.
+    ///
+    /// # Errors
+    /// As [`Planner::plan_into`].
+    fn plan(&mut self, obstacles: &[Obstacle], query: &Query) -> Result<Path, PlanError> {
+        let mut path = Path::default();
+        self.plan_into(obstacles, query, &mut path)?;
+        Ok(path)
+    }
+
+    /// The polygons of every input obstacle from the last call, in input order.
+    fn polygons(&self) -> &[RegularPolygon];
+
+    /// Visibility edges the last search built and confirmed, for pictures.
+    fn visible_edges(&self) -> Vec<(Point2<f64>, Point2<f64>)>;
+
+    /// DAVG only: 0-based indices of the active obstacles of the last call.
+    fn active_obstacles(&self) -> Option<&[usize]> {
+        None
+    }
+
+    /// DAVG only: the corners of the last active region, counter-clockwise.
+    fn active_region(&self) -> Option<[Point2<f64>; 4]> {
+        None
+    }
+}
+
+/// What the three planners share: settings, polygons and the search engine.
+#[derive(Default)]
+struct Core {
+    settings: PlannerSettings,
+    polys: Vec<RegularPolygon>,
+    engine: Engine,
+    straight: bool,
+}
+
+impl Core {
+    fn new(settings: PlannerSettings) -> Result<Self, PlanError> {
+        settings.validate()?;
+        Ok(Self {
+            settings,
+            ..Self::default()
+        })
+    }
+
+    fn load(&mut self, obstacles: &[Obstacle]) -> Result<(), PlanError> {
+        self.polys.clear();
+        for (index, o) in obstacles.iter().enumerate() {
+            let poly =
+                RegularPolygon::circumscribing(o, self.settings.robot_radius, self.settings.sides)
+                    .map_err(|source| PlanError::Obstacle { index, source })?;
+            self.polys.push(poly);
+        }
+        Ok(())
+    }
+
+    /// Start and goal coincide: the single-point path of SPEC §2.
+    fn trivial(query: &Query, w: f64, out: &mut Path) -> Option<GraphStats> {
+        let s = query.start.position;
+        ((query.goal - s).norm() < EPS).then(|| {
+            out.set_points([s], query.start.theta, query.goal_heading, w);
+            GraphStats { nodes: 1, edges: 0 }
+        })
+    }
+
+    fn plan_all(
+        &mut self,
+        obstacles: &[Obstacle],
+        query: &Query,
+        w: f64,
+        out: &mut Path,
+    ) -> Result<GraphStats, PlanError> {
+        self.load(obstacles)?;
+        self.straight = false;
+        if let Some(stats) = Self::trivial(query, w, out) {
+            return Ok(stats);
+        }
+        self.engine.plan(self.polys.iter().copied(), query, w, out)
+    }
+
+    fn visible_edges(&self) -> Vec<(Point2<f64>, Point2<f64>)> {
+        if self.straight {
+            Vec::new()
+        } else {
+            self.engine.visible_segments()
+        }
+    }
+}
+
+macro_rules! planner_common {
+    () => {
+        fn settings(&self) -> &PlannerSettings {
+            &self.core.settings
+        }
+        fn polygons(&self) -> &[RegularPolygon] {
+            &self.core.polys
+        }
+        fn visible_edges(&self) -> Vec<(Point2<f64>, Point2<f64>)> {
+            self.core.visible_edges()
+        }
+    };
+}
+
+/// VG: the Euclidean shortest path (SPEC §2.1); `cost = length`.
+pub struct Vg {
+    core: Core,
+}
+
+impl Vg {
+    /// A VG planner (the turn weight is ignored).
+    ///
+    /// # Errors
+    /// As [`PlannerSettings::validate`].
+    pub fn new(settings: PlannerSettings) -> Result<Self, PlanError> {
+        Ok(Self {
+            core: Core::new(settings)?,
+        })
+    }
+}
+
+impl Planner for Vg {
+    fn kind(&self) -> PlannerKind {
+        PlannerKind::Vg
+    }
+    fn plan_into(
+        &mut self,
+        obstacles: &[Obstacle],
+        query: &Query,
+        out: &mut Path,
+    ) -> Result<GraphStats, PlanError> {
+        self.core.plan_all(obstacles, query, 0.0, out)
+    }
+    planner_common!();
+}
+
+/// AVG: shortest path with a turning cost (SPEC §2.2); `cost = length + w·turn`.
+pub struct Avg {
+    core: Core,
+}
+
+impl Avg {
+    /// An AVG planner.
+    ///
+    /// # Errors
+    /// As [`PlannerSettings::validate`].
+    pub fn new(settings: PlannerSettings) -> Result<Self, PlanError> {
+        Ok(Self {
+            core: Core::new(settings)?,
+        })
+    }
+}
+
+impl Planner for Avg {
+    fn kind(&self) -> PlannerKind {
+        PlannerKind::Avg
+    }
+    fn plan_into(
+        &mut self,
+        obstacles: &[Obstacle],
+        query: &Query,
+        out: &mut Path,
+    ) -> Result<GraphStats, PlanError> {
+        let w = self.core.settings.turn_weight;
+        self.core.plan_all(obstacles, query, w, out)
+    }
+    planner_common!();
+}
+
+/// DAVG: AVG on the active region of SPEC §2.3.
+pub struct Davg {
+    core: Core,
+    active: Vec<usize>,
+    is_active: Vec<bool>,
+    region: Option<[Point2<f64>; 4]>,
+}
+
+impl Davg {
+    /// A DAVG planner.
+    ///
+    /// # Errors
+    /// As [`PlannerSettings::validate`].
+    pub fn new(settings: PlannerSettings) -> Result<Self, PlanError> {
+        Ok(Self {
+            core: Core::new(settings)?,
+            active: Vec::new(),
+            is_active: Vec::new(),
+            region: None,
+        })
+    }
+
+    /// Grows the active set from the obstacles meeting S–G (SPEC §2.3 1–3).
+    fn grow_active(&mut self, s: Point2<f64>, g: Point2<f64>) {
+        let polys = &self.core.polys;
+        self.active.clear();
+        self.is_active.clear();
+        self.is_active.resize(polys.len(), false);
+        self.region = None;
+        for (i, p) in polys.iter().enumerate() {
+            if p.meets_segment(s, g) {
+                self.active.push(i);
+                self.is_active[i] = true;
+            }
+        }
+        if self.active.is_empty() {
+            return;
+        }
+        let len = (g - s).norm();
+        let u = (g - s) / len;
+        let v = Vector2::new(-u.y, u.x);
+        let (mut su, mut tv) = ((0.0f64, len), (0.0f64, 0.0f64));
+        let mut counted = 0;
+        loop {
+            for &i in &self.active[counted..] {
+                let p = &polys[i];
+                let c = p.center() - s;
+                su.0 = su.0.min(c.dot(&u) - p.support_along(-u));
+                su.1 = su.1.max(c.dot(&u) + p.support_along(u));
+                tv.0 = tv.0.min(c.dot(&v) - p.support_along(-v));
+                tv.1 = tv.1.max(c.dot(&v) + p.support_along(v));
+            }
+            counted = self.active.len();
+            for (i, p) in polys.iter().enumerate() {
+                if !self.is_active[i] && p.meets_rectangle(s, u, v, su, tv) {
+                    self.active.push(i);
+                    self.is_active[i] = true;
+                }
+            }
+            if self.active.len() == counted {
+                break;
+            }
+        }
+        self.active.sort_unstable();
+        let corner = |a: f64, b: f64| s + u * a + v * b;
+        self.region = Some([
+            corner(su.0, tv.0),
+            corner(su.1, tv.0),
+            corner(su.1, tv.1),
+            corner(su.0, tv.1),
+        ]);
+    }
+}
+
+impl Planner for Davg {
+    fn kind(&self) -> PlannerKind {
+        PlannerKind::Davg
+    }
+    fn plan_into(
+        &mut self,
+        obstacles: &[Obstacle],
+        query: &Query,
+        out: &mut Path,
+    ) -> Result<GraphStats, PlanError> {
+        let w = self.core.settings.turn_weight;
+        self.core.load(obstacles)?;
+        self.core.straight = false;
+        self.active.clear();
+        self.region = None;
+        if let Some(stats) = Core::trivial(query, w, out) {
+            return Ok(stats);
+        }
+        let (s, g) = (query.start.position, query.goal);
+        self.grow_active(s, g);
+        if self.active.is_empty() {
+            self.core.straight = true;
+            out.set_points([s, g], query.start.theta, query.goal_heading, w);
+            return Ok(GraphStats { nodes: 2, edges: 1 });
+        }
+        let polys = &self.core.polys;
+        self.core
+            .engine
+            .plan(self.active.iter().map(|&i| polys[i]), query, w, out)
+    }
+    fn active_obstacles(&self) -> Option<&[usize]> {
+        Some(&self.active)
+    }
+    fn active_region(&self) -> Option<[Point2<f64>; 4]> {
+        self.region
+    }
+    planner_common!();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn assert_send<T: Send + Sync>() {}
+
+    #[test]
+    fn public_types_are_send() {
+        assert_send::<Vg>();
+        assert_send::<Avg>();
+        assert_send::<Davg>();
+        assert_send::<Path>();
+        assert_send::<PlanError>();
+    }
+
+    #[test]
+    fn settings_validation_names_the_field() {
+        let bad = PlannerSettings {
+            sides: 2,
+            ..Default::default()
+        };
+        assert!(
+            Vg::new(bad)
+                .unwrap_err()
+                .to_string()
+                .starts_with("planner.sides")
+        );
+        let bad = PlannerSettings {
+            turn_weight: f64::NAN,
+            ..Default::default()
+        };
+        assert!(
+            Avg::new(bad)
+                .err()
+                .is_some_and(|e| e.to_string().starts_with("planner.turn_weight"))
+        );
+        assert_eq!("davg".parse::<PlannerKind>(), Ok(PlannerKind::Davg));
+        assert!("dijkstra".parse::<PlannerKind>().is_err());
+    }
+}

@@ -1,0 +1,539 @@
+//! The lazy visibility-graph search shared by VG, AVG and DAVG.
+//!
+//! Nodes are the start `S` (id 0), the goal `G` (id 1) and every polygon
+//! vertex (id `2 + i·n + k`). Setup per query is linear in the number of
+//! vertices plus the pairs of obstacles whose circumcircles meet (coverage and
+//! merging of coincident vertices are decided there).
+//!
+//! The search is A* with the Euclidean heuristic over *directed edges* (the
+//! AVG state `(previous, current)` of SPEC §2.2), or over nodes when the turn
+//! weight is zero. Edges are generated lazily, per node, the first time the
+//! search leaves it, and pruned to those tangent at both ends; visibility is
+//! checked only when an edge is popped (lazy A*), which is exact because an
+//! edge's cost does not depend on its visibility.
+
+use crate::{PlanError, Query};
+use sidestep_geometry::{EPS, Path, Point2, RegularPolygon, segment_heading, wrap_angle};
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+pub(crate) const START: u32 = 0;
+pub(crate) const GOAL: u32 = 1;
+const NONE: u32 = u32::MAX;
+
+/// Counts the search reports (SPEC §6 `nodes`, `edges`).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct GraphStats {
+    /// Graph nodes: start, goal and the free, distinct polygon vertices.
+    pub nodes: usize,
+    /// Undirected visibility edges the search built and confirmed visible
+    /// (the graph is built lazily, so this is what the search needed).
+    pub edges: usize,
+}
+
+#[derive(Clone, Copy)]
+struct Entry {
+    f: f64,
+    g: f64,
+    edge: u32,
+    parent: u32,
+}
+
+impl PartialEq for Entry {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Entry {}
+impl PartialOrd for Entry {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Entry {
+    /// Min-heap on `f`, ties to the larger `g` (deeper first), then to the
+    /// edge found first: the documented deterministic tie rule.
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .f
+            .total_cmp(&self.f)
+            .then(self.g.total_cmp(&other.g))
+            .then(other.edge.cmp(&self.edge))
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Vis {
+    Unknown,
+    Visible,
+    Blocked,
+}
+
+/// Reusable workspace: every buffer is cleared, never freed, between calls.
+#[derive(Default)]
+pub(crate) struct Engine {
+    polys: Vec<RegularPolygon>,
+    sides: usize,
+    /// Node positions, indexed by node id.
+    pos: Vec<Point2<f64>>,
+    /// Canonical node of each node id (itself unless merged), NONE if covered.
+    canon: Vec<u32>,
+    /// How many polygons a canonical vertex node belongs to (merges add up).
+    members: Vec<u8>,
+    /// Node needs no tangency at itself (start, goal, escape, merged).
+    free_dir: Vec<bool>,
+    escape_start: u32,
+    escape_goal: u32,
+    /// Candidate edges: per node, a range into the flat arrays below.
+    range: Vec<(u32, u32)>,
+    e_src: Vec<u32>,
+    e_dst: Vec<u32>,
+    e_len: Vec<f64>,
+    e_head: Vec<f64>,
+    e_vis: Vec<Vis>,
+    /// Closing parent per edge (edge search) or per node (node search).
+    closed: Vec<u32>,
+    heap: BinaryHeap<Entry>,
+    visible_edges: usize,
+    scratch: Vec<u32>,
+}
+
+impl Engine {
+    /// Confirmed visible edges of the last search, as segments.
+    pub(crate) fn visible_segments(&self) -> Vec<(Point2<f64>, Point2<f64>)> {
+        (0..self.e_src.len())
+            .filter(|&e| self.e_vis[e] == Vis::Visible)
+            .map(|e| {
+                (
+                    self.pos[self.e_src[e] as usize],
+                    self.pos[self.e_dst[e] as usize],
+                )
+            })
+            .collect()
+    }
+
+    /// Plans over `polys` (all with the same number of sides).
+    pub(crate) fn plan(
+        &mut self,
+        polys: impl IntoIterator<Item = RegularPolygon>,
+        query: &Query,
+        turn_weight: f64,
+        out: &mut Path,
+    ) -> Result<GraphStats, PlanError> {
+        self.polys.clear();
+        self.polys.extend(polys);
+        self.sides = self.polys.first().map_or(3, RegularPolygon::sides);
+        self.setup(query)?;
+        let nodes = self
+            .canon
+            .iter()
+            .enumerate()
+            .filter(|&(i, &c)| c == i as u32)
+            .count();
+        let node_level = turn_weight == 0.0;
+        self.search(query, turn_weight, node_level, out)?;
+        Ok(GraphStats {
+            nodes,
+            edges: self.visible_edges,
+        })
+    }
+
+    fn setup(&mut self, query: &Query) -> Result<(), PlanError> {
+        let n = self.sides;
+        let m = self.polys.len();
+        let count = 2 + m * n;
+        let (s, g) = (query.start.position, query.goal);
+        self.pos.clear();
+        self.pos.push(s);
+        self.pos.push(g);
+        for p in &self.polys {
+            self.pos.extend(p.vertices());
+        }
+        self.canon.clear();
+        self.canon.extend(0..count as u32);
+        self.members.clear();
+        self.members.resize(count, 1);
+        self.free_dir.clear();
+        self.free_dir.resize(count, false);
+        self.free_dir[0] = true;
+        self.free_dir[1] = true;
+
+        // Coverage and coincidence between polygons whose circumcircles meet.
+        for i in 0..m {
+            for j in (i + 1)..m {
+                let (pi, pj) = (self.polys[i], self.polys[j]);
+                let d = (pi.center() - pj.center()).norm();
+                if d > pi.circumradius() + pj.circumradius() + EPS {
+                    continue;
+                }
+                self.cover_and_merge(i, j);
+                self.cover_and_merge(j, i);
+            }
+        }
+        // Start and goal: coverage and coincidence with vertices.
+        let start_cover = self.mark_endpoint(START, s);
+        let goal_cover = self.mark_endpoint(GOAL, g);
+        self.escape_start = NONE;
+        self.escape_goal = NONE;
+        if start_cover {
+            let dir = nalgebra::Vector2::new(query.start.theta.cos(), query.start.theta.sin());
+            self.escape_start = self
+                .escape_vertex(s, |v| (v - s).dot(&dir) >= -EPS)
+                .ok_or(PlanError::NoEscape { which: "start" })?;
+            self.free_dir[self.escape_start as usize] = true;
+        }
+        if goal_cover {
+            let sg = s - g;
+            let len = sg.norm();
+            self.escape_goal = self
+                .escape_vertex(g, |v| len < EPS || (v - g).dot(&sg) / len >= -EPS)
+                .ok_or(PlanError::NoEscape { which: "goal" })?;
+            self.free_dir[self.escape_goal as usize] = true;
+        }
+        for id in 2..count {
+            if self.members[id] > 1 {
+                self.free_dir[id] = true;
+            }
+        }
+        Ok(())
+    }
+
+    /// Vertices of polygon `i` covered by polygon `j` are removed; vertices
+    /// of `i` within EPS of a vertex of `j` are merged into the smaller id.
+    fn cover_and_merge(&mut self, i: usize, j: usize) {
+        let n = self.sides;
+        let pj = self.polys[j];
+        for k in 0..n {
+            let id = 2 + i * n + k;
+            let v = self.pos[id];
+            let d = (v - pj.center()).norm();
+            if d > pj.circumradius() + EPS {
+                continue;
+            }
+            if pj.covers(v) {
+                self.canon[id] = NONE;
+                continue;
+            }
+            if d < pj.circumradius() - EPS {
+                continue;
+            }
+            // Near the circumcircle: may coincide with a vertex of j.
+            if let Some(kj) = (0..n).find(|&kj| (self.pos[2 + j * n + kj] - v).norm() < EPS) {
+                self.merge(id as u32, (2 + j * n + kj) as u32);
+            }
+        }
+    }
+
+    /// Canonical node of `id`, NONE when it (or what it merged into) is covered.
+    fn find(&self, mut id: u32) -> u32 {
+        loop {
+            let c = self.canon[id as usize];
+            if c == NONE || c == id {
+                return c;
+            }
+            id = c;
+        }
+    }
+
+    fn merge(&mut self, a: u32, b: u32) {
+        if self.canon[a as usize] == NONE || self.canon[b as usize] == NONE {
+            return;
+        }
+        let (ra, rb) = (self.find(a), self.find(b));
+        if ra != rb && ra != NONE && rb != NONE {
+            let (lo, hi) = (ra.min(rb), ra.max(rb));
+            self.canon[hi as usize] = lo;
+            self.members[lo as usize] += self.members[hi as usize];
+        }
+    }
+
+    /// Marks vertices coinciding with endpoint `id` as merged into it;
+    /// returns whether the endpoint is covered.
+    fn mark_endpoint(&mut self, id: u32, p: Point2<f64>) -> bool {
+        let n = self.sides;
+        let mut covered = false;
+        for i in 0..self.polys.len() {
+            let poly = self.polys[i];
+            let d = (p - poly.center()).norm();
+            if d > poly.circumradius() + EPS {
+                continue;
+            }
+            covered |= poly.covers(p);
+            if d >= poly.circumradius() - EPS {
+                for k in 0..n {
+                    let v = 2 + i * n + k;
+                    if (self.pos[v] - p).norm() < EPS && self.canon[v] != NONE {
+                        let root = self.find(v as u32);
+                        self.canon[root as usize] = id;
+                        self.canon[v] = id;
+                    }
+                }
+            }
+        }
+        // Compress so that every live id points straight at its canonical node.
+        for v in 2..self.canon.len() {
+            self.canon[v] = self.find(v as u32);
+        }
+        covered
+    }
+
+    /// The free vertex closest to `p` among the vertices of the polygons
+    /// covering `p`, preferring those passing `ahead`; ties to the lower id.
+    fn escape_vertex(&self, p: Point2<f64>, ahead: impl Fn(Point2<f64>) -> bool) -> Option<u32> {
+        let n = self.sides;
+        let mut best: [Option<(f64, u32)>; 2] = [None, None];
+        for (i, poly) in self.polys.iter().enumerate() {
+            if !poly.covers(p) {
+                continue;
+            }
+            for k in 0..n {
+                let id = 2 + i * n + k;
+                let c = self.canon[id];
+                if c == NONE {
+                    continue;
+                }
+                let v = self.pos[id];
+                let d = (v - p).norm();
+                let slot = usize::from(!ahead(v));
+                if best[slot].is_none_or(|(bd, bid)| d < bd || (d == bd && c < bid)) {
+                    best[slot] = Some((d, c));
+                }
+            }
+        }
+        best[0].or(best[1]).map(|(_, id)| id)
+    }
+
+    /// The polygon and vertex of a vertex node that must be tangent, if any.
+    fn tangent_owner(&self, id: u32) -> Option<(usize, usize)> {
+        if self.free_dir[id as usize] || id < 2 {
+            return None;
+        }
+        let v = id as usize - 2;
+        Some((v / self.sides, v % self.sides))
+    }
+
+    fn vertex_pos(&self, i: usize, k: usize) -> Point2<f64> {
+        self.pos[2 + i * self.sides + k]
+    }
+
+    /// Fills the candidate edges leaving node `j`.
+    fn expand(&mut self, j: u32) {
+        let begin = self.e_src.len() as u32;
+        let pj = self.pos[j as usize];
+        let n = self.sides;
+        let mut targets = std::mem::take(&mut self.scratch);
+        targets.clear();
+        if j == START && self.escape_start != NONE {
+            self.push_edge(j, self.escape_start, Vis::Visible);
+        } else {
+            if j == self.escape_goal {
+                self.push_edge(j, GOAL, Vis::Visible);
+            } else if self.escape_goal == NONE {
+                targets.push(GOAL);
+            } else {
+                targets.push(self.escape_goal);
+            }
+            let owner = self.tangent_owner(j);
+            for i in 0..self.polys.len() {
+                if owner.is_some_and(|(oi, _)| oi == i) {
+                    let (_, k) = owner.unwrap_or_default();
+                    targets.push((2 + i * n + (k + 1) % n) as u32);
+                    targets.push((2 + i * n + (k + n - 1) % n) as u32);
+                    continue;
+                }
+                let poly = self.polys[i];
+                poly.tangent_vertices_with(
+                    pj,
+                    |k| self.pos[2 + i * n + k],
+                    |k| targets.push((2 + i * n + k) as u32),
+                );
+            }
+            for t in targets.iter_mut() {
+                *t = self.canon[*t as usize];
+            }
+            targets.sort_unstable();
+            targets.dedup();
+            for &t in &targets {
+                if t == NONE || t == j || t == START {
+                    continue;
+                }
+                let pt = self.pos[t as usize];
+                if let Some((oi, k)) = owner {
+                    let prev = self.vertex_pos(oi, (k + n - 1) % n);
+                    let next = self.vertex_pos(oi, (k + 1) % n);
+                    if !sidestep_geometry::tangent_at(pt, pj, prev, next) {
+                        continue;
+                    }
+                }
+                self.push_edge(j, t, Vis::Unknown);
+            }
+        }
+        self.scratch = targets;
+        self.range[j as usize] = (begin, self.e_src.len() as u32);
+    }
+
+    fn push_edge(&mut self, src: u32, dst: u32, vis: Vis) {
+        let (a, b) = (self.pos[src as usize], self.pos[dst as usize]);
+        self.e_src.push(src);
+        self.e_dst.push(dst);
+        self.e_len.push((b - a).norm());
+        self.e_head.push(segment_heading(a, b));
+        self.e_vis.push(vis);
+    }
+
+    fn visible(&mut self, e: usize) -> bool {
+        if self.e_vis[e] == Vis::Unknown {
+            let (a, b) = (
+                self.pos[self.e_src[e] as usize],
+                self.pos[self.e_dst[e] as usize],
+            );
+            let blocked = self.polys.iter().any(|p| p.blocks(a, b));
+            self.e_vis[e] = if blocked { Vis::Blocked } else { Vis::Visible };
+            if !blocked {
+                self.visible_edges += 1;
+            }
+        }
+        self.e_vis[e] == Vis::Visible
+    }
+
+    fn search(
+        &mut self,
+        query: &Query,
+        w: f64,
+        node_level: bool,
+        out: &mut Path,
+    ) -> Result<(), PlanError> {
+        let count = self.pos.len();
+        self.range.clear();
+        self.range.resize(count, (NONE, NONE));
+        self.e_src.clear();
+        self.e_dst.clear();
+        self.e_len.clear();
+        self.e_head.clear();
+        self.e_vis.clear();
+        self.closed.clear();
+        self.heap.clear();
+        self.visible_edges = 0;
+        if node_level {
+            self.closed.resize(count, NONE);
+        }
+        let goal = query.goal;
+        let theta_s = query.start.theta;
+        let terminal = |head: f64| {
+            query
+                .goal_heading
+                .map_or(0.0, |tg| w * wrap_angle(tg - head).abs())
+        };
+
+        self.expand(START);
+        let (b, e) = self.range[START as usize];
+        for edge in b..e {
+            let ed = edge as usize;
+            let mut g = self.e_len[ed] + w * wrap_angle(self.e_head[ed] - theta_s).abs();
+            if self.e_dst[ed] == GOAL {
+                g += terminal(self.e_head[ed]);
+            }
+            let h = (goal - self.pos[self.e_dst[ed] as usize]).norm();
+            self.heap.push(Entry {
+                f: g + h,
+                g,
+                edge,
+                parent: NONE,
+            });
+        }
+        let mut found = NONE;
+        while let Some(Entry {
+            g, edge, parent, ..
+        }) = self.heap.pop()
+        {
+            let ed = edge as usize;
+            let dst = self.e_dst[ed];
+            if node_level {
+                if self.closed[dst as usize] != NONE {
+                    continue;
+                }
+            } else {
+                if self.closed.len() < self.e_src.len() {
+                    self.closed.resize(self.e_src.len(), NONE);
+                }
+                if self.closed[ed] != NONE {
+                    continue;
+                }
+            }
+            if !self.visible(ed) {
+                continue;
+            }
+            // The first edge of a path has no parent: mark it with NONE - 1.
+            let mark = if parent == NONE { NONE - 1 } else { parent };
+            if node_level {
+                self.closed[dst as usize] = edge;
+            } else {
+                self.closed[ed] = mark;
+            }
+            if dst == GOAL {
+                found = edge;
+                break;
+            }
+            if self.range[dst as usize].0 == NONE {
+                self.expand(dst);
+            }
+            let (b, e) = self.range[dst as usize];
+            let src = self.e_src[ed];
+            let head = self.e_head[ed];
+            for next in b..e {
+                let nx = next as usize;
+                let t = self.e_dst[nx];
+                if t == src {
+                    continue;
+                }
+                if node_level && self.closed[t as usize] != NONE {
+                    continue;
+                }
+                let mut g2 = g + self.e_len[nx] + w * wrap_angle(self.e_head[nx] - head).abs();
+                if t == GOAL {
+                    g2 += terminal(self.e_head[nx]);
+                }
+                let h = (goal - self.pos[t as usize]).norm();
+                self.heap.push(Entry {
+                    f: g2 + h,
+                    g: g2,
+                    edge: next,
+                    parent: edge,
+                });
+            }
+        }
+        if found == NONE {
+            return Err(PlanError::NoPath);
+        }
+        // Walk back from the goal edge to the start.
+        let mut nodes = std::mem::take(&mut self.scratch);
+        nodes.clear();
+        nodes.push(GOAL);
+        let mut edge = found;
+        loop {
+            let ed = edge as usize;
+            let src = self.e_src[ed];
+            nodes.push(src);
+            if src == START {
+                break;
+            }
+            edge = if node_level {
+                self.closed[src as usize]
+            } else {
+                self.closed[ed]
+            };
+            if edge == NONE - 1 || edge == NONE {
+                break;
+            }
+        }
+        let pos = &self.pos;
+        out.set_points(
+            nodes.iter().rev().map(|&id| pos[id as usize]),
+            theta_s,
+            query.goal_heading,
+            w,
+        );
+        self.scratch = nodes;
+        Ok(())
+    }
+}

@@ -1,0 +1,157 @@
+//! The reference answers of `tests/data/vectors/plan` (computed by a separate
+//! implementation of the SPEC) against all three planners and the brute-force
+//! reference planner.
+
+use serde_json::Value;
+use sidestep_geometry::{Obstacle, Path, Point2, Pose, RegularPolygon, Vector2};
+use sidestep_graph::{PlannerKind, PlannerSettings, Query, reference};
+
+fn dir() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/vectors/plan")
+}
+
+struct Case {
+    name: String,
+    obstacles: Vec<Obstacle>,
+    query: Query,
+    settings: PlannerSettings,
+    expected: Value,
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().expect("number")
+}
+
+fn cases() -> Vec<Case> {
+    let mut names: Vec<_> = std::fs::read_dir(dir())
+        .expect("vectors")
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".json") && !n.ends_with(".expected.json"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 30, "vectors missing");
+    names
+        .into_iter()
+        .map(|name| {
+            let read = |n: &str| -> Value {
+                serde_json::from_str(&std::fs::read_to_string(dir().join(n)).expect("read"))
+                    .expect("json")
+            };
+            let input = read(&name);
+            let expected = read(&name.replace(".json", ".expected.json"));
+            let obstacles = input["obstacles"]
+                .as_array()
+                .expect("obstacles")
+                .iter()
+                .map(|o| {
+                    Obstacle::new(Point2::new(num(&o["x"]), num(&o["y"])), num(&o["radius"]))
+                        .and_then(|d| d.with_velocity(Vector2::new(num(&o["vx"]), num(&o["vy"]))))
+                        .expect("obstacle")
+                })
+                .collect();
+            let st = &input["start"];
+            let gl = &input["goal"];
+            let query = Query::new(
+                Pose::new(num(&st["x"]), num(&st["y"]), num(&st["theta"])).expect("start"),
+                Point2::new(num(&gl["x"]), num(&gl["y"])),
+                gl["theta"].as_f64(),
+            )
+            .expect("query");
+            let settings = PlannerSettings {
+                sides: input["planner"]["sides"].as_u64().expect("sides") as usize,
+                turn_weight: num(&input["planner"]["turn_weight"]),
+                robot_radius: num(&input["robot"]["radius"]),
+            };
+            Case {
+                name,
+                obstacles,
+                query,
+                settings,
+                expected,
+            }
+        })
+        .collect()
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-6 * b.abs().max(1.0)
+}
+
+#[test]
+fn planners_match_reference_vectors() {
+    let mut failures = vec![];
+    for case in cases() {
+        for kind in PlannerKind::ALL {
+            let mut planner = kind.build(case.settings).expect("settings");
+            let path: Path = planner.plan(&case.obstacles, &case.query).expect("path");
+            let exp = &case.expected[kind.name()];
+            if !close(path.cost, num(&exp["cost"]))
+                || !close(
+                    path.length,
+                    path.points.windows(2).map(|w| (w[1] - w[0]).norm()).sum(),
+                )
+            {
+                failures.push(format!(
+                    "{} {kind}: cost {} expected {} (path {:?})",
+                    case.name,
+                    path.cost,
+                    num(&exp["cost"]),
+                    path.points
+                ));
+            }
+            if kind == PlannerKind::Davg {
+                let want: Vec<usize> = exp["active_obstacles"]
+                    .as_array()
+                    .expect("active")
+                    .iter()
+                    .map(|v| v.as_u64().expect("index") as usize)
+                    .collect();
+                if planner.active_obstacles() != Some(&want[..]) {
+                    failures.push(format!(
+                        "{} davg: active {:?} expected {want:?}",
+                        case.name,
+                        planner.active_obstacles()
+                    ));
+                }
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
+
+#[test]
+fn brute_force_reference_matches_vectors() {
+    let mut failures = vec![];
+    for case in cases() {
+        let polys: Vec<RegularPolygon> = case
+            .obstacles
+            .iter()
+            .map(|o| {
+                RegularPolygon::circumscribing(o, case.settings.robot_radius, case.settings.sides)
+                    .expect("polygon")
+            })
+            .collect();
+        for (kind, w) in [("vg", 0.0), ("avg", case.settings.turn_weight)] {
+            let (path, _) = reference::plan(&polys, &case.query, w).expect("path");
+            let want = num(&case.expected[kind]["cost"]);
+            if !close(path.cost, want) {
+                failures.push(format!(
+                    "{} {kind}: {} expected {want}",
+                    case.name, path.cost
+                ));
+            }
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "{} failures:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
+}
