@@ -1,0 +1,267 @@
+//! Hand-computed answers and property tests of the planners.
+
+use proptest::prelude::*;
+use sidestep_geometry::{EPS, Obstacle, Path, Point2, Pose, RegularPolygon};
+use sidestep_graph::scenes::{Layout, scene};
+use sidestep_graph::{
+    Avg, Davg, PlanError, Planner, PlannerKind, PlannerSettings, Query, Vg, reference,
+};
+use std::f64::consts::PI;
+
+fn settings(sides: usize, w: f64) -> PlannerSettings {
+    PlannerSettings {
+        sides,
+        turn_weight: w,
+        robot_radius: 0.3,
+    }
+}
+
+fn query(sx: f64, sy: f64, th: f64, gx: f64, gy: f64, tg: Option<f64>) -> Query {
+    Query::new(Pose::new(sx, sy, th).unwrap(), Point2::new(gx, gy), tg).unwrap()
+}
+
+fn disc(x: f64, y: f64, r: f64) -> Obstacle {
+    Obstacle::new(Point2::new(x, y), r).unwrap()
+}
+
+fn polys(obs: &[Obstacle], s: &PlannerSettings) -> Vec<RegularPolygon> {
+    obs.iter()
+        .map(|o| RegularPolygon::circumscribing(o, s.robot_radius, s.sides).unwrap())
+        .collect()
+}
+
+/// Independent check: sample every segment and test each sample against the
+/// half-planes of every polygon (no code under test involved).
+fn enters_interior(
+    path: &Path,
+    polys: &[RegularPolygon],
+    skip_first: bool,
+    skip_last: bool,
+) -> bool {
+    let segs = path.points.len().saturating_sub(1);
+    (0..segs).any(|i| {
+        if (skip_first && i == 0) || (skip_last && i + 1 == segs) {
+            return false;
+        }
+        let (a, b) = (path.points[i], path.points[i + 1]);
+        (1..200).any(|t| {
+            let q = a + (b - a) * (t as f64 / 200.0);
+            polys.iter().any(|p| {
+                let n = p.sides();
+                (0..n).all(|k| {
+                    let phi = (2 * k + 1) as f64 * PI / n as f64;
+                    let u = nalgebra::Vector2::new(phi.cos(), phi.sin());
+                    (q - p.center()).dot(&u) < p.apothem() - 1e-7
+                })
+            })
+        })
+    })
+}
+
+#[test]
+fn no_obstacles_is_the_straight_line() {
+    let q = query(-5.0, 0.2, 0.0, 5.0, -0.4, None);
+    for kind in PlannerKind::ALL {
+        let mut p = kind.build(settings(10, 0.3)).unwrap();
+        let path = p.plan(&[], &q).unwrap();
+        assert_eq!(path.points.len(), 2);
+        let len = (10.0f64 * 10.0 + 0.36).sqrt();
+        assert!((path.length - len).abs() < 1e-12);
+        let turn = (0.6f64 / 10.0).atan();
+        assert!((path.turn - turn).abs() < 1e-12);
+        let w = if kind == PlannerKind::Vg { 0.0 } else { 0.3 };
+        assert!((path.cost - (len + w * turn)).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn square_on_the_line_by_hand() {
+    // A 4-gon about the origin: ρ = 0.4 + 0.3 = 0.7, vertices at distance
+    // R = 0.7·√2 on the axes. From (−3, 0) to (3, 0) the path goes over the
+    // top vertex (0, R): length 2·√(9 + R²).
+    let obs = [disc(0.0, 0.0, 0.4)];
+    let q = query(-3.0, 0.0, 0.0, 3.0, 0.0, None);
+    let r = 0.7 * 2f64.sqrt();
+    let want = 2.0 * (9.0 + r * r).sqrt();
+    let path = Vg::new(settings(4, 0.0)).unwrap().plan(&obs, &q).unwrap();
+    assert!((path.length - want).abs() < 1e-12, "{}", path.length);
+    assert_eq!(path.points.len(), 3);
+    assert!((path.points[1].x).abs() < 1e-12 && (path.points[1].y.abs() - r).abs() < 1e-12);
+    // Heading 0 → up atan(R/3) → down atan(R/3): turn 3·atan(R/3).
+    let turn = 3.0 * (r / 3.0).atan();
+    let mut avg = Avg::new(settings(4, 0.5)).unwrap();
+    let path = avg.plan(&obs, &q).unwrap();
+    assert!((path.turn - turn).abs() < 1e-12, "{}", path.turn);
+    assert!((path.cost - (want + 0.5 * path.turn)).abs() < 1e-12);
+}
+
+#[test]
+fn start_on_a_vertex_and_goal_equal_to_start() {
+    let obs = [disc(0.0, 0.0, 0.4)];
+    let r = 0.7 * 2f64.sqrt();
+    // Start on the left vertex (−R, 0) of the diamond, goal on the right one.
+    let q = query(-r, 0.0, 0.0, r, 0.0, None);
+    let path = Vg::new(settings(4, 0.0)).unwrap().plan(&obs, &q).unwrap();
+    assert!(
+        (path.length - 2.0 * r * 2f64.sqrt()).abs() < 1e-12,
+        "{:?}",
+        path
+    );
+    // Goal equal to start: a single point, turn to the goal heading.
+    let q = query(1.0, 1.0, 0.2, 1.0, 1.0 + EPS / 10.0, Some(-0.3));
+    for kind in PlannerKind::ALL {
+        let mut p = kind.build(settings(10, 1.0)).unwrap();
+        let path = p.plan(&obs, &q).unwrap();
+        assert_eq!(path.points.len(), 1);
+        assert_eq!(path.length, 0.0);
+        assert!((path.turn - 0.5).abs() < 1e-12);
+    }
+}
+
+#[test]
+fn touching_obstacles_leave_the_shared_vertex_free() {
+    // Two squares (ρ = 0.7, R = 0.7√2) whose side vertices coincide at (0, 0):
+    // the path may pass through the touching point but never between them.
+    let r = 0.7 * 2f64.sqrt();
+    let obs = [disc(-r, 0.0, 0.4), disc(r, 0.0, 0.4)];
+    let q = query(0.0, -3.0, PI / 2.0, 0.0, 3.0, None);
+    let path = Vg::new(settings(4, 0.0)).unwrap().plan(&obs, &q).unwrap();
+    // Straight up through the touching vertex: length 6.
+    assert!((path.length - 6.0).abs() < 1e-9, "{path:?}");
+    // Shift one square a hair to overlap: now the way between is shut.
+    let obs = [disc(-r + 1e-6, 0.0, 0.4), disc(r, 0.0, 0.4)];
+    let path = Vg::new(settings(4, 0.0)).unwrap().plan(&obs, &q).unwrap();
+    assert!(path.length > 6.5, "{path:?}");
+}
+
+#[test]
+fn start_inside_one_and_two_obstacles() {
+    // Inside one octagon, facing +x: escape to the closest vertex ahead.
+    let s = settings(8, 0.3);
+    let obs = [disc(0.0, 0.0, 0.5)];
+    let q = query(0.1, 0.0, 0.0, 5.0, 0.0, None);
+    let mut davg = Davg::new(s).unwrap();
+    let path = davg.plan(&obs, &q).unwrap();
+    let poly = polys(&obs, &s)[0];
+    assert!((path.points[1] - poly.vertex(0)).norm() < 1e-12, "{path:?}");
+    // Heading −x: the vertices ahead have x ≤ 0.1; the closest are vertex 2
+    // (0, R) and vertex 6 (0, −R) at equal distance: the tie goes to the lower.
+    let q = query(0.1, 0.0, PI, 5.0, 0.0, None);
+    let path = davg.plan(&obs, &q).unwrap();
+    assert!((path.points[1] - poly.vertex(2)).norm() < 1e-12, "{path:?}");
+    // Inside two overlapping discs: candidates pooled over both.
+    let obs = [disc(0.0, 0.0, 0.5), disc(0.4, 0.0, 0.5)];
+    let q = query(0.2, 0.0, 0.0, 5.0, 0.0, None);
+    let path = davg.plan(&obs, &q).unwrap();
+    assert!(path.points.len() >= 3);
+    let ps = polys(&obs, &s);
+    let v = path.points[1];
+    assert!(ps.iter().all(|p| !p.covers(v)));
+    assert!(!enters_interior(&path, &ps, true, false), "{path:?}");
+}
+
+#[test]
+fn goal_inside_arrives_from_the_start_side() {
+    let s = settings(10, 0.0);
+    let obs = [disc(4.0, 0.0, 0.5)];
+    let q = query(-5.0, 0.0, 0.0, 4.1, 0.0, None);
+    let path = Vg::new(s).unwrap().plan(&obs, &q).unwrap();
+    let n = path.points.len();
+    let last_vertex = path.points[n - 2];
+    assert!(last_vertex.x < 4.1, "{path:?}");
+    assert!((path.points[n - 1] - Point2::new(4.1, 0.0)).norm() < 1e-12);
+}
+
+#[test]
+fn enclosed_goal_has_no_path() {
+    // A ring of 12 overlapping discs around the goal: every way in is shut.
+    let ring: Vec<Obstacle> = (0..12)
+        .map(|k| {
+            let a = k as f64 * PI / 6.0;
+            disc(2.0 * a.cos(), 2.0 * a.sin(), 0.5)
+        })
+        .collect();
+    let q = query(-6.0, 0.0, 0.0, 0.0, 0.0, None);
+    for kind in PlannerKind::ALL {
+        let mut p = kind.build(settings(10, 0.3)).unwrap();
+        assert_eq!(p.plan(&ring, &q).unwrap_err(), PlanError::NoPath);
+    }
+}
+
+#[test]
+fn invalid_obstacle_is_a_typed_error() {
+    let obs = [disc(0.0, 0.0, 0.0)];
+    let mut p = Vg::new(PlannerSettings {
+        robot_radius: 0.0,
+        ..settings(4, 0.0)
+    })
+    .unwrap();
+    let q = query(-1.0, 0.0, 0.0, 1.0, 0.0, None);
+    assert!(matches!(
+        p.plan(&obs, &q),
+        Err(PlanError::Obstacle { index: 0, .. })
+    ));
+}
+
+fn arb_case() -> impl Strategy<Value = (Vec<Obstacle>, Query, usize)> {
+    (
+        0u64..u64::MAX,
+        1usize..12,
+        prop_oneof![Just(4usize), Just(5), Just(8), Just(10), Just(16)],
+        prop_oneof![
+            Just(Layout::Paper),
+            Just(Layout::Random),
+            Just(Layout::Corridor)
+        ],
+    )
+        .prop_map(|(seed, n, sides, layout)| {
+            let (obs, q) = scene(layout, n, seed);
+            (obs, q, sides)
+        })
+}
+
+fn solve(
+    kind: PlannerKind,
+    s: PlannerSettings,
+    obs: &[Obstacle],
+    q: &Query,
+) -> Result<Path, PlanError> {
+    kind.build(s).unwrap().plan(obs, q)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    #[test]
+    fn planners_agree_with_each_other_and_the_full_graph((obs, q, sides) in arb_case(), w in prop_oneof![Just(0.3), Just(1.0)]) {
+        let s0 = settings(sides, 0.0);
+        let sw = settings(sides, w);
+        let ps = polys(&obs, &s0);
+        let vg = solve(PlannerKind::Vg, s0, &obs, &q);
+        let full_vg = reference::plan(&ps, &q, 0.0).map(|r| r.0);
+        prop_assert_eq!(vg.is_ok(), full_vg.is_ok());
+        let (Ok(vg), Ok(full_vg)) = (vg, full_vg) else { return Ok(()) };
+        prop_assert!((vg.cost - full_vg.cost).abs() < 1e-9, "vg {} full {}", vg.cost, full_vg.cost);
+        // w = 0: AVG and DAVG give VG's length.
+        for kind in [PlannerKind::Avg, PlannerKind::Davg] {
+            let p = solve(kind, s0, &obs, &q).unwrap();
+            prop_assert!((p.cost - vg.cost).abs() < 1e-9, "{kind} {} vg {}", p.cost, vg.cost);
+        }
+        // w > 0: pruned lazy AVG equals the full augmented graph; DAVG no cheaper.
+        let avg = solve(PlannerKind::Avg, sw, &obs, &q).unwrap();
+        let full_avg = reference::plan(&ps, &q, w).unwrap().0;
+        prop_assert!((avg.cost - full_avg.cost).abs() < 1e-9, "avg {} full {}", avg.cost, full_avg.cost);
+        let davg = solve(PlannerKind::Davg, sw, &obs, &q).unwrap();
+        prop_assert!(davg.cost >= avg.cost - 1e-9);
+        // Never shorter than the straight line; never through an interior.
+        let straight = (q.goal - q.start.position).norm();
+        let s_in = ps.iter().any(|p| p.covers(q.start.position));
+        let g_in = ps.iter().any(|p| p.covers(q.goal));
+        for p in [&vg, &avg, &davg] {
+            prop_assert!(p.length >= straight - 1e-12);
+            prop_assert!(!enters_interior(p, &ps, s_in, g_in), "{:?}", p.points);
+            prop_assert!((p.points[0] - q.start.position).norm() < 1e-12);
+            prop_assert!((p.points[p.points.len() - 1] - q.goal).norm() < 1e-12);
+        }
+    }
+}
