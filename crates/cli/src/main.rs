@@ -1,1 +1,83 @@
-fn main() {}
+//! `sidestep`: the command line of the sidestep planner and tracker (SPEC §6).
+//!
+//! Exit codes: 0 success, 2 bad input or usage, 3 no path, 4 solver failure.
+#![deny(missing_docs)]
+
+mod plan;
+mod scenario;
+mod svg;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// A failure with its exit code and one-line message.
+#[derive(Debug)]
+pub struct CliError {
+    /// Process exit code (SPEC §6).
+    pub code: u8,
+    /// One line for stderr.
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad input: exit code 2.
+    pub fn input(message: impl Into<String>) -> Self {
+        Self {
+            code: 2,
+            message: message.into(),
+        }
+    }
+}
+
+#[derive(Parser)]
+#[command(
+    name = "sidestep",
+    version,
+    about = "Real-time path planning and cf-MPC tracking among moving opponents"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Plan a path for a scenario file (SPEC §6) and print it.
+    Plan {
+        /// Scenario JSON file.
+        file: PathBuf,
+        /// Planner, overriding the file's `planner.kind`.
+        #[arg(long, value_parser = ["vg", "avg", "davg"])]
+        planner: Option<String>,
+        /// Print one JSON object instead of the summary.
+        #[arg(long)]
+        json: bool,
+        /// Draw the scene and the path to this SVG file.
+        #[arg(long, value_name = "OUT")]
+        svg: Option<PathBuf>,
+        /// Also draw the visibility edges the planner built.
+        #[arg(long)]
+        edges: bool,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Plan {
+            file,
+            planner,
+            json,
+            svg,
+            edges,
+        } => plan::run(&file, planner.as_deref(), json, svg.as_deref(), edges),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("sidestep: {}", e.message.replace('\n', " "));
+            ExitCode::from(e.code)
+        }
+    }
+}

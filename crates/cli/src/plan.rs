@@ -1,0 +1,177 @@
+//! `sidestep plan`.
+
+use crate::CliError;
+use crate::scenario::{self, Scenario};
+use crate::svg::Svg;
+use serde_json::json;
+use sidestep_geometry::{Path, Point2};
+use sidestep_graph::{PlanError, Planner, PlannerKind};
+use std::time::Instant;
+
+pub fn run(
+    file: &std::path::Path,
+    planner: Option<&str>,
+    json: bool,
+    svg: Option<&std::path::Path>,
+    edges: bool,
+) -> Result<(), CliError> {
+    let sc = Scenario::from_json(&scenario::read(file)?)?;
+    let kind = match planner {
+        Some(k) => k
+            .parse()
+            .map_err(|e| CliError::input(format!("--planner: {e}")))?,
+        None => sc.planner,
+    };
+    let mut p = kind
+        .build(sc.settings)
+        .map_err(|e| CliError::input(e.to_string()))?;
+    // One warm-up call so that the reported time is the re-planning time.
+    let _ = p.plan(&sc.obstacles, &sc.query);
+    let mut path = Path::default();
+    let t0 = Instant::now();
+    let result = p.plan_into(&sc.obstacles, &sc.query, &mut path);
+    let micros = t0.elapsed().as_secs_f64() * 1e6;
+    let stats = match result {
+        Ok(s) => s,
+        Err(e @ (PlanError::NoPath | PlanError::NoEscape { .. })) => {
+            return Err(CliError {
+                code: 3,
+                message: e.to_string(),
+            });
+        }
+        Err(e) => return Err(CliError::input(e.to_string())),
+    };
+    if let Some(out) = svg {
+        let doc = draw(&sc, p.as_ref(), &path, edges);
+        std::fs::write(out, doc)
+            .map_err(|e| CliError::input(format!("{}: cannot write: {e}", out.display())))?;
+    }
+    if json {
+        let mut obj = json!({
+            "planner": kind.name(),
+            "cost": path.cost,
+            "length": path.length,
+            "turn": path.turn,
+            "path": path.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
+            "nodes": stats.nodes,
+            "edges": stats.edges,
+            "solve_time_us": micros,
+        });
+        if let Some(active) = p.active_obstacles() {
+            obj["active_obstacles"] = json!(active);
+        }
+        println!("{obj}");
+    } else {
+        println!(
+            "planner  {kind}  ({} sides, turn weight {}, {} radius {} m)",
+            sc.settings.sides, sc.settings.turn_weight, sc.model, sc.settings.robot_radius
+        );
+        println!("cost     {:.6}", path.cost);
+        println!("length   {:.6} m", path.length);
+        println!("turn     {:.6} rad", path.turn);
+        if let Some(active) = p.active_obstacles() {
+            println!("active   {active:?} of {} obstacles", sc.obstacles.len());
+        }
+        println!(
+            "graph    {} nodes, {} edges built",
+            stats.nodes, stats.edges
+        );
+        println!("time     {micros:.1} µs (warm re-plan)");
+        println!("path     {} points:", path.points.len());
+        for q in &path.points {
+            println!("         ({:8.4}, {:8.4})", q.x, q.y);
+        }
+    }
+    Ok(())
+}
+
+/// The scene picture: field, discs and polygons, active region, edges, path.
+fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> String {
+    let f = sc.field;
+    let mut svg = Svg::new(f.x_min, f.x_max, f.y_min, f.y_max, 60.0, 70.0);
+    let field = [
+        Point2::new(f.x_min, f.y_min),
+        Point2::new(f.x_max, f.y_min),
+        Point2::new(f.x_max, f.y_max),
+        Point2::new(f.x_min, f.y_max),
+    ];
+    svg.poly(
+        &field,
+        true,
+        "fill=\"#e8f4e8\" stroke=\"#6a6\" stroke-width=\"2\"",
+    );
+    let field_px = svg.field_height() - 70.0;
+    if let Some(region) = p.active_region() {
+        svg.poly(
+            &region,
+            true,
+            "fill=\"#fff3c4\" fill-opacity=\"0.6\" stroke=\"#c90\" stroke-dasharray=\"6 4\"",
+        );
+    }
+    if edges {
+        for (a, b) in p.visible_edges() {
+            svg.line(
+                a,
+                b,
+                "stroke=\"#88a\" stroke-width=\"0.7\" stroke-opacity=\"0.7\"",
+            );
+        }
+    }
+    let active = p.active_obstacles().unwrap_or(&[]);
+    for (i, (o, poly)) in sc.obstacles.iter().zip(p.polygons()).enumerate() {
+        let verts: Vec<_> = poly.vertices().collect();
+        let stroke = if active.contains(&i) { "#d33" } else { "#777" };
+        svg.poly(
+            &verts,
+            true,
+            &format!("fill=\"none\" stroke=\"{stroke}\" stroke-width=\"1.5\""),
+        );
+        svg.circle(
+            o.center(),
+            poly.apothem(),
+            "fill=\"none\" stroke=\"#aaa\" stroke-dasharray=\"3 3\"",
+        );
+        svg.circle(o.center(), o.radius(), "fill=\"#555\" fill-opacity=\"0.8\"");
+        let (x, y) = svg.px(o.center());
+        svg.text_px(x - 4.0, y + 4.0, &i.to_string(), "fill=\"white\"");
+    }
+    svg.poly(
+        &path.points,
+        false,
+        "fill=\"none\" stroke=\"#1565c0\" stroke-width=\"3\"",
+    );
+    for q in &path.points {
+        svg.circle(*q, 0.05, "fill=\"#1565c0\"");
+    }
+    let s = sc.query.start;
+    svg.circle(
+        s.position,
+        sc.settings.robot_radius,
+        "fill=\"#2e7d32\" fill-opacity=\"0.5\" stroke=\"#2e7d32\"",
+    );
+    let tip = s.position + nalgebra::Vector2::new(s.theta.cos(), s.theta.sin()) * 0.6;
+    svg.line(s.position, tip, "stroke=\"#2e7d32\" stroke-width=\"3\"");
+    svg.circle(sc.query.goal, 0.12, "fill=\"#f9a825\" stroke=\"#333\"");
+    if let Some(tg) = sc.query.goal_heading {
+        let tip = sc.query.goal + nalgebra::Vector2::new(tg.cos(), tg.sin()) * 0.6;
+        svg.line(sc.query.goal, tip, "stroke=\"#f9a825\" stroke-width=\"3\"");
+    }
+    let kind: PlannerKind = p.kind();
+    svg.legend(
+        0,
+        field_px,
+        "#1565c0",
+        "",
+        &format!("{kind} path, cost {:.3}", path.cost),
+    );
+    svg.legend(1, field_px, "#d33", "", "active obstacle polygon");
+    svg.legend(2, field_px, "#777", "", "other obstacle polygon");
+    svg.legend(3, field_px, "#aaa", "3 3", "inflated disc");
+    svg.legend(4, field_px, "#c90", "6 4", "active region");
+    if edges {
+        svg.legend(5, field_px, "#88a", "", "visibility edges built");
+    }
+    svg.legend(6, field_px, "#2e7d32", "", "start pose");
+    svg.legend(7, field_px, "#f9a825", "", "goal");
+    svg.finish()
+}

@@ -1,0 +1,129 @@
+//! A tiny SVG writer for field pictures: metres in, pixels out, y up.
+
+use sidestep_geometry::Point2;
+use std::fmt::Write as _;
+
+/// An SVG document over a rectangle of the field.
+pub struct Svg {
+    body: String,
+    x0: f64,
+    y1: f64,
+    scale: f64,
+    width: f64,
+    height: f64,
+}
+
+impl Svg {
+    /// A canvas showing `[x_min, x_max] × [y_min, y_max]` (m) with a margin,
+    /// `scale` pixels per metre, and `extra_height` pixels below for legends.
+    pub fn new(
+        x_min: f64,
+        x_max: f64,
+        y_min: f64,
+        y_max: f64,
+        scale: f64,
+        extra_height: f64,
+    ) -> Self {
+        let margin = 0.5;
+        let (x0, x1, y0, y1) = (
+            x_min - margin,
+            x_max + margin,
+            y_min - margin,
+            y_max + margin,
+        );
+        Self {
+            body: String::new(),
+            x0,
+            y1,
+            scale,
+            width: (x1 - x0) * scale,
+            height: (y1 - y0) * scale + extra_height,
+        }
+    }
+
+    /// Pixel coordinates of a field point.
+    pub fn px(&self, p: Point2<f64>) -> (f64, f64) {
+        ((p.x - self.x0) * self.scale, (self.y1 - p.y) * self.scale)
+    }
+
+    /// Height of the field part, in pixels.
+    pub fn field_height(&self) -> f64 {
+        self.height
+    }
+
+    /// Raw SVG markup.
+    pub fn raw(&mut self, s: &str) {
+        self.body.push_str(s);
+        self.body.push('\n');
+    }
+
+    /// A polyline or polygon through field points.
+    pub fn poly(&mut self, pts: &[Point2<f64>], closed: bool, style: &str) {
+        let tag = if closed { "polygon" } else { "polyline" };
+        let mut s = format!("<{tag} points=\"");
+        for p in pts {
+            let (x, y) = self.px(*p);
+            let _ = write!(s, "{x:.2},{y:.2} ");
+        }
+        let _ = write!(s, "\" {style}/>");
+        self.raw(&s);
+    }
+
+    /// A circle of radius `r` metres.
+    pub fn circle(&mut self, c: Point2<f64>, r: f64, style: &str) {
+        let (x, y) = self.px(c);
+        let s = format!(
+            "<circle cx=\"{x:.2}\" cy=\"{y:.2}\" r=\"{:.2}\" {style}/>",
+            r * self.scale
+        );
+        self.raw(&s);
+    }
+
+    /// A segment between field points.
+    pub fn line(&mut self, a: Point2<f64>, b: Point2<f64>, style: &str) {
+        let ((x1, y1), (x2, y2)) = (self.px(a), self.px(b));
+        let s =
+            format!("<line x1=\"{x1:.2}\" y1=\"{y1:.2}\" x2=\"{x2:.2}\" y2=\"{y2:.2}\" {style}/>");
+        self.raw(&s);
+    }
+
+    /// Text at pixel coordinates.
+    pub fn text_px(&mut self, x: f64, y: f64, text: &str, style: &str) {
+        let s = format!(
+            "<text x=\"{x:.1}\" y=\"{y:.1}\" font-family=\"sans-serif\" font-size=\"13\" {style}>{}</text>",
+            escape(text)
+        );
+        self.raw(&s);
+    }
+
+    /// A legend row: a swatch line and its label, at row `i` below the field.
+    pub fn legend(&mut self, i: usize, field_px: f64, color: &str, dash: &str, label: &str) {
+        let (x, y) = (
+            10.0 + (i % 4) as f64 * 190.0,
+            field_px + 18.0 + (i / 4) as f64 * 20.0,
+        );
+        let s = format!(
+            "<line x1=\"{x}\" y1=\"{y}\" x2=\"{}\" y2=\"{y}\" stroke=\"{color}\" stroke-width=\"3\" stroke-dasharray=\"{dash}\"/>",
+            x + 24.0
+        );
+        self.raw(&s);
+        self.text_px(x + 30.0, y + 4.0, label, "");
+    }
+
+    /// The finished document.
+    pub fn finish(&self) -> String {
+        format!(
+            "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.0}\" height=\"{h:.0}\" viewBox=\"0 0 {w:.0} {h:.0}\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n{}</svg>\n",
+            self.body,
+            w = self.width,
+            h = self.height
+        )
+    }
+}
+
+/// XML-escapes text.
+pub fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}

@@ -1,0 +1,171 @@
+//! End-to-end tests of `sidestep plan`: outputs, pictures and exit codes.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sidestep"))
+        .args(args)
+        .output()
+        .expect("run sidestep");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn write_temp(name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("sidestep-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write");
+    p
+}
+
+const GOOD: &str = r#"{"start": {"x": -5.0, "y": 0.0}, "goal": {"x": 5.0, "y": 0.0},
+  "obstacles": [{"x": 0.0, "y": 0.0, "radius": 0.4}], "planner": {"sides": 4}}"#;
+
+#[test]
+fn json_output_matches_the_vector_answer() {
+    let f = root().join("tests/data/vectors/plan/edge_start_inside_0.json");
+    let (code, out, err) = run(&["plan", f.to_str().expect("utf8"), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert_eq!(v["planner"], "davg");
+    assert!((v["cost"].as_f64().expect("cost") - 11.382683561314348).abs() < 1e-9);
+    assert_eq!(v["active_obstacles"], serde_json::json!([0, 1, 2]));
+    for key in ["length", "turn", "path", "nodes", "edges", "solve_time_us"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    // --planner overrides the file; VG reports no active obstacles.
+    let (code, out, _) = run(&[
+        "plan",
+        f.to_str().expect("utf8"),
+        "--json",
+        "--planner",
+        "vg",
+    ]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    assert!((v["cost"].as_f64().expect("cost") - 10.547322592636883).abs() < 1e-9);
+    assert!(v.get("active_obstacles").is_none());
+}
+
+#[test]
+fn defaults_and_hand_computed_square() {
+    // Defaults: humanoid radius 0.3 → ρ = 0.7, square of circumradius 0.7·√2.
+    let f = write_temp("good.json", GOOD);
+    let (code, out, err) = run(&["plan", f.to_str().expect("utf8"), "--json"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("json");
+    let r: f64 = 0.7 * 2f64.sqrt();
+    assert!((v["length"].as_f64().expect("length") - 2.0 * (25.0 + r * r).sqrt()).abs() < 1e-9);
+}
+
+#[test]
+fn svg_is_written_with_legend_and_edges() {
+    let f = root().join("examples/scenarios/paper_six_18.json");
+    let out = std::env::temp_dir().join(format!("sidestep-six-{}.svg", std::process::id()));
+    let (code, stdout, err) = run(&[
+        "plan",
+        f.to_str().expect("utf8"),
+        "--svg",
+        out.to_str().expect("utf8"),
+        "--edges",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("cost"));
+    let svg = std::fs::read_to_string(&out).expect("svg");
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    assert!(svg.contains("active region") && svg.contains("visibility edges"));
+    assert_eq!(svg.matches("<polyline").count(), 1);
+}
+
+#[test]
+fn bad_input_is_exit_2_naming_the_field() {
+    let cases: &[(&str, &str)] = &[
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [], "extra": 1}"#,
+            "extra",
+        ),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [{"x": 0, "y": 0, "radius": -1}]}"#,
+            "obstacles[0].radius",
+        ),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [], "planner": {"sides": 2}}"#,
+            "planner.sides",
+        ),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [], "planner": {"turn_weight": -1}}"#,
+            "planner.turn_weight",
+        ),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [], "planner": {"kind": "rrt"}}"#,
+            "planner.kind",
+        ),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [], "robot": {"model": "tank"}}"#,
+            "robot.model",
+        ),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [{"x": 0, "y": 0, "radius": 0}], "robot": {"radius": 0}}"#,
+            "obstacles[0].radius",
+        ),
+        (
+            r#"{"start": {"x": -5}, "goal": {"x": 5, "y": 0}, "obstacles": []}"#,
+            "y",
+        ),
+        (r#"{"goal": {"x": 5, "y": 0}, "obstacles": []}"#, "start"),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [], "field": {"x_min": 1, "x_max": 0, "y_min": 0, "y_max": 1}}"#,
+            "field",
+        ),
+        (
+            "{\"start\": {\"x\": -5, \"y\": 0},\n \"goal\": ",
+            "line 2 column",
+        ),
+    ];
+    for (i, (text, needle)) in cases.iter().enumerate() {
+        let f = write_temp(&format!("bad{i}.json"), text);
+        let (code, _, err) = run(&["plan", f.to_str().expect("utf8")]);
+        assert_eq!(code, 2, "case {i}: {err}");
+        assert!(err.contains(needle), "case {i}: {err:?} lacks {needle:?}");
+        assert_eq!(err.trim_end().lines().count(), 1, "case {i}: {err:?}");
+    }
+    let (code, _, err) = run(&["plan", "/nonexistent/scenario.json"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("/nonexistent/scenario.json"));
+    let (code, _, _) = run(&["plan"]);
+    assert_eq!(code, 2);
+    let f = write_temp("usage.json", GOOD);
+    let (code, _, _) = run(&["plan", f.to_str().expect("utf8"), "--planner", "rrt"]);
+    assert_eq!(code, 2);
+}
+
+#[test]
+fn no_path_is_exit_3() {
+    let ring: Vec<String> = (0..12)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::PI / 6.0;
+            format!(
+                r#"{{"x": {}, "y": {}, "radius": 0.5}}"#,
+                2.0 * a.cos(),
+                2.0 * a.sin()
+            )
+        })
+        .collect();
+    let text = format!(
+        r#"{{"start": {{"x": -6, "y": 0}}, "goal": {{"x": 0, "y": 0}}, "obstacles": [{}]}}"#,
+        ring.join(",")
+    );
+    let f = write_temp("ring.json", &text);
+    let (code, _, err) = run(&["plan", f.to_str().expect("utf8")]);
+    assert_eq!(code, 3, "{err}");
+    assert!(err.contains("no path"));
+}
