@@ -1,1 +1,185 @@
-fn main() {}
+//! Planner benches: VG, AVG and DAVG re-planning from the raw obstacle list to
+//! the finished path (turning cost 0.3 m/rad), on the paper's grid and on
+//! larger random and corridor scenes, plus the brute-force petgraph reference.
+//!
+//! After the criterion groups it prints, per cell, the median and p99 of
+//! single calls over 32 seeded scenes, and how often DAVG's cost exceeds
+//! full-graph AVG's (the price of the active region).
+
+use criterion::{Criterion, criterion_group};
+use sidestep_geometry::{Obstacle, Path, RegularPolygon};
+use sidestep_graph::scenes::{Layout, scene};
+use sidestep_graph::{Planner, PlannerKind, PlannerSettings, Query, reference};
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+const SCENES: u64 = 32;
+const W: f64 = 0.3;
+
+type Scene = (Vec<Obstacle>, Query);
+
+fn scenes(layout: Layout, n: usize) -> Vec<Scene> {
+    (0..SCENES).map(|seed| scene(layout, n, seed)).collect()
+}
+
+fn settings(sides: usize) -> PlannerSettings {
+    PlannerSettings {
+        sides,
+        turn_weight: W,
+        robot_radius: 0.3,
+    }
+}
+
+fn planner(kind: PlannerKind, sides: usize) -> Box<dyn Planner + Send> {
+    kind.build(settings(sides)).expect("valid settings")
+}
+
+fn bench_cell(c: &mut Criterion, group: &str, layout: Layout, n: usize, sides: usize) {
+    let sc = scenes(layout, n);
+    let mut g = c.benchmark_group(group);
+    for kind in PlannerKind::ALL {
+        let mut p = planner(kind, sides);
+        let mut path = Path::default();
+        for (o, q) in &sc {
+            let _ = p.plan_into(o, q, &mut path);
+        }
+        let mut i = 0;
+        g.bench_function(format!("{kind}/n{n}/s{sides}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % sc.len();
+                let (o, q) = &sc[i];
+                black_box(p.plan_into(black_box(o), q, &mut path).ok());
+            });
+        });
+    }
+    g.finish();
+}
+
+fn paper_grid(c: &mut Criterion) {
+    for n in [2, 4, 6, 8] {
+        for sides in [4, 10] {
+            bench_cell(c, "paper", Layout::Paper, n, sides);
+        }
+    }
+}
+
+fn large(c: &mut Criterion) {
+    for layout in [Layout::Random, Layout::Corridor] {
+        let name = if layout == Layout::Random {
+            "random"
+        } else {
+            "corridor"
+        };
+        for (n, sides) in [(16, 10), (16, 16), (32, 16), (64, 4), (64, 10), (64, 16)] {
+            bench_cell(c, name, layout, n, sides);
+        }
+    }
+}
+
+fn brute_force(c: &mut Criterion) {
+    let mut g = c.benchmark_group("reference");
+    for (n, sides) in [(4, 10), (8, 10)] {
+        let sc = scenes(Layout::Paper, n);
+        let polys: Vec<Vec<RegularPolygon>> = sc
+            .iter()
+            .map(|(o, _)| {
+                o.iter()
+                    .map(|d| RegularPolygon::circumscribing(d, 0.3, sides).expect("polygon"))
+                    .collect()
+            })
+            .collect();
+        let mut i = 0;
+        g.bench_function(format!("petgraph-full-avg/n{n}/s{sides}"), |b| {
+            b.iter(|| {
+                i = (i + 1) % sc.len();
+                black_box(reference::plan(&polys[i], &sc[i].1, W).ok());
+            });
+        });
+    }
+    g.finish();
+}
+
+/// Median and p99 of single calls, in microseconds.
+fn percentiles(kind: PlannerKind, sc: &[Scene], sides: usize) -> (f64, f64) {
+    let mut p = planner(kind, sides);
+    let mut path = Path::default();
+    let mut t = Vec::new();
+    for round in 0..40 {
+        for (o, q) in sc {
+            let t0 = Instant::now();
+            let _ = black_box(p.plan_into(o, q, &mut path));
+            if round > 0 {
+                t.push(t0.elapsed());
+            }
+        }
+    }
+    t.sort_unstable();
+    let us = |d: Duration| d.as_secs_f64() * 1e6;
+    (us(t[t.len() / 2]), us(t[t.len() * 99 / 100]))
+}
+
+fn report() {
+    println!("\nsingle-call percentiles over {SCENES} seeded scenes (µs), turn weight {W}");
+    println!(
+        "{:<10} {:>4} {:>5} | {:>16} {:>16} {:>16} | DAVG > AVG",
+        "layout", "obs", "sides", "VG p50/p99", "AVG p50/p99", "DAVG p50/p99"
+    );
+    let cells: Vec<(Layout, usize, usize)> = [2, 4, 6, 8]
+        .into_iter()
+        .flat_map(|n| [4, 10].map(|s| (Layout::Paper, n, s)))
+        .chain(
+            [16, 32, 64]
+                .into_iter()
+                .flat_map(|n| [4, 10, 16].map(|s| (Layout::Random, n, s))),
+        )
+        .chain(
+            [16, 32, 64]
+                .into_iter()
+                .flat_map(|n| [4, 10, 16].map(|s| (Layout::Corridor, n, s))),
+        )
+        .collect();
+    for (layout, n, sides) in cells {
+        let sc = scenes(layout, n);
+        let cols: Vec<String> = PlannerKind::ALL
+            .iter()
+            .map(|&k| {
+                let (a, b) = percentiles(k, &sc, sides);
+                format!("{a:7.2} / {b:7.2}")
+            })
+            .collect();
+        let (mut avg, mut davg) = (
+            planner(PlannerKind::Avg, sides),
+            planner(PlannerKind::Davg, sides),
+        );
+        let worse = sc
+            .iter()
+            .filter(|(o, q)| match (avg.plan(o, q), davg.plan(o, q)) {
+                (Ok(a), Ok(d)) => d.cost > a.cost * (1.0 + 1e-9),
+                _ => false,
+            })
+            .count();
+        println!(
+            "{:<10} {n:>4} {sides:>5} | {} | {worse}/{SCENES}",
+            format!("{layout:?}").to_lowercase(),
+            cols.join(" ")
+        );
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(30)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_millis(900));
+    targets = paper_grid, large, brute_force
+}
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    let wanted = std::env::var("SIDESTEP_BENCH_REPORT").map_or(true, |v| v != "0");
+    if wanted && std::env::args().all(|a| a != "--list") {
+        report();
+    }
+}

@@ -1,5 +1,7 @@
 //! End-to-end tests of `sidestep plan`: outputs, pictures and exit codes.
 
+#![allow(clippy::unwrap_used)]
+
 use std::path::PathBuf;
 use std::process::Command;
 

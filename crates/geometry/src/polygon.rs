@@ -11,10 +11,12 @@ use std::f64::consts::PI;
 /// counter-clockwise; edge `k` joins vertices `k` and `k + 1` and has the
 /// outward normal at angle `(k + ½)·2π/n`.
 ///
-/// Every query is O(1) in the number of sides: the support function of a
-/// regular polygon in a direction is attained at the vertex nearest that
-/// direction, and the best separating edge normal brackets one of three known
-/// angles (see [`RegularPolygon::separation`]).
+/// The point, tangent and separation queries are O(1) in the number of sides:
+/// the support function of a regular polygon in a direction is attained at
+/// the vertex nearest that direction, and the best separating edge normal
+/// brackets one of three known angles (see [`RegularPolygon::separation`]).
+/// [`RegularPolygon::blocks`] clips against the edges instead (O(n), no
+/// trigonometry), which measured faster up to well past 16 sides.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RegularPolygon {
     center: Point2<f64>,
@@ -205,11 +207,58 @@ impl RegularPolygon {
         best
     }
 
-    /// The open segment `a b` passes through the interior (deeper than [`EPS`]).
-    /// Touching a vertex or running along an edge does not block.
+    /// The open segment `a b` passes through the interior deeper than
+    /// [`EPS`]: some stretch of it of positive length lies more than `EPS`
+    /// inside every edge line. Touching a vertex or running along an edge
+    /// does not block. O(n) in the sides but free of trigonometry once the
+    /// broad phase (inscribed and circumscribed circles) has not decided.
     #[must_use]
     pub fn blocks(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
-        self.separation(a, b) < -EPS
+        self.blocks_with(a, b, (0..self.sides).map(|k| unit_normal(k, self.sides)))
+    }
+
+    /// [`RegularPolygon::blocks`] with the unit edge normals supplied (for
+    /// example from a table built once with [`unit_normal`]); they must be
+    /// this polygon's, in order.
+    #[must_use]
+    pub fn blocks_with(
+        &self,
+        a: Point2<f64>,
+        b: Point2<f64>,
+        normals: impl IntoIterator<Item = Vector2<f64>>,
+    ) -> bool {
+        let c = self.center;
+        let dist = distance_to_segment(c, a, b);
+        if dist > self.circumradius + EPS {
+            return false;
+        }
+        if dist < self.apothem - EPS {
+            return true;
+        }
+        // Cyrus–Beck clipping against the polygon shrunk by EPS.
+        let (da, dd) = (a - c, b - a);
+        let lim = self.apothem - EPS;
+        let (mut t0, mut t1) = (0.0f64, 1.0f64);
+        for u in normals {
+            let num = lim - da.dot(&u);
+            let den = dd.dot(&u);
+            if den == 0.0 {
+                if num <= 0.0 {
+                    return false;
+                }
+                continue;
+            }
+            let t = num / den;
+            if den > 0.0 {
+                t1 = t1.min(t);
+            } else {
+                t0 = t0.max(t);
+            }
+            if t0 >= t1 {
+                return false;
+            }
+        }
+        true
     }
 
     /// The closed polygon meets the closed segment `a b` (touching counts).
@@ -328,19 +377,24 @@ impl RegularPolygon {
 /// vertex `v`) on one side or on it, with the [`EPS`] tolerance.
 #[must_use]
 pub fn tangent_at(p: Point2<f64>, v: Point2<f64>, prev: Point2<f64>, next: Point2<f64>) -> bool {
-    let s1 = crate::orientation(p, v, prev);
-    let s2 = crate::orientation(p, v, next);
-    s1 * s2 >= 0
+    // crate::orientation twice, with the one square root shared.
+    let d = v - p;
+    let tol = EPS * d.norm();
+    let (s1, s2) = (d.perp(&(prev - p)), d.perp(&(next - p)));
+    !((s1 > tol && s2 < -tol) || (s1 < -tol && s2 > tol))
 }
 
-/// Unit vector towards vertex `k` of an `n`-gon.
-fn unit_vertex(k: usize, n: usize) -> Vector2<f64> {
+/// Unit vector towards vertex `k` of an `n`-gon, `(cos 2πk/n, sin 2πk/n)`:
+/// [`RegularPolygon::vertex`] is `c + R · unit_vertex(k, n)`, bit for bit.
+#[must_use]
+pub fn unit_vertex(k: usize, n: usize) -> Vector2<f64> {
     let (s, c) = (2.0 * PI * k as f64 / n as f64).sin_cos();
     Vector2::new(c, s)
 }
 
-/// Outward unit normal of edge `k` of an `n`-gon.
-fn unit_normal(k: usize, n: usize) -> Vector2<f64> {
+/// Outward unit normal of edge `k` of an `n`-gon, at angle `(2k + 1)π/n`.
+#[must_use]
+pub fn unit_normal(k: usize, n: usize) -> Vector2<f64> {
     let (s, c) = ((2 * k + 1) as f64 * PI / n as f64).sin_cos();
     Vector2::new(c, s)
 }

@@ -37,6 +37,8 @@ struct Entry {
     g: f64,
     edge: u32,
     parent: u32,
+    /// NONE for an edge entry; otherwise the bundle slot to open next.
+    slot: u32,
 }
 
 impl PartialEq for Entry {
@@ -59,6 +61,7 @@ impl Ord for Entry {
             .total_cmp(&self.f)
             .then(self.g.total_cmp(&other.g))
             .then(other.edge.cmp(&self.edge))
+            .then(other.slot.cmp(&self.slot))
     }
 }
 
@@ -84,8 +87,16 @@ pub(crate) struct Engine {
     free_dir: Vec<bool>,
     escape_start: u32,
     escape_goal: u32,
-    /// Candidate edges: per node, a range into the flat arrays below.
+    /// Direct candidate edges per node: a range into the flat arrays below.
     range: Vec<(u32, u32)>,
+    /// Per node: first bundle slot and number of bundles.
+    block: Vec<u32>,
+    b_count: Vec<u32>,
+    /// Per bundle slot: polygon, lower bound, edge range once opened.
+    b_order: Vec<u32>,
+    b_lb: Vec<f64>,
+    b_range: Vec<(u32, u32)>,
+    b_pairs: Vec<(f64, u32)>,
     e_src: Vec<u32>,
     e_dst: Vec<u32>,
     e_len: Vec<f64>,
@@ -94,6 +105,11 @@ pub(crate) struct Engine {
     /// Closing parent per edge (edge search) or per node (node search).
     closed: Vec<u32>,
     heap: BinaryHeap<Entry>,
+    /// Unit vertex directions and edge normals for the current sides.
+    unit: Vec<nalgebra::Vector2<f64>>,
+    normals: Vec<nalgebra::Vector2<f64>>,
+    /// Per edge: polygons it is known not to enter (tangent at an end).
+    e_skip: Vec<(u32, u32)>,
     visible_edges: usize,
     scratch: Vec<u32>,
 }
@@ -146,8 +162,17 @@ impl Engine {
         self.pos.clear();
         self.pos.push(s);
         self.pos.push(g);
+        if self.unit.len() != n {
+            self.unit.clear();
+            self.unit
+                .extend((0..n).map(|k| sidestep_geometry::unit_vertex(k, n)));
+            self.normals.clear();
+            self.normals
+                .extend((0..n).map(|k| sidestep_geometry::unit_normal(k, n)));
+        }
         for p in &self.polys {
-            self.pos.extend(p.vertices());
+            let (c, r) = (p.center(), p.circumradius());
+            self.pos.extend(self.unit.iter().map(|u| c + u * r));
         }
         self.canon.clear();
         self.canon.extend(0..count as u32);
@@ -316,63 +341,127 @@ impl Engine {
         self.pos[2 + i * self.sides + k]
     }
 
-    /// Fills the candidate edges leaving node `j`.
+    /// First visit of node `j`: its direct edges (goal, escape, the
+    /// neighbours on its own polygon) and the order in which its polygon
+    /// bundles will be opened, by a lower bound on the cost through them.
     fn expand(&mut self, j: u32) {
         let begin = self.e_src.len() as u32;
-        let pj = self.pos[j as usize];
         let n = self.sides;
-        let mut targets = std::mem::take(&mut self.scratch);
-        targets.clear();
+        let block = self.b_order.len() as u32;
+        self.block[j as usize] = block;
         if j == START && self.escape_start != NONE {
             self.push_edge(j, self.escape_start, Vis::Visible);
+            self.range[j as usize] = (begin, self.e_src.len() as u32);
+            self.b_count[j as usize] = 0;
+            return;
+        }
+        if j == self.escape_goal {
+            self.push_edge(j, GOAL, Vis::Visible);
+        } else if self.escape_goal == NONE {
+            self.push_direct(j, GOAL, NONE);
         } else {
-            if j == self.escape_goal {
-                self.push_edge(j, GOAL, Vis::Visible);
-            } else if self.escape_goal == NONE {
-                targets.push(GOAL);
-            } else {
-                targets.push(self.escape_goal);
-            }
-            let owner = self.tangent_owner(j);
-            for i in 0..self.polys.len() {
-                if owner.is_some_and(|(oi, _)| oi == i) {
-                    let (_, k) = owner.unwrap_or_default();
-                    targets.push((2 + i * n + (k + 1) % n) as u32);
-                    targets.push((2 + i * n + (k + n - 1) % n) as u32);
-                    continue;
-                }
-                let poly = self.polys[i];
-                poly.tangent_vertices_with(
-                    pj,
-                    |k| self.pos[2 + i * n + k],
-                    |k| targets.push((2 + i * n + k) as u32),
-                );
-            }
-            for t in targets.iter_mut() {
-                *t = self.canon[*t as usize];
-            }
-            targets.sort_unstable();
-            targets.dedup();
-            for &t in &targets {
-                if t == NONE || t == j || t == START {
-                    continue;
-                }
-                let pt = self.pos[t as usize];
-                if let Some((oi, k)) = owner {
-                    let prev = self.vertex_pos(oi, (k + n - 1) % n);
-                    let next = self.vertex_pos(oi, (k + 1) % n);
-                    if !sidestep_geometry::tangent_at(pt, pj, prev, next) {
-                        continue;
-                    }
-                }
-                self.push_edge(j, t, Vis::Unknown);
+            self.push_direct(j, self.escape_goal, NONE);
+        }
+        let owner = self.tangent_owner(j);
+        if let Some((oi, k)) = owner {
+            for kk in [(k + 1) % n, (k + n - 1) % n] {
+                let t = self.canon[2 + oi * n + kk];
+                self.push_direct(j, t, oi as u32);
             }
         }
-        self.scratch = targets;
         self.range[j as usize] = (begin, self.e_src.len() as u32);
+        // Bundles: one per other polygon, sorted by the lower bound
+        // |p − c| − R + |c − G| − R (and |p − G|) on |p − v| + |v − G|.
+        let pj = self.pos[j as usize];
+        let goal = self.pos[GOAL as usize];
+        let hj = (goal - pj).norm();
+        let start = self.b_order.len();
+        for (i, poly) in self.polys.iter().enumerate() {
+            if owner.is_some_and(|(oi, _)| oi == i) {
+                continue;
+            }
+            let c = poly.center();
+            let lb = ((pj - c).norm() + (goal - c).norm() - 2.0 * poly.circumradius()).max(hj);
+            self.b_order.push(i as u32);
+            self.b_lb.push(lb);
+        }
+        let count = self.b_order.len() - start;
+        // Sort the block by bound; ties keep polygon order (stable pairs).
+        self.b_pairs.clear();
+        self.b_pairs
+            .extend((start..start + count).map(|q| (self.b_lb[q], self.b_order[q])));
+        self.b_pairs
+            .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        for (q, &(lb, i)) in self.b_pairs.iter().enumerate() {
+            self.b_lb[start + q] = lb;
+            self.b_order[start + q] = i;
+        }
+        self.b_range.resize(self.b_order.len(), (NONE, NONE));
+        self.b_count[j as usize] = count as u32;
+    }
+
+    /// A candidate edge `j → t`, subject to tangency at `j`; `t_poly` is a
+    /// polygon the edge is known to be tangent to at `t` (or NONE). Polygons
+    /// tangent at an end cannot be entered and are skipped by the visibility
+    /// test.
+    fn push_direct(&mut self, j: u32, t: u32, t_poly: u32) {
+        if t == NONE || t == j || t == START || !self.tangent_at_node(j, self.pos[t as usize]) {
+            return;
+        }
+        let j_poly = self.tangent_owner(j).map_or(NONE, |(oi, _)| oi as u32);
+        self.push_edge_skipping(j, t, Vis::Unknown, (j_poly, t_poly));
+    }
+
+    /// The line from node `j` towards `target` is tangent at `j` (always true
+    /// for nodes free of the tangency rule).
+    fn tangent_at_node(&self, j: u32, target: Point2<f64>) -> bool {
+        match self.tangent_owner(j) {
+            None => true,
+            Some((oi, k)) => {
+                let n = self.sides;
+                sidestep_geometry::tangent_at(
+                    target,
+                    self.pos[j as usize],
+                    self.vertex_pos(oi, (k + n - 1) % n),
+                    self.vertex_pos(oi, (k + 1) % n),
+                )
+            }
+        }
+    }
+
+    /// Opens bundle slot `slot` of node `j`: the edges from `j` to the
+    /// tangent vertices of that polygon.
+    fn open_bundle(&mut self, j: u32, slot: usize) -> (u32, u32) {
+        if self.b_range[slot].0 != NONE {
+            return self.b_range[slot];
+        }
+        let begin = self.e_src.len() as u32;
+        let i = self.b_order[slot] as usize;
+        let n = self.sides;
+        let pj = self.pos[j as usize];
+        let poly = self.polys[i];
+        let mut targets = std::mem::take(&mut self.scratch);
+        targets.clear();
+        poly.tangent_vertices_with(
+            pj,
+            |k| self.pos[2 + i * n + k],
+            |k| targets.push((2 + i * n + k) as u32),
+        );
+        for &t in &targets {
+            let t = self.canon[t as usize];
+            self.push_direct(j, t, i as u32);
+        }
+        self.scratch = targets;
+        self.b_range[slot] = (begin, self.e_src.len() as u32);
+        self.b_range[slot]
     }
 
     fn push_edge(&mut self, src: u32, dst: u32, vis: Vis) {
+        self.push_edge_skipping(src, dst, vis, (NONE, NONE));
+    }
+
+    fn push_edge_skipping(&mut self, src: u32, dst: u32, vis: Vis, skip: (u32, u32)) {
+        self.e_skip.push(skip);
         let (a, b) = (self.pos[src as usize], self.pos[dst as usize]);
         self.e_src.push(src);
         self.e_dst.push(dst);
@@ -387,7 +476,20 @@ impl Engine {
                 self.pos[self.e_src[e] as usize],
                 self.pos[self.e_dst[e] as usize],
             );
-            let blocked = self.polys.iter().any(|p| p.blocks(a, b));
+            let (lo, hi) = (a.inf(&b), a.sup(&b));
+            let skip = self.e_skip[e];
+            let normals = &self.normals;
+            let blocked = self.polys.iter().enumerate().any(|(i, p)| {
+                let (c, r) = (p.center(), p.circumradius());
+                let i = i as u32;
+                i != skip.0
+                    && i != skip.1
+                    && c.x + r > lo.x
+                    && c.x - r < hi.x
+                    && c.y + r > lo.y
+                    && c.y - r < hi.y
+                    && p.blocks_with(a, b, normals.iter().copied())
+            });
             self.e_vis[e] = if blocked { Vis::Blocked } else { Vis::Visible };
             if !blocked {
                 self.visible_edges += 1;
@@ -406,46 +508,66 @@ impl Engine {
         let count = self.pos.len();
         self.range.clear();
         self.range.resize(count, (NONE, NONE));
+        self.block.clear();
+        self.block.resize(count, NONE);
+        self.b_count.clear();
+        self.b_count.resize(count, 0);
+        self.b_order.clear();
+        self.b_lb.clear();
+        self.b_range.clear();
         self.e_src.clear();
         self.e_dst.clear();
         self.e_len.clear();
         self.e_head.clear();
         self.e_vis.clear();
+        self.e_skip.clear();
         self.closed.clear();
         self.heap.clear();
         self.visible_edges = 0;
         if node_level {
             self.closed.resize(count, NONE);
         }
-        let goal = query.goal;
         let theta_s = query.start.theta;
-        let terminal = |head: f64| {
-            query
-                .goal_heading
-                .map_or(0.0, |tg| w * wrap_angle(tg - head).abs())
-        };
 
         self.expand(START);
-        let (b, e) = self.range[START as usize];
-        for edge in b..e {
-            let ed = edge as usize;
-            let mut g = self.e_len[ed] + w * wrap_angle(self.e_head[ed] - theta_s).abs();
-            if self.e_dst[ed] == GOAL {
-                g += terminal(self.e_head[ed]);
-            }
-            let h = (goal - self.pos[self.e_dst[ed] as usize]).norm();
-            self.heap.push(Entry {
-                f: g + h,
-                g,
-                edge,
-                parent: NONE,
-            });
-        }
+        self.leave(START, NONE, 0.0, theta_s, w, query.goal_heading, node_level);
         let mut found = NONE;
         while let Some(Entry {
-            g, edge, parent, ..
+            g,
+            edge,
+            parent,
+            slot,
+            ..
         }) = self.heap.pop()
         {
+            if slot != NONE {
+                // A bundle: open it, push its edges, queue the next bundle.
+                let j = if parent == NONE {
+                    START
+                } else {
+                    self.e_dst[parent as usize]
+                };
+                let head = if parent == NONE {
+                    theta_s
+                } else {
+                    self.e_head[parent as usize]
+                };
+                let (b, e) = self.open_bundle(j, slot as usize);
+                self.push_range(b, e, parent, g, head, w, query.goal_heading, node_level);
+                let block = self.block[j as usize];
+                let next = slot + 1;
+                if next < block + self.b_count[j as usize] {
+                    let f = g + self.b_lb[next as usize];
+                    self.heap.push(Entry {
+                        f,
+                        g,
+                        edge: NONE,
+                        parent,
+                        slot: next,
+                    });
+                }
+                continue;
+            }
             let ed = edge as usize;
             let dst = self.e_dst[ed];
             if node_level {
@@ -477,30 +599,8 @@ impl Engine {
             if self.range[dst as usize].0 == NONE {
                 self.expand(dst);
             }
-            let (b, e) = self.range[dst as usize];
-            let src = self.e_src[ed];
             let head = self.e_head[ed];
-            for next in b..e {
-                let nx = next as usize;
-                let t = self.e_dst[nx];
-                if t == src {
-                    continue;
-                }
-                if node_level && self.closed[t as usize] != NONE {
-                    continue;
-                }
-                let mut g2 = g + self.e_len[nx] + w * wrap_angle(self.e_head[nx] - head).abs();
-                if t == GOAL {
-                    g2 += terminal(self.e_head[nx]);
-                }
-                let h = (goal - self.pos[t as usize]).norm();
-                self.heap.push(Entry {
-                    f: g2 + h,
-                    g: g2,
-                    edge: next,
-                    parent: edge,
-                });
-            }
+            self.leave(dst, edge, g, head, w, query.goal_heading, node_level);
         }
         if found == NONE {
             return Err(PlanError::NoPath);
@@ -535,5 +635,75 @@ impl Engine {
         );
         self.scratch = nodes;
         Ok(())
+    }
+
+    /// The search leaves node `j` by state `parent` (NONE at the start) with
+    /// cost `g` and heading `head`: push the direct edges and the first bundle.
+    #[allow(clippy::too_many_arguments)]
+    fn leave(
+        &mut self,
+        j: u32,
+        parent: u32,
+        g: f64,
+        head: f64,
+        w: f64,
+        goal_heading: Option<f64>,
+        node_level: bool,
+    ) {
+        let (b, e) = self.range[j as usize];
+        self.push_range(b, e, parent, g, head, w, goal_heading, node_level);
+        let block = self.block[j as usize];
+        if self.b_count[j as usize] > 0 {
+            let f = g + self.b_lb[block as usize];
+            self.heap.push(Entry {
+                f,
+                g,
+                edge: NONE,
+                parent,
+                slot: block,
+            });
+        }
+    }
+
+    /// Pushes edges `b..e` leaving the head of state `parent`.
+    #[allow(clippy::too_many_arguments)]
+    fn push_range(
+        &mut self,
+        b: u32,
+        e: u32,
+        parent: u32,
+        g: f64,
+        head: f64,
+        w: f64,
+        goal_heading: Option<f64>,
+        node_level: bool,
+    ) {
+        let src = if parent == NONE {
+            NONE
+        } else {
+            self.e_src[parent as usize]
+        };
+        let goal = self.pos[GOAL as usize];
+        for next in b..e {
+            let nx = next as usize;
+            let t = self.e_dst[nx];
+            if t == src || (node_level && self.closed[t as usize] != NONE) {
+                continue;
+            }
+            let mut g2 = g + self.e_len[nx] + w * wrap_angle(self.e_head[nx] - head).abs();
+            if t == GOAL {
+                if let Some(tg) = goal_heading {
+                    g2 += w * wrap_angle(tg - self.e_head[nx]).abs();
+                }
+            }
+            let h = (goal - self.pos[t as usize]).norm();
+            self.heap.push(Entry {
+                f: g2 + h,
+                g: g2,
+                edge: next,
+                parent,
+                slot: NONE,
+            });
+        }
     }
 }

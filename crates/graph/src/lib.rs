@@ -357,6 +357,19 @@ macro_rules! planner_common {
     };
 }
 
+macro_rules! planner_debug {
+    ($($t:ident),*) => {$(
+        impl fmt::Debug for $t {
+            fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.debug_struct(stringify!($t))
+                    .field("settings", &self.core.settings)
+                    .finish_non_exhaustive()
+            }
+        }
+    )*};
+}
+planner_debug!(Vg, Avg, Davg);
+
 /// VG: the Euclidean shortest path (SPEC §2.1); `cost = length`.
 pub struct Vg {
     core: Core,

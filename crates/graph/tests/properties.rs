@@ -1,5 +1,7 @@
 //! Hand-computed answers and property tests of the planners.
 
+#![allow(clippy::unwrap_used)]
+
 use proptest::prelude::*;
 use sidestep_geometry::{EPS, Obstacle, Path, Point2, Pose, RegularPolygon};
 use sidestep_graph::scenes::{Layout, scene};

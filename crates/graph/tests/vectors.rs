@@ -2,6 +2,8 @@
 //! implementation of the SPEC) against all three planners and the brute-force
 //! reference planner.
 
+#![allow(clippy::unwrap_used)]
+
 use serde_json::Value;
 use sidestep_geometry::{Obstacle, Path, Point2, Pose, RegularPolygon, Vector2};
 use sidestep_graph::{PlannerKind, PlannerSettings, Query, reference};
