@@ -32,7 +32,11 @@ static GLOBAL: Counting = Counting;
 fn warm_replanning_does_not_allocate() {
     let scenes: Vec<_> = (0..8).map(|s| scene(Layout::Paper, 8, s)).collect();
     for kind in PlannerKind::ALL {
-        let settings = PlannerSettings { sides: 10, turn_weight: 0.3, robot_radius: 0.3 };
+        let settings = PlannerSettings {
+            sides: 10,
+            turn_weight: 0.3,
+            robot_radius: 0.3,
+        };
         let mut p = kind.build(settings).unwrap();
         let mut path = Path::default();
         // Warm up on every scene twice (buffers reach their high-water mark).
@@ -46,7 +50,12 @@ fn warm_replanning_does_not_allocate() {
             let _ = p.plan_into(o, q, &mut path);
         }
         let after = ALLOCS.load(Ordering::Relaxed);
-        assert_eq!(after - before, 0, "{kind} allocated {} times", after - before);
+        assert_eq!(
+            after - before,
+            0,
+            "{kind} allocated {} times",
+            after - before
+        );
         // The counter does count: a fresh path buffer is one allocation at least.
         let _ = p.plan(&scenes[0].0, &scenes[0].1);
         assert!(ALLOCS.load(Ordering::Relaxed) > after);
