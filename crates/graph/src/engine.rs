@@ -72,9 +72,18 @@ enum Vis {
     Blocked,
 }
 
+/// What one search charges: turn weight, goal heading, node or edge states.
+#[derive(Clone, Copy, Default)]
+struct Params {
+    turn_weight: f64,
+    goal_heading: Option<f64>,
+    node_level: bool,
+}
+
 /// Reusable workspace: every buffer is cleared, never freed, between calls.
 #[derive(Default)]
 pub(crate) struct Engine {
+    params: Params,
     polys: Vec<RegularPolygon>,
     sides: usize,
     /// Node positions, indexed by node id.
@@ -528,9 +537,14 @@ impl Engine {
             self.closed.resize(count, NONE);
         }
         let theta_s = query.start.theta;
+        self.params = Params {
+            turn_weight: w,
+            goal_heading: query.goal_heading,
+            node_level,
+        };
 
         self.expand(START);
-        self.leave(START, NONE, 0.0, theta_s, w, query.goal_heading, node_level);
+        self.leave(START, NONE, 0.0, theta_s);
         let mut found = NONE;
         while let Some(Entry {
             g,
@@ -553,7 +567,7 @@ impl Engine {
                     self.e_head[parent as usize]
                 };
                 let (b, e) = self.open_bundle(j, slot as usize);
-                self.push_range(b, e, parent, g, head, w, query.goal_heading, node_level);
+                self.push_range(b, e, parent, g, head);
                 let block = self.block[j as usize];
                 let next = slot + 1;
                 if next < block + self.b_count[j as usize] {
@@ -600,7 +614,7 @@ impl Engine {
                 self.expand(dst);
             }
             let head = self.e_head[ed];
-            self.leave(dst, edge, g, head, w, query.goal_heading, node_level);
+            self.leave(dst, edge, g, head);
         }
         if found == NONE {
             return Err(PlanError::NoPath);
@@ -639,19 +653,9 @@ impl Engine {
 
     /// The search leaves node `j` by state `parent` (NONE at the start) with
     /// cost `g` and heading `head`: push the direct edges and the first bundle.
-    #[allow(clippy::too_many_arguments)]
-    fn leave(
-        &mut self,
-        j: u32,
-        parent: u32,
-        g: f64,
-        head: f64,
-        w: f64,
-        goal_heading: Option<f64>,
-        node_level: bool,
-    ) {
+    fn leave(&mut self, j: u32, parent: u32, g: f64, head: f64) {
         let (b, e) = self.range[j as usize];
-        self.push_range(b, e, parent, g, head, w, goal_heading, node_level);
+        self.push_range(b, e, parent, g, head);
         let block = self.block[j as usize];
         if self.b_count[j as usize] > 0 {
             let f = g + self.b_lb[block as usize];
@@ -666,18 +670,12 @@ impl Engine {
     }
 
     /// Pushes edges `b..e` leaving the head of state `parent`.
-    #[allow(clippy::too_many_arguments)]
-    fn push_range(
-        &mut self,
-        b: u32,
-        e: u32,
-        parent: u32,
-        g: f64,
-        head: f64,
-        w: f64,
-        goal_heading: Option<f64>,
-        node_level: bool,
-    ) {
+    fn push_range(&mut self, b: u32, e: u32, parent: u32, g: f64, head: f64) {
+        let Params {
+            turn_weight: w,
+            goal_heading,
+            node_level,
+        } = self.params;
         let src = if parent == NONE {
             NONE
         } else {
