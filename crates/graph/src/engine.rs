@@ -385,11 +385,38 @@ impl Engine {
         let goal = self.pos[GOAL as usize];
         let hj = (goal - pj).norm();
         let start = self.b_order.len();
+        // At a vertex that must be tangent, only two thin wedges of
+        // directions are allowed (2π/n each): a polygon whose circumcircle lies
+        // inside the interior wedge at j, or inside its mirror image, can have
+        // no candidate and is never bundled.
+        let wedge = owner.map(|(oi, k)| {
+            let a = self.vertex_pos(oi, (k + n - 1) % n);
+            let b = self.vertex_pos(oi, (k + 1) % n);
+            // Unit normals of the lines j→a and j→b, pointing into the wedge.
+            let na = (a - pj).normalize();
+            let nb = (b - pj).normalize();
+            let mut la = nalgebra::Vector2::new(-na.y, na.x);
+            let mut lb = nalgebra::Vector2::new(-nb.y, nb.x);
+            if la.dot(&(b - pj)) < 0.0 {
+                la = -la;
+            }
+            if lb.dot(&(a - pj)) < 0.0 {
+                lb = -lb;
+            }
+            (la, lb)
+        });
         for (i, poly) in self.polys.iter().enumerate() {
             if owner.is_some_and(|(oi, _)| oi == i) {
                 continue;
             }
             let c = poly.center();
+            if let Some((la, lb)) = wedge {
+                let (da, db) = (la.dot(&(c - pj)), lb.dot(&(c - pj)));
+                let r = poly.circumradius() + EPS;
+                if (da >= r && db >= r) || (da <= -r && db <= -r) {
+                    continue;
+                }
+            }
             let lb = ((pj - c).norm() + (goal - c).norm() - 2.0 * poly.circumradius()).max(hj);
             self.b_order.push(i as u32);
             self.b_lb.push(lb);
