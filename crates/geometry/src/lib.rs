@@ -30,7 +30,7 @@ mod polygon;
 
 pub use nalgebra::{Point2, Vector2};
 pub use path::{Path, Pose, path_turn, segment_heading};
-pub use polygon::{RegularPolygon, tangent_at, unit_normal, unit_vertex};
+pub use polygon::{RegularPolygon, SideTable, tangent_at, unit_normal, unit_vertex};
 
 use std::f64::consts::PI;
 

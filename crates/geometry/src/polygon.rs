@@ -11,12 +11,11 @@ use std::f64::consts::PI;
 /// counter-clockwise; edge `k` joins vertices `k` and `k + 1` and has the
 /// outward normal at angle `(k + ½)·2π/n`.
 ///
-/// The point, tangent and separation queries are O(1) in the number of sides:
-/// the support function of a regular polygon in a direction is attained at
-/// the vertex nearest that direction, and the best separating edge normal
-/// brackets one of three known angles (see [`RegularPolygon::separation`]).
-/// [`RegularPolygon::blocks`] clips against the edges instead (O(n), no
-/// trigonometry), which measured faster up to well past 16 sides.
+/// The point and tangent queries are O(1) in the number of sides: the edge
+/// nearest a direction is found from its angle. The segment and rectangle
+/// tests clip against the edges instead (O(n) with a [`SideTable`], no
+/// trigonometry), which measured faster than an O(1) separating-axis form
+/// (three `atan2` and a dozen `cos`) at 10 and 16 sides.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RegularPolygon {
     center: Point2<f64>,
@@ -110,6 +109,11 @@ impl RegularPolygon {
         (0..self.sides).map(|k| self.vertex(k))
     }
 
+    /// The outward unit edge normals, computed on the fly.
+    fn normals(&self) -> impl Iterator<Item = Vector2<f64>> + '_ {
+        (0..self.sides).map(|k| unit_normal(k, self.sides))
+    }
+
     /// Index modulo `n` of a possibly negative or overflowing vertex index.
     fn wrap_index(&self, k: i64) -> usize {
         k.rem_euclid(self.sides as i64) as usize
@@ -122,22 +126,6 @@ impl RegularPolygon {
         let k = (theta / self.step - 0.5).floor() as i64;
         let phi = |k: i64| (self.wrap_index(k) as f64 + 0.5) * self.step;
         gap(phi(k)).max(gap(phi(k + 1)))
-    }
-
-    /// Largest projection `max_k (V_k − c)·d` of a vertex onto the unit
-    /// direction `d` (the support function, measured from the centre).
-    #[must_use]
-    pub fn support_along(&self, d: Vector2<f64>) -> f64 {
-        self.support(d.y.atan2(d.x))
-    }
-
-    /// Largest projection of a vertex onto the unit direction at angle `theta`
-    /// (the support function, measured from the centre).
-    fn support(&self, theta: f64) -> f64 {
-        let k = (theta / self.step).round() as i64;
-        let r = self.circumradius;
-        let proj = |k: i64| r * (self.wrap_index(k) as f64 * self.step - theta).cos();
-        proj(k - 1).max(proj(k)).max(proj(k + 1))
     }
 
     /// Signed distance of `p` beyond the polygon boundary along the best edge
@@ -164,86 +152,50 @@ impl RegularPolygon {
         self.point_gap(p) < -EPS
     }
 
-    /// How far the closed segment `a b` is from the polygon along the best
-    /// separating axis: positive when apart, negative when it cuts the
-    /// interior (a lower bound on the depth). Only its comparison with ±[`EPS`]
-    /// is meaningful.
-    ///
-    /// Separating-axis test with the polygon's edge normals and the segment's
-    /// normal. For the edge normals, `min((a−c)·u(φ), (b−c)·u(φ))` is unimodal
-    /// in φ with its maximum at the angle of `a − c`, of `b − c`, or of the
-    /// segment normal; the best edge is one of the two bracketing that angle,
-    /// so six candidates stand in for all `n`.
-    #[must_use]
-    pub fn separation(&self, a: Point2<f64>, b: Point2<f64>) -> f64 {
-        let c = self.center;
-        let dist = distance_to_segment(c, a, b);
-        if dist > self.circumradius + EPS {
-            return dist - self.circumradius;
-        }
-        if dist < self.apothem - EPS {
-            return dist - self.apothem;
-        }
-        let (va, vb) = (a - c, b - c);
-        let (da, db) = (va.norm(), vb.norm());
-        let (ta, tb) = (va.y.atan2(va.x), vb.y.atan2(vb.x));
-        let gap = |phi: f64| (da * (ta - phi).cos()).min(db * (tb - phi).cos()) - self.apothem;
-        let mut best = self.edge_gap_near(ta, gap).max(self.edge_gap_near(tb, gap));
-        let ab = b - a;
-        let len = ab.norm();
-        if len > EPS {
-            // Unit normal of the segment pointing from the centre to the line.
-            let mut m = Vector2::new(-ab.y, ab.x) / len;
-            let s = m.dot(&(a - c)); // signed distance of the line from c along m
-            if s < 0.0 {
-                m = -m;
-            }
-            let s = s.abs();
-            let tm = m.y.atan2(m.x);
-            best = best.max(self.edge_gap_near(tm, gap));
-            // Segment line as the separating axis: polygon entirely behind it.
-            best = best.max(s - self.support(tm));
-        }
-        best
-    }
-
     /// The open segment `a b` passes through the interior deeper than
     /// [`EPS`]: some stretch of it of positive length lies more than `EPS`
     /// inside every edge line. Touching a vertex or running along an edge
-    /// does not block. O(n) in the sides but free of trigonometry once the
-    /// broad phase (inscribed and circumscribed circles) has not decided.
+    /// does not block.
     #[must_use]
     pub fn blocks(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
-        self.blocks_with(a, b, (0..self.sides).map(|k| unit_normal(k, self.sides)))
+        self.clip(a, b, -EPS, true, self.normals())
     }
 
-    /// [`RegularPolygon::blocks`] with the unit edge normals supplied (for
-    /// example from a table built once with [`unit_normal`]); they must be
-    /// this polygon's, in order.
+    /// [`RegularPolygon::blocks`] with a precomputed [`SideTable`] of this
+    /// polygon's number of sides: no trigonometry at all.
     #[must_use]
-    pub fn blocks_with(
+    pub fn blocks_in(&self, a: Point2<f64>, b: Point2<f64>, table: &SideTable) -> bool {
+        debug_assert_eq!(table.sides(), self.sides);
+        self.clip(a, b, -EPS, true, table.normals.iter().copied())
+    }
+
+    /// Cyrus–Beck clipping of `a b` against the polygon grown by `grow` (a
+    /// negative value shrinks it): whether they meet, in a stretch of positive
+    /// length when `strict`.
+    fn clip(
         &self,
         a: Point2<f64>,
         b: Point2<f64>,
-        normals: impl IntoIterator<Item = Vector2<f64>>,
+        grow: f64,
+        strict: bool,
+        normals: impl Iterator<Item = Vector2<f64>>,
     ) -> bool {
         let c = self.center;
+        let lim = self.apothem + grow;
         let dist = distance_to_segment(c, a, b);
-        if dist > self.circumradius + EPS {
+        if dist > self.circumradius + grow.abs() + EPS {
             return false;
         }
-        if dist < self.apothem - EPS {
+        if dist < lim && (a - b).norm() > 0.0 {
             return true;
         }
-        // Cyrus–Beck clipping against the polygon shrunk by EPS.
         let (da, dd) = (a - c, b - a);
-        let lim = self.apothem - EPS;
         let (mut t0, mut t1) = (0.0f64, 1.0f64);
         for u in normals {
             let num = lim - da.dot(&u);
             let den = dd.dot(&u);
             if den == 0.0 {
-                if num <= 0.0 {
+                if num < 0.0 || (strict && num == 0.0) {
                     return false;
                 }
                 continue;
@@ -254,17 +206,36 @@ impl RegularPolygon {
             } else {
                 t0 = t0.max(t);
             }
-            if t0 >= t1 {
+            if t0 > t1 || (strict && t0 == t1) {
                 return false;
             }
         }
         true
     }
 
+    /// Largest projection `max_k (V_k − c)·d` of a vertex onto the unit
+    /// direction `d`, from a [`SideTable`] (O(n), no trigonometry).
+    #[must_use]
+    pub fn support_in(&self, d: Vector2<f64>, table: &SideTable) -> f64 {
+        let best = table
+            .vertices
+            .iter()
+            .map(|v| v.dot(&d))
+            .fold(f64::NEG_INFINITY, f64::max);
+        best * self.circumradius
+    }
+
     /// The closed polygon meets the closed segment `a b` (touching counts).
     #[must_use]
     pub fn meets_segment(&self, a: Point2<f64>, b: Point2<f64>) -> bool {
-        self.separation(a, b) <= EPS
+        self.clip(a, b, EPS, false, self.normals())
+    }
+
+    /// [`RegularPolygon::meets_segment`] with a precomputed [`SideTable`].
+    #[must_use]
+    pub fn meets_segment_in(&self, a: Point2<f64>, b: Point2<f64>, table: &SideTable) -> bool {
+        debug_assert_eq!(table.sides(), self.sides);
+        self.clip(a, b, EPS, false, table.normals.iter().copied())
     }
 
     /// The closed polygon meets the closed rectangle `{origin + s·u + t·v :
@@ -273,27 +244,27 @@ impl RegularPolygon {
     pub fn meets_rectangle(
         &self,
         origin: Point2<f64>,
-        u: Vector2<f64>,
-        v: Vector2<f64>,
+        (u, v): (Vector2<f64>, Vector2<f64>),
         s_range: (f64, f64),
         t_range: (f64, f64),
+        table: &SideTable,
     ) -> bool {
         let rc = self.center - origin;
-        let reach = |axis: Vector2<f64>| self.support(axis.y.atan2(axis.x));
         let (cu, cv) = (rc.dot(&u), rc.dot(&v));
-        // Broad phase with the circumcircle against the rectangle's axes.
-        if cu - self.circumradius > s_range.1 + EPS
-            || cu + self.circumradius < s_range.0 - EPS
-            || cv - self.circumradius > t_range.1 + EPS
-            || cv + self.circumradius < t_range.0 - EPS
-        {
+        let apart = |reach_lo: f64, reach_hi: f64| {
+            cu - reach_lo > s_range.1 + EPS
+                || cu + reach_hi < s_range.0 - EPS
+                || cv - reach_lo > t_range.1 + EPS
+                || cv + reach_hi < t_range.0 - EPS
+        };
+        // Broad phase with the circumcircle, then the rectangle's own axes.
+        if apart(self.circumradius, self.circumradius) {
             return false;
         }
-        // Rectangle axes with the exact support function.
-        if cu - reach(-u) > s_range.1 + EPS
-            || cu + reach(u) < s_range.0 - EPS
-            || cv - reach(-v) > t_range.1 + EPS
-            || cv + reach(v) < t_range.0 - EPS
+        if cu - self.support_in(-u, table) > s_range.1 + EPS
+            || cu + self.support_in(u, table) < s_range.0 - EPS
+            || cv - self.support_in(-v, table) > t_range.1 + EPS
+            || cv + self.support_in(v, table) < t_range.0 - EPS
         {
             return false;
         }
@@ -304,11 +275,10 @@ impl RegularPolygon {
             origin + u * s_range.1 + v * t_range.1,
             origin + u * s_range.0 + v * t_range.1,
         ];
-        !(0..self.sides).any(|k| {
-            let n = unit_normal(k, self.sides);
+        !table.normals.iter().any(|n| {
             corners
                 .iter()
-                .all(|q| (q - self.center).dot(&n) > self.apothem + EPS)
+                .all(|q| (q - self.center).dot(n) > self.apothem + EPS)
         })
     }
 
@@ -370,6 +340,38 @@ impl RegularPolygon {
             }
         }
         (0..n).filter(|&k| test(k)).for_each(found);
+    }
+}
+
+/// Unit vertex directions and edge normals of a regular `n`-gon, computed
+/// once and shared by every polygon with `n` sides, so that the hot queries
+/// ([`RegularPolygon::blocks_in`] and friends) need no trigonometry.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SideTable {
+    vertices: Vec<Vector2<f64>>,
+    normals: Vec<Vector2<f64>>,
+}
+
+impl SideTable {
+    /// The table for `sides` sides (any number ≥ 1; polygons need ≥ 3).
+    #[must_use]
+    pub fn new(sides: usize) -> Self {
+        Self {
+            vertices: (0..sides).map(|k| unit_vertex(k, sides)).collect(),
+            normals: (0..sides).map(|k| unit_normal(k, sides)).collect(),
+        }
+    }
+
+    /// Number of sides.
+    #[must_use]
+    pub fn sides(&self) -> usize {
+        self.vertices.len()
+    }
+
+    /// Unit direction of vertex `k`, as [`unit_vertex`].
+    #[must_use]
+    pub fn vertex(&self, k: usize) -> Vector2<f64> {
+        self.vertices[k]
     }
 }
 

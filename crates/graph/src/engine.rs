@@ -13,7 +13,9 @@
 //! edge's cost does not depend on its visibility.
 
 use crate::{PlanError, Query};
-use sidestep_geometry::{EPS, Path, Point2, RegularPolygon, segment_heading, wrap_angle};
+use sidestep_geometry::{
+    EPS, Path, Point2, RegularPolygon, SideTable, segment_heading, wrap_angle,
+};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -115,8 +117,7 @@ pub(crate) struct Engine {
     closed: Vec<u32>,
     heap: BinaryHeap<Entry>,
     /// Unit vertex directions and edge normals for the current sides.
-    unit: Vec<nalgebra::Vector2<f64>>,
-    normals: Vec<nalgebra::Vector2<f64>>,
+    table: SideTable,
     /// Per edge: polygons it is known not to enter (tangent at an end).
     e_skip: Vec<(u32, u32)>,
     visible_edges: usize,
@@ -163,6 +164,14 @@ impl Engine {
         })
     }
 
+    /// The side table for `n` sides, rebuilt only when `n` changes.
+    pub(crate) fn table_for(&mut self, n: usize) -> &SideTable {
+        if self.table.sides() != n {
+            self.table = SideTable::new(n);
+        }
+        &self.table
+    }
+
     fn setup(&mut self, query: &Query) -> Result<(), PlanError> {
         let n = self.sides;
         let m = self.polys.len();
@@ -171,17 +180,11 @@ impl Engine {
         self.pos.clear();
         self.pos.push(s);
         self.pos.push(g);
-        if self.unit.len() != n {
-            self.unit.clear();
-            self.unit
-                .extend((0..n).map(|k| sidestep_geometry::unit_vertex(k, n)));
-            self.normals.clear();
-            self.normals
-                .extend((0..n).map(|k| sidestep_geometry::unit_normal(k, n)));
-        }
+        self.table_for(n);
         for p in &self.polys {
             let (c, r) = (p.center(), p.circumradius());
-            self.pos.extend(self.unit.iter().map(|u| c + u * r));
+            let table = &self.table;
+            self.pos.extend((0..n).map(|k| c + table.vertex(k) * r));
         }
         self.canon.clear();
         self.canon.extend(0..count as u32);
@@ -514,7 +517,7 @@ impl Engine {
             );
             let (lo, hi) = (a.inf(&b), a.sup(&b));
             let skip = self.e_skip[e];
-            let normals = &self.normals;
+            let table = &self.table;
             let blocked = self.polys.iter().enumerate().any(|(i, p)| {
                 let (c, r) = (p.center(), p.circumradius());
                 let i = i as u32;
@@ -524,7 +527,7 @@ impl Engine {
                     && c.x - r < hi.x
                     && c.y + r > lo.y
                     && c.y - r < hi.y
-                    && p.blocks_with(a, b, normals.iter().copied())
+                    && p.blocks_in(a, b, table)
             });
             self.e_vis[e] = if blocked { Vis::Blocked } else { Vis::Visible };
             if !blocked {

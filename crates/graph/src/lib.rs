@@ -459,13 +459,14 @@ impl Davg {
 
     /// Grows the active set from the obstacles meeting S–G (SPEC §2.3 1–3).
     fn grow_active(&mut self, s: Point2<f64>, g: Point2<f64>) {
+        let table = self.core.engine.table_for(self.core.settings.sides);
         let polys = &self.core.polys;
         self.active.clear();
         self.is_active.clear();
         self.is_active.resize(polys.len(), false);
         self.region = None;
         for (i, p) in polys.iter().enumerate() {
-            if p.meets_segment(s, g) {
+            if p.meets_segment_in(s, g, table) {
                 self.active.push(i);
                 self.is_active[i] = true;
             }
@@ -482,14 +483,14 @@ impl Davg {
             for &i in &self.active[counted..] {
                 let p = &polys[i];
                 let c = p.center() - s;
-                su.0 = su.0.min(c.dot(&u) - p.support_along(-u));
-                su.1 = su.1.max(c.dot(&u) + p.support_along(u));
-                tv.0 = tv.0.min(c.dot(&v) - p.support_along(-v));
-                tv.1 = tv.1.max(c.dot(&v) + p.support_along(v));
+                su.0 = su.0.min(c.dot(&u) - p.support_in(-u, table));
+                su.1 = su.1.max(c.dot(&u) + p.support_in(u, table));
+                tv.0 = tv.0.min(c.dot(&v) - p.support_in(-v, table));
+                tv.1 = tv.1.max(c.dot(&v) + p.support_in(v, table));
             }
             counted = self.active.len();
             for (i, p) in polys.iter().enumerate() {
-                if !self.is_active[i] && p.meets_rectangle(s, u, v, su, tv) {
+                if !self.is_active[i] && p.meets_rectangle(s, (u, v), su, tv, table) {
                     self.active.push(i);
                     self.is_active[i] = true;
                 }
