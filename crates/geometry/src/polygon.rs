@@ -297,8 +297,10 @@ impl RegularPolygon {
 
     /// Calls `found(k)` once for every vertex `k` tangent from `p` (see
     /// [`RegularPolygon::is_tangent_at`]), in increasing `k`. Outside the
-    /// circumcircle only the four vertices bracketing each tangent of the
-    /// circle are tested (O(1)); elsewhere all vertices are. The vertex
+    /// circumcircle only the two vertices bracketing each tangent point of
+    /// the circle are tested (O(1)); elsewhere all vertices are. A vertex
+    /// tangent only because it is collinear with `p` and a tangent vertex
+    /// may be left out: the path through that vertex costs the same. The vertex
     /// positions come from `vertex` so that a caller may cache them.
     pub fn tangent_vertices_with(
         &self,
@@ -319,14 +321,23 @@ impl RegularPolygon {
             let mut seen = [usize::MAX; 8];
             let mut count = 0;
             let mut sides_found = 0;
+            // Seen from p, the angle of a circle point is monotone on the
+            // near and on the far arc between the two tangent points, so the
+            // tangent vertex on each side is one of the two bracketing that
+            // side's tangent point; the outer two are a guard against rounding.
             for theta in [phi + beta, phi - beta] {
                 let k0 = (theta / self.step).floor() as i64;
                 let before = count;
-                for k in (k0 - 1)..=(k0 + 2) {
-                    let k = self.wrap_index(k);
-                    if !seen[..count].contains(&k) && test(k) {
-                        seen[count] = k;
-                        count += 1;
+                for ring in [[k0, k0 + 1], [k0 - 1, k0 + 2]] {
+                    for k in ring {
+                        let k = self.wrap_index(k);
+                        if !seen[..count].contains(&k) && test(k) {
+                            seen[count] = k;
+                            count += 1;
+                        }
+                    }
+                    if count > before {
+                        break;
                     }
                 }
                 if count > before {

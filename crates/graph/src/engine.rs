@@ -505,7 +505,13 @@ impl Engine {
         self.e_src.push(src);
         self.e_dst.push(dst);
         self.e_len.push((b - a).norm());
-        self.e_head.push(segment_heading(a, b));
+        // Headings only matter when turning costs something.
+        let head = if self.params.turn_weight == 0.0 {
+            0.0
+        } else {
+            segment_heading(a, b)
+        };
+        self.e_head.push(head);
         self.e_vis.push(vis);
     }
 
