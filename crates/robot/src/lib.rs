@@ -1,0 +1,421 @@
+//! Robot models of sidestep (SPEC §4): the discrete kinematics
+//! `X_{k+1} = f_d(X_k, u_k)` and their Jacobians, for the ARTEMIS
+//! [`Humanoid`] (body-frame `v_x, v_y, ω`) and a [`Unicycle`] (`v, ω`).
+//!
+//! The MPC works through the [`RobotModel`] trait, so a team adds a model by
+//! implementing it. Here a differential drive whose wheel speeds are inputs:
+//!
+//! ```
+//! use nalgebra::{DMatrix, DVector};
+//! use sidestep_robot::{Bounds, RobotModel};
+//!
+//! /// Differential drive, inputs = left and right wheel speeds (m/s).
+//! struct DiffDrive { track: f64 }
+//!
+//! impl RobotModel for DiffDrive {
+//!     fn name(&self) -> &str { "diff-drive" }
+//!     fn input_dim(&self) -> usize { 2 }
+//!     fn radius(&self) -> f64 { 0.25 }
+//!     fn default_bounds(&self) -> Bounds {
+//!         Bounds::new(vec![-1.0, -1.0], vec![1.0, 1.0]).expect("ordered")
+//!     }
+//!     fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]) {
+//!         let (v, w) = ((u[0] + u[1]) / 2.0, (u[1] - u[0]) / self.track);
+//!         out[0] = x[0] + v * x[2].cos() * dt;
+//!         out[1] = x[1] + v * x[2].sin() * dt;
+//!         out[2] = x[2] + w * dt;
+//!     }
+//!     fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+//!         let v = (u[0] + u[1]) / 2.0;
+//!         let (s, c) = x[2].sin_cos();
+//!         a.fill_with_identity();
+//!         a[(0, 2)] = -v * s * dt;
+//!         a[(1, 2)] = v * c * dt;
+//!         b.fill(0.0);
+//!         for j in 0..2 {
+//!             b[(0, j)] = 0.5 * c * dt;
+//!             b[(1, j)] = 0.5 * s * dt;
+//!         }
+//!         b[(2, 0)] = -dt / self.track;
+//!         b[(2, 1)] = dt / self.track;
+//!     }
+//! }
+//!
+//! let robot = DiffDrive { track: 0.4 };
+//! let mut next = [0.0; 3];
+//! robot.step(&[0.0, 0.0, 0.0], &[1.0, 1.0], 0.5, &mut next);
+//! assert_eq!(next, [0.5, 0.0, 0.0]);
+//! // The library checks any model's Jacobians against finite differences:
+//! assert!(sidestep_robot::jacobian_error(&robot, &[0.1, 0.2, 0.3], &[0.4, 0.7], 0.25) < 1e-7);
+//! ```
+#![deny(missing_docs)]
+
+use nalgebra::DMatrix;
+
+/// Dimension of the state `X = (x, y, θ)` shared by every model.
+pub const STATE_DIM: usize = 3;
+
+/// Errors of the model constructors, naming the bad field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RobotError {
+    /// Bounds of different lengths.
+    #[error("u_min has {min} entries but u_max has {max}")]
+    BoundsLength {
+        /// Length of `u_min`.
+        min: usize,
+        /// Length of `u_max`.
+        max: usize,
+    },
+    /// A bound is NaN, or `u_min[i] > u_max[i]`.
+    #[error("u_min[{index}] = {min} must be <= u_max[{index}] = {max} (and neither NaN)")]
+    BoundsOrder {
+        /// Input index.
+        index: usize,
+        /// Lower bound.
+        min: f64,
+        /// Upper bound.
+        max: f64,
+    },
+    /// A radius is negative or not finite.
+    #[error("robot.radius must be finite and >= 0, got {0}")]
+    Radius(f64),
+    /// An unknown model name.
+    #[error("robot.model: unknown model {0:?} (expected humanoid or unicycle)")]
+    UnknownModel(String),
+}
+
+/// Box bounds on the input, `u_min ≤ u ≤ u_max` element-wise.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Bounds {
+    min: Vec<f64>,
+    max: Vec<f64>,
+}
+
+impl Bounds {
+    /// Validated bounds (infinite entries allowed, NaN not).
+    ///
+    /// # Errors
+    /// [`RobotError::BoundsLength`] or [`RobotError::BoundsOrder`].
+    pub fn new(min: Vec<f64>, max: Vec<f64>) -> Result<Self, RobotError> {
+        if min.len() != max.len() {
+            return Err(RobotError::BoundsLength {
+                min: min.len(),
+                max: max.len(),
+            });
+        }
+        for (index, (&lo, &hi)) in min.iter().zip(&max).enumerate() {
+            if lo.is_nan() || hi.is_nan() || lo > hi {
+                return Err(RobotError::BoundsOrder {
+                    index,
+                    min: lo,
+                    max: hi,
+                });
+            }
+        }
+        Ok(Self { min, max })
+    }
+
+    /// Lower bounds.
+    #[must_use]
+    pub fn min(&self) -> &[f64] {
+        &self.min
+    }
+
+    /// Upper bounds.
+    #[must_use]
+    pub fn max(&self) -> &[f64] {
+        &self.max
+    }
+
+    /// Number of inputs.
+    #[must_use]
+    pub fn len(&self) -> usize {
+        self.min.len()
+    }
+
+    /// No inputs at all.
+    #[must_use]
+    pub fn is_empty(&self) -> bool {
+        self.min.is_empty()
+    }
+
+    /// The input within the bounds closest to zero (the closed loop's last
+    /// resort, SPEC §5).
+    #[must_use]
+    pub fn closest_to_zero(&self) -> Vec<f64> {
+        self.min
+            .iter()
+            .zip(&self.max)
+            .map(|(&lo, &hi)| 0.0f64.clamp(lo, hi))
+            .collect()
+    }
+}
+
+/// A robot's discrete kinematics over the state `X = (x, y, θ)`.
+///
+/// Implementations must be cheap and allocation-free: the MPC calls them for
+/// every stage of every solve.
+pub trait RobotModel: Send + Sync {
+    /// Short name, as in the files (`humanoid`, `unicycle`).
+    fn name(&self) -> &str;
+
+    /// Number of inputs.
+    fn input_dim(&self) -> usize;
+
+    /// Radius of the robot's disc (m), added to every obstacle radius.
+    fn radius(&self) -> f64;
+
+    /// Default input bounds.
+    fn default_bounds(&self) -> Bounds;
+
+    /// `out = f_d(x, u)` over one sample time `dt`.
+    fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]);
+
+    /// `a = ∂f_d/∂X` (3 × 3) and `b = ∂f_d/∂u` (3 × input_dim) at `(x, u)`.
+    fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>);
+}
+
+/// The ARTEMIS humanoid: body-frame velocities `u = (v_x, v_y, ω)`,
+/// `X⁺ = X + Rot(θ) u dt`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Humanoid {
+    radius: f64,
+}
+
+/// A unicycle: `u = (v, ω)`, no sideways motion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Unicycle {
+    radius: f64,
+}
+
+macro_rules! with_radius {
+    ($t:ident) => {
+        impl $t {
+            /// The model with the default radius 0.3 m.
+            #[must_use]
+            pub fn new() -> Self {
+                Self { radius: 0.3 }
+            }
+
+            /// The model with another radius.
+            ///
+            /// # Errors
+            /// [`RobotError::Radius`] for a negative or non-finite radius.
+            pub fn with_radius(radius: f64) -> Result<Self, RobotError> {
+                if radius.is_finite() && radius >= 0.0 {
+                    Ok(Self { radius })
+                } else {
+                    Err(RobotError::Radius(radius))
+                }
+            }
+        }
+
+        impl Default for $t {
+            fn default() -> Self {
+                Self::new()
+            }
+        }
+    };
+}
+with_radius!(Humanoid);
+with_radius!(Unicycle);
+
+impl RobotModel for Humanoid {
+    fn name(&self) -> &str {
+        "humanoid"
+    }
+    fn input_dim(&self) -> usize {
+        3
+    }
+    fn radius(&self) -> f64 {
+        self.radius
+    }
+    fn default_bounds(&self) -> Bounds {
+        Bounds {
+            min: vec![-0.5, -0.3, -1.5],
+            max: vec![2.0, 0.3, 1.5],
+        }
+    }
+    fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]) {
+        let (s, c) = x[2].sin_cos();
+        out[0] = x[0] + (c * u[0] - s * u[1]) * dt;
+        out[1] = x[1] + (s * u[0] + c * u[1]) * dt;
+        out[2] = x[2] + u[2] * dt;
+    }
+    fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+        let (s, c) = x[2].sin_cos();
+        a.fill_with_identity();
+        a[(0, 2)] = (-s * u[0] - c * u[1]) * dt;
+        a[(1, 2)] = (c * u[0] - s * u[1]) * dt;
+        b.fill(0.0);
+        b[(0, 0)] = c * dt;
+        b[(0, 1)] = -s * dt;
+        b[(1, 0)] = s * dt;
+        b[(1, 1)] = c * dt;
+        b[(2, 2)] = dt;
+    }
+}
+
+impl RobotModel for Unicycle {
+    fn name(&self) -> &str {
+        "unicycle"
+    }
+    fn input_dim(&self) -> usize {
+        2
+    }
+    fn radius(&self) -> f64 {
+        self.radius
+    }
+    fn default_bounds(&self) -> Bounds {
+        Bounds {
+            min: vec![-0.5, -1.5],
+            max: vec![2.0, 1.5],
+        }
+    }
+    fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]) {
+        let (s, c) = x[2].sin_cos();
+        out[0] = x[0] + c * u[0] * dt;
+        out[1] = x[1] + s * u[0] * dt;
+        out[2] = x[2] + u[1] * dt;
+    }
+    fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+        let (s, c) = x[2].sin_cos();
+        a.fill_with_identity();
+        a[(0, 2)] = -s * u[0] * dt;
+        a[(1, 2)] = c * u[0] * dt;
+        b.fill(0.0);
+        b[(0, 0)] = c * dt;
+        b[(1, 0)] = s * dt;
+        b[(2, 1)] = dt;
+    }
+}
+
+/// A model by name (`humanoid` or `unicycle`) with an optional radius.
+///
+/// # Errors
+/// [`RobotError::UnknownModel`] or [`RobotError::Radius`].
+pub fn model_by_name(name: &str, radius: Option<f64>) -> Result<Box<dyn RobotModel>, RobotError> {
+    match name {
+        "humanoid" => Ok(Box::new(match radius {
+            Some(r) => Humanoid::with_radius(r)?,
+            None => Humanoid::new(),
+        })),
+        "unicycle" => Ok(Box::new(match radius {
+            Some(r) => Unicycle::with_radius(r)?,
+            None => Unicycle::new(),
+        })),
+        other => Err(RobotError::UnknownModel(other.to_owned())),
+    }
+}
+
+/// Largest absolute difference between a model's analytic Jacobians and
+/// central finite differences (step 1e-6) of its `step` at `(x, u)`: a check
+/// for models written by users.
+#[must_use]
+pub fn jacobian_error(model: &dyn RobotModel, x: &[f64], u: &[f64], dt: f64) -> f64 {
+    let m = model.input_dim();
+    let mut a = DMatrix::zeros(STATE_DIM, STATE_DIM);
+    let mut b = DMatrix::zeros(STATE_DIM, m);
+    model.jacobians(x, u, dt, &mut a, &mut b);
+    let h = 1e-6;
+    let mut worst = 0.0f64;
+    let (mut plus, mut minus) = ([0.0; STATE_DIM], [0.0; STATE_DIM]);
+    for j in 0..STATE_DIM {
+        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        xp[j] += h;
+        xm[j] -= h;
+        model.step(&xp, u, dt, &mut plus);
+        model.step(&xm, u, dt, &mut minus);
+        for i in 0..STATE_DIM {
+            worst = worst.max(((plus[i] - minus[i]) / (2.0 * h) - a[(i, j)]).abs());
+        }
+    }
+    for j in 0..m {
+        let (mut up, mut um) = (u.to_vec(), u.to_vec());
+        up[j] += h;
+        um[j] -= h;
+        model.step(x, &up, dt, &mut plus);
+        model.step(x, &um, dt, &mut minus);
+        for i in 0..STATE_DIM {
+            worst = worst.max(((plus[i] - minus[i]) / (2.0 * h) - b[(i, j)]).abs());
+        }
+    }
+    worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use std::f64::consts::PI;
+
+    proptest! {
+        #[test]
+        fn jacobians_match_finite_differences(
+            x in proptest::array::uniform3(-5.0..5.0f64),
+            u in proptest::array::uniform3(-2.0..2.0f64),
+            dt in 0.01..0.5f64,
+        ) {
+            prop_assert!(jacobian_error(&Humanoid::new(), &x, &u, dt) < 1e-7);
+            prop_assert!(jacobian_error(&Unicycle::new(), &x, &u[..2], dt) < 1e-7);
+        }
+
+        #[test]
+        fn unicycle_never_moves_sideways(
+            x in proptest::array::uniform3(-5.0..5.0f64),
+            u in proptest::array::uniform2(-2.0..2.0f64),
+        ) {
+            let mut next = [0.0; 3];
+            Unicycle::new().step(&x, &u, 0.25, &mut next);
+            // Displacement is along the heading: its body-frame y component is zero.
+            let (dx, dy) = (next[0] - x[0], next[1] - x[1]);
+            prop_assert!((-x[2].sin() * dx + x[2].cos() * dy).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn full_turn_in_place_comes_back() {
+        for (model, u) in [
+            (
+                Box::new(Humanoid::new()) as Box<dyn RobotModel>,
+                vec![0.0, 0.0, 1.0],
+            ),
+            (Box::new(Unicycle::new()), vec![0.0, 1.0]),
+        ] {
+            let mut x = [1.0, -2.0, 0.3];
+            let steps = 100;
+            let dt = 2.0 * PI / steps as f64;
+            let mut next = [0.0; 3];
+            for _ in 0..steps {
+                model.step(&x, &u, dt, &mut next);
+                x = next;
+            }
+            assert!((x[0] - 1.0).abs() < 1e-12 && (x[1] + 2.0).abs() < 1e-12);
+            assert!((x[2] - (0.3 + 2.0 * PI)).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn humanoid_moves_in_the_body_frame() {
+        let mut next = [0.0; 3];
+        Humanoid::new().step(&[0.0, 0.0, PI / 2.0], &[1.0, 0.5, 0.0], 2.0, &mut next);
+        // Facing +y: forward is +y, left is −x.
+        assert!((next[0] + 1.0).abs() < 1e-12 && (next[1] - 2.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn bounds_and_names_are_validated() {
+        assert!(matches!(
+            Bounds::new(vec![1.0], vec![0.0]),
+            Err(RobotError::BoundsOrder { index: 0, .. })
+        ));
+        assert!(Bounds::new(vec![1.0], vec![]).is_err());
+        let b = Bounds::new(vec![0.2, -1.0], vec![1.0, 1.0]).unwrap();
+        assert_eq!(b.closest_to_zero(), vec![0.2, 0.0]);
+        assert!(model_by_name("tank", None).is_err());
+        assert!(Humanoid::with_radius(-1.0).is_err());
+        assert_eq!(model_by_name("unicycle", Some(0.2)).unwrap().radius(), 0.2);
+        assert_eq!(Humanoid::new().default_bounds().max(), &[2.0, 0.3, 1.5]);
+    }
+}
