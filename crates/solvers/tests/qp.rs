@@ -1,0 +1,154 @@
+//! QP backends: known solutions, KKT residuals, statuses, updates, and
+//! agreement between Clarabel and OSQP.
+
+#![allow(clippy::unwrap_used)]
+
+use sidestep_solvers::{
+    ClarabelQp, CscMatrix, QpProblem, QpSettings, QpSolver, SolveStatus, SolverError,
+};
+
+/// min ½(x² + y²) − x − y  s.t.  x + y ≤ 1, 0 ≤ x ≤ 0.3 → (0.3, 0.7).
+fn two_var() -> QpProblem {
+    let p = CscMatrix::new(2, 2, vec![0, 1, 2], vec![0, 1], vec![1.0, 1.0]);
+    let a = CscMatrix::new(2, 2, vec![0, 2, 3], vec![0, 1, 0], vec![1.0, 1.0, 1.0]);
+    QpProblem::new(
+        p,
+        vec![-1.0, -1.0],
+        a,
+        vec![f64::NEG_INFINITY, 0.0],
+        vec![1.0, 0.3],
+    )
+    .unwrap()
+}
+
+/// ‖Px + q + Aᵀy‖∞ for a solution (stationarity of the KKT conditions).
+fn stationarity(qp: &QpProblem, x: &[f64], y: &[f64]) -> f64 {
+    let n = qp.n();
+    let mut r = qp.q.clone();
+    for j in 0..n {
+        for k in qp.p.colptr[j]..qp.p.colptr[j + 1] {
+            let i = qp.p.rowval[k];
+            r[i] += qp.p.nzval[k] * x[j];
+            if i != j {
+                r[j] += qp.p.nzval[k] * x[i];
+            }
+        }
+        for k in qp.a.colptr[j]..qp.a.colptr[j + 1] {
+            r[j] += qp.a.nzval[k] * y[qp.a.rowval[k]];
+        }
+    }
+    r.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+fn check_two_var<S: QpSolver>(tol: f64) {
+    let qp = two_var();
+    let mut s = S::setup(&qp, &QpSettings::default()).unwrap();
+    let sol = s.solve().unwrap().clone();
+    assert_eq!(sol.status, SolveStatus::Solved, "{}", s.name());
+    assert!(
+        (sol.x[0] - 0.3).abs() < tol && (sol.x[1] - 0.7).abs() < tol,
+        "{:?}",
+        sol.x
+    );
+    // Duals by hand: ∂/∂x: x − 1 + y0 + y1 = 0, ∂/∂y: y − 1 + y0 = 0 → y0 = 0.3, y1 = 0.4.
+    assert!(
+        (sol.y[0] - 0.3).abs() < tol && (sol.y[1] - 0.4).abs() < tol,
+        "{:?}",
+        sol.y
+    );
+    assert!(stationarity(&qp, &sol.x, &sol.y) < 10.0 * tol);
+    assert!((sol.objective - qp.objective(&sol.x)).abs() < tol);
+    // Update q and bounds, re-solve: min ½|x|² − 2y s.t. x + y ≤ 1, 0 ≤ x ≤ 0.3 → (0, 1).
+    s.update_q(&[0.0, -2.0]).unwrap();
+    s.update_bounds(&[f64::NEG_INFINITY, 0.0], &[1.0, 0.3])
+        .unwrap();
+    let sol = s.solve().unwrap();
+    assert!(
+        (sol.x[0]).abs() < tol && (sol.x[1] - 1.0).abs() < tol,
+        "{:?}",
+        sol.x
+    );
+    // Scale A's values: 2x + 2y ≤ 1 → (0, 0.5).
+    s.update_a(&[2.0, 1.0, 2.0]).unwrap();
+    let sol = s.solve().unwrap();
+    assert!((sol.x[1] - 0.5).abs() < tol, "{:?}", sol.x);
+    // Structure is fixed: an infinite lower bound cannot become an equality or finite.
+    assert!(
+        matches!(
+            s.update_bounds(&[0.0, 0.0], &[1.0, 0.3]),
+            Err(SolverError::Structure(_))
+        ) || s.name() == "osqp"
+    );
+    assert!(matches!(
+        s.update_q(&[1.0]),
+        Err(SolverError::Dimension { .. })
+    ));
+}
+
+fn check_statuses<S: QpSolver>() {
+    // Infeasible: x ≥ 1 and x ≤ 0 as two rows.
+    let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+    let a = CscMatrix::new(2, 1, vec![0, 2], vec![0, 1], vec![1.0, 1.0]);
+    let qp = QpProblem::new(
+        p,
+        vec![0.0],
+        a,
+        vec![1.0, f64::NEG_INFINITY],
+        vec![f64::INFINITY, 0.0],
+    )
+    .unwrap();
+    let mut s = S::setup(&qp, &QpSettings::default()).unwrap();
+    let st = s.solve().unwrap().status;
+    assert_eq!(st, SolveStatus::PrimalInfeasible, "{}", s.name());
+    // Unbounded: min −x with x ≥ 0 only.
+    let p = CscMatrix::new(1, 1, vec![0, 0], vec![], vec![]);
+    let a = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+    let qp = QpProblem::new(p, vec![-1.0], a, vec![0.0], vec![f64::INFINITY]).unwrap();
+    let mut s = S::setup(&qp, &QpSettings::default()).unwrap();
+    let st = s.solve().unwrap().status;
+    assert_eq!(st, SolveStatus::DualInfeasible, "{}", s.name());
+    // An iteration limit is data, not an error.
+    let settings = QpSettings {
+        max_iter: 1,
+        ..QpSettings::default()
+    };
+    let mut s = S::setup(&two_var(), &settings).unwrap();
+    let st = s.solve().unwrap().status;
+    assert_eq!(st, SolveStatus::MaxIterations, "{}", s.name());
+}
+
+#[test]
+fn clarabel_two_variable_qp() {
+    check_two_var::<ClarabelQp>(1e-7);
+    check_statuses::<ClarabelQp>();
+}
+
+#[cfg(feature = "osqp")]
+#[test]
+fn osqp_two_variable_qp() {
+    check_two_var::<sidestep_solvers::OsqpQp>(1e-6);
+    check_statuses::<sidestep_solvers::OsqpQp>();
+}
+
+#[test]
+fn bad_problems_are_typed_errors() {
+    let p = CscMatrix::new(2, 2, vec![0, 1, 2], vec![0, 1], vec![1.0, 1.0]);
+    let a = CscMatrix::new(1, 2, vec![0, 1, 2], vec![0, 0], vec![1.0, 1.0]);
+    assert!(matches!(
+        QpProblem::new(p.clone(), vec![0.0], a.clone(), vec![0.0], vec![1.0]),
+        Err(SolverError::Dimension { .. })
+    ));
+    assert!(matches!(
+        QpProblem::new(p.clone(), vec![0.0, 0.0], a.clone(), vec![2.0], vec![1.0]),
+        Err(SolverError::BadValue { .. })
+    ));
+    assert!(matches!(
+        QpProblem::new(p, vec![f64::NAN, 0.0], a, vec![0.0], vec![1.0]),
+        Err(SolverError::BadValue { field: "q", .. })
+    ));
+    let bad = QpSettings {
+        eps_abs: -1.0,
+        ..QpSettings::default()
+    };
+    assert_eq!(bad.validate(), Err(SolverError::Setting("eps_abs")));
+}
