@@ -12,7 +12,10 @@ use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, S
 use std::time::Duration;
 
 /// Clarabel stands in this value for a bound that is finite in the structure
-/// but updated to infinite (an absent obstacle's row, say).
+/// but updated to infinite. A row whose coefficients are all zero (an absent
+/// obstacle's, say) gets 1 instead: huge right-hand sides wreck the
+/// interior-point method's residual norms (measured: NumericalError on every
+/// LMPC test problem with 1e9, none with 1).
 const CLAMP: f64 = 1e9;
 
 #[derive(Clone, Copy)]
@@ -37,16 +40,38 @@ pub struct ClarabelQp {
     a_nnz: usize,
     /// Scratch for updates (Clarabel takes `&Vec`).
     buf: Vec<f64>,
+    /// Stacked row of each stacked non-zero, and which rows are all zero.
+    rowval: Vec<usize>,
+    zero_row: Vec<bool>,
+    /// The current bounds (to refresh `b` when zero rows change).
+    bounds: (Vec<f64>, Vec<f64>),
     solution: QpSolution,
 }
 
 /// The right-hand side of the stacked rows for bounds `l`, `u`.
-fn fill_b(b: &mut [f64], rows: &[(usize, Side)], l: &[f64], u: &[f64]) {
-    for (b, &(i, side)) in b.iter_mut().zip(rows) {
-        *b = match side {
-            Side::Eq | Side::Upper => u[i].min(CLAMP),
-            Side::Lower => (-l[i]).min(CLAMP),
+fn fill_b(b: &mut [f64], rows: &[(usize, Side)], zero_row: &[bool], l: &[f64], u: &[f64]) {
+    for (r, (b, &(i, side))) in b.iter_mut().zip(rows).enumerate() {
+        let v = match side {
+            Side::Eq | Side::Upper => u[i],
+            Side::Lower => -l[i],
         };
+        *b = if is_finite_bound(v) {
+            v
+        } else if zero_row[r] {
+            1.0
+        } else {
+            CLAMP
+        };
+    }
+}
+
+/// Which stacked rows have only zero coefficients.
+fn zero_rows(zero: &mut [bool], rowval: &[usize], values: &[f64]) {
+    zero.iter_mut().for_each(|z| *z = true);
+    for (&r, &v) in rowval.iter().zip(values) {
+        if v != 0.0 {
+            zero[r] = false;
+        }
     }
 }
 
@@ -55,6 +80,9 @@ fn settings_for(s: &QpSettings) -> DefaultSettings<f64> {
         verbose: false,
         presolve_enable: false,
         input_sparse_dropzeros: false,
+        // Equilibration is computed once, from the setup data; with values
+        // replaced every tick that scaling would be stale, so it is off.
+        equilibrate_enable: false,
         max_iter: s.max_iter,
         tol_gap_abs: s.eps_abs,
         tol_gap_rel: s.eps_rel,
@@ -122,7 +150,9 @@ impl QpSolver for ClarabelQp {
             colptr.push(rowval.len());
         }
         let a_stacked: Vec<f64> = a_map.iter().map(|&(k, s)| s * a.nzval[k]).collect();
-        let a_c = CscMatrix::new(rows.len(), n, colptr, rowval, a_stacked.clone());
+        let mut zero_row = vec![true; rows.len()];
+        zero_rows(&mut zero_row, &rowval, &a_stacked);
+        let a_c = CscMatrix::new(rows.len(), n, colptr, rowval.clone(), a_stacked.clone());
         let mut cones = Vec::new();
         if n_eq > 0 {
             cones.push(SupportedConeT::ZeroConeT(n_eq));
@@ -131,7 +161,7 @@ impl QpSolver for ClarabelQp {
             cones.push(SupportedConeT::NonnegativeConeT(rows.len() - n_eq));
         }
         let mut b = vec![0.0; rows.len()];
-        fill_b(&mut b, &rows, &problem.l, &problem.u);
+        fill_b(&mut b, &rows, &zero_row, &problem.l, &problem.u);
         let solver = DefaultSolver::new(
             &problem.p,
             &problem.q,
@@ -155,6 +185,9 @@ impl QpSolver for ClarabelQp {
             p_nnz: problem.p.nzval.len(),
             a_nnz: a.nzval.len(),
             buf: Vec::new(),
+            rowval,
+            zero_row,
+            bounds: (problem.l.clone(), problem.u.clone()),
             solution: QpSolution {
                 status: SolveStatus::Unsolved,
                 x: vec![0.0; n],
@@ -188,7 +221,9 @@ impl QpSolver for ClarabelQp {
                 )));
             }
         }
-        fill_b(&mut self.b, &self.rows, l, u);
+        self.bounds.0.copy_from_slice(l);
+        self.bounds.1.copy_from_slice(u);
+        fill_b(&mut self.b, &self.rows, &self.zero_row, l, u);
         self.solver
             .update_b(&self.b)
             .map_err(|e| SolverError::Structure(e.to_string()))
@@ -208,8 +243,19 @@ impl QpSolver for ClarabelQp {
         for (v, &(k, s)) in self.a_stacked.iter_mut().zip(&self.a_map) {
             *v = s * values[k];
         }
+        zero_rows(&mut self.zero_row, &self.rowval, &self.a_stacked);
+        fill_b(
+            &mut self.b,
+            &self.rows,
+            &self.zero_row,
+            &self.bounds.0,
+            &self.bounds.1,
+        );
         self.solver
             .update_A(&self.a_stacked)
+            .map_err(|e| SolverError::Structure(e.to_string()))?;
+        self.solver
+            .update_b(&self.b)
             .map_err(|e| SolverError::Structure(e.to_string()))
     }
 

@@ -144,12 +144,13 @@ pub struct QpSettings {
 }
 
 impl Default for QpSettings {
-    /// 1e-8 / 1e-8, 200 iterations for Clarabel (4000 for OSQP, see its docs), no time limit.
+    /// Tolerances 1e-8, at most 4000 iterations (Clarabel needs tens, OSQP
+    /// hundreds to thousands at this accuracy), no time limit.
     fn default() -> Self {
         Self {
             eps_abs: 1e-8,
             eps_rel: 1e-8,
-            max_iter: 200,
+            max_iter: 4000,
             time_limit: None,
         }
     }

@@ -1,0 +1,311 @@
+//! cf-MPC of sidestep (SPEC §3, §5): the timed [`Reference`] along a planned
+//! path, and collision-free MPC in two forms over any [`RobotModel`]:
+//!
+//! * [`LinearMpc`] — dynamics linearised about the reference and obstacle
+//!   discs replaced by tangent half-planes: a QP solved by any
+//!   [`QpSolver`](sidestep_solvers::QpSolver) backend, with its sparsity fixed
+//!   at construction and only values refreshed per tick;
+//! * [`NonlinearMpc`] — the nonlinear dynamics and disc constraints: an NLP
+//!   solved by SQP on any QP backend (full or real-time iteration).
+//!
+//! Both minimise `J = Σ (X_i − X_r,i)ᵀQ(X_i − X_r,i) + Σ u_iᵀ R u_i + ρ Σ δ_j²`
+//! with one slack `δ_j ≥ 0` per obstacle shared by the horizon, and report
+//! `J` evaluated at the returned point.
+//!
+//! ```
+//! use sidestep_geometry::{Obstacle, Path, Point2};
+//! use sidestep_mpc::{LinearMpc, MpcSettings, Reference};
+//! use sidestep_robot::{Humanoid, RobotModel};
+//! use sidestep_solvers::ClarabelQp;
+//!
+//! let robot = Humanoid::new();
+//! let settings = MpcSettings::defaults_for(&robot);
+//! let path = Path::from_points([Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)], 0.0, None, 0.0);
+//! let reference = Reference::along_path(&path, None, 0.0, 1.0, settings.dt, settings.horizon, 3);
+//! let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3)?];
+//! let mut mpc = LinearMpc::<ClarabelQp>::new(Box::new(robot), settings)?;
+//! let sol = mpc.solve(&[0.0, 0.0, 0.0], &reference, &obstacles)?;
+//! assert!(sol.status.is_success());
+//! assert_eq!(sol.x.len(), 10);
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+mod linear;
+mod nonlinear;
+mod reference;
+
+pub use linear::LinearMpc;
+pub use nonlinear::NonlinearMpc;
+pub use reference::{Reference, nearest_branch};
+
+use sidestep_geometry::{EPS, Obstacle, Vector2};
+use sidestep_robot::{Bounds, RobotModel};
+use sidestep_solvers::{SolveStatus, SolverError};
+use std::time::Duration;
+
+/// Errors of the MPC: bad input named by field, or a solver setup failure.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum MpcError {
+    /// A setting is out of range.
+    #[error("{field} {requirement}")]
+    BadSetting {
+        /// The setting (`horizon`, `dt`, `q[1]`, …).
+        field: String,
+        /// What it must satisfy.
+        requirement: &'static str,
+    },
+    /// An input has the wrong size.
+    #[error("{field}: expected {expected} entries, got {got}")]
+    Dimension {
+        /// Which input.
+        field: &'static str,
+        /// Expected size.
+        expected: usize,
+        /// Actual size.
+        got: usize,
+    },
+    /// An input value is NaN or infinite.
+    #[error("{0} must be finite")]
+    NotFinite(&'static str),
+    /// The solver layer refused the problem.
+    #[error(transparent)]
+    Solver(#[from] SolverError),
+}
+
+/// Settings shared by both MPC forms (SPEC §5 defaults).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcSettings {
+    /// Horizon `N` ≥ 1.
+    pub horizon: usize,
+    /// Sample time (s) > 0.
+    pub dt: f64,
+    /// State weights `q` (x, y, θ), ≥ 0.
+    pub q: [f64; 3],
+    /// Input weights `r`, one per input, ≥ 0.
+    pub r: Vec<f64>,
+    /// Slack weight ρ > 0.
+    pub rho: f64,
+    /// Input bounds.
+    pub bounds: Bounds,
+    /// An obstacle enters when its clearance from the reference is at most
+    /// this (m) at some step.
+    pub obstacle_range: f64,
+    /// Obstacles the problem reserves room for; beyond it the closest are kept.
+    pub max_obstacles: usize,
+}
+
+impl MpcSettings {
+    /// The paper's defaults for `model`: N = 10, dt = 0.25 s, q = (10, 10, 1),
+    /// r = 0.1, ρ = 1000, range 3 m, the model's bounds, room for 8 obstacles.
+    #[must_use]
+    pub fn defaults_for(model: &dyn RobotModel) -> Self {
+        Self {
+            horizon: 10,
+            dt: 0.25,
+            q: [10.0, 10.0, 1.0],
+            r: vec![0.1; model.input_dim()],
+            rho: 1000.0,
+            bounds: model.default_bounds(),
+            obstacle_range: 3.0,
+            max_obstacles: 8,
+        }
+    }
+
+    /// Checks every field against `model`.
+    ///
+    /// # Errors
+    /// [`MpcError::BadSetting`] or [`MpcError::Dimension`] naming the field.
+    pub fn validate(&self, model: &dyn RobotModel) -> Result<(), MpcError> {
+        let bad = |field: String, requirement| Err(MpcError::BadSetting { field, requirement });
+        if self.horizon == 0 {
+            return bad("horizon".into(), "must be >= 1");
+        }
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return bad("dt".into(), "must be finite and > 0");
+        }
+        for (i, &w) in self.q.iter().enumerate() {
+            if !(w.is_finite() && w >= 0.0) {
+                return bad(format!("q[{i}]"), "must be finite and >= 0");
+            }
+        }
+        let m = model.input_dim();
+        if self.r.len() != m {
+            return Err(MpcError::Dimension {
+                field: "r",
+                expected: m,
+                got: self.r.len(),
+            });
+        }
+        for (i, &w) in self.r.iter().enumerate() {
+            if !(w.is_finite() && w >= 0.0) {
+                return bad(format!("r[{i}]"), "must be finite and >= 0");
+            }
+        }
+        if !(self.rho.is_finite() && self.rho > 0.0) {
+            return bad("rho".into(), "must be finite and > 0");
+        }
+        if self.bounds.len() != m {
+            return Err(MpcError::Dimension {
+                field: "u_min/u_max",
+                expected: m,
+                got: self.bounds.len(),
+            });
+        }
+        if !(self.obstacle_range.is_finite() && self.obstacle_range >= 0.0) {
+            return bad("obstacle_range".into(), "must be finite and >= 0");
+        }
+        Ok(())
+    }
+}
+
+/// A solution of either form (SPEC §5).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MpcSolution {
+    /// The solver's status; anything but solved / almost solved is a failure
+    /// for the closed loop.
+    pub status: SolveStatus,
+    /// Inputs `u_0..N−1`, step-major (`input_dim` per step).
+    pub u: Vec<f64>,
+    /// Predicted states `X_1..N`, headings continuous from θ_0.
+    pub x: Vec<[f64; 3]>,
+    /// One slack per input obstacle, in input order (0 for those not in the problem).
+    pub slack: Vec<f64>,
+    /// `J` at the returned point.
+    pub objective: f64,
+    /// Solver iterations (QP iterations summed for SQP).
+    pub iterations: u32,
+    /// Time of setup-free update and solve.
+    pub solve_time: Duration,
+}
+
+impl MpcSolution {
+    fn empty() -> Self {
+        Self {
+            status: SolveStatus::Unsolved,
+            u: Vec::new(),
+            x: Vec::new(),
+            slack: Vec::new(),
+            objective: 0.0,
+            iterations: 0,
+            solve_time: Duration::ZERO,
+        }
+    }
+
+    /// Input of step `k`.
+    #[must_use]
+    pub fn u_at(&self, k: usize, input_dim: usize) -> &[f64] {
+        &self.u[k * input_dim..(k + 1) * input_dim]
+    }
+}
+
+/// `J` of SPEC §5 for states `x` (X_1..N), inputs `u` and slacks.
+#[must_use]
+pub fn objective(
+    settings: &MpcSettings,
+    reference: &Reference,
+    x: &[[f64; 3]],
+    u: &[f64],
+    slack: &[f64],
+) -> f64 {
+    let m = settings.r.len();
+    let mut j = 0.0;
+    for (i, s) in x.iter().enumerate() {
+        let r = reference.x[i + 1];
+        j += (0..3)
+            .map(|d| settings.q[d] * (s[d] - r[d]).powi(2))
+            .sum::<f64>();
+    }
+    for (k, v) in u.iter().enumerate() {
+        j += settings.r[k % m] * v * v;
+    }
+    j + settings.rho * slack.iter().map(|d| d * d).sum::<f64>()
+}
+
+/// Checks the per-tick inputs against the settings.
+fn check_inputs(
+    settings: &MpcSettings,
+    m: usize,
+    x0: &[f64],
+    reference: &Reference,
+) -> Result<(), MpcError> {
+    let n = settings.horizon;
+    let dim = |field, expected, got| {
+        if expected == got {
+            Ok(())
+        } else {
+            Err(MpcError::Dimension {
+                field,
+                expected,
+                got,
+            })
+        }
+    };
+    dim("x0", 3, x0.len())?;
+    dim("reference.x", n + 1, reference.x.len())?;
+    dim("reference.u", n * m, reference.u.len())?;
+    if !x0.iter().all(|v| v.is_finite()) {
+        return Err(MpcError::NotFinite("x0"));
+    }
+    if !reference.x.iter().flatten().all(|v| v.is_finite()) {
+        return Err(MpcError::NotFinite("reference.x"));
+    }
+    if !reference.u.iter().all(|v| v.is_finite()) {
+        return Err(MpcError::NotFinite("reference.u"));
+    }
+    Ok(())
+}
+
+/// Obstacles that enter the problem (SPEC §5): clearance from the reference
+/// at most `obstacle_range` at some step `k = 0..N`. Beyond `max_obstacles`
+/// the closest are kept. Writes input indices, ascending.
+fn select_obstacles(
+    settings: &MpcSettings,
+    radius: f64,
+    reference: &Reference,
+    obstacles: &[Obstacle],
+    out: &mut Vec<(f64, usize)>,
+) {
+    out.clear();
+    for (j, o) in obstacles.iter().enumerate() {
+        let rj = o.radius() + radius;
+        let clearance = reference
+            .x
+            .iter()
+            .enumerate()
+            .map(|(k, s)| {
+                let c = o.center_at(k as f64 * settings.dt);
+                (Vector2::new(s[0] - c.x, s[1] - c.y)).norm() - rj
+            })
+            .fold(f64::INFINITY, f64::min);
+        if clearance <= settings.obstacle_range {
+            out.push((clearance, j));
+        }
+    }
+    if out.len() > settings.max_obstacles {
+        out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        out.truncate(settings.max_obstacles);
+    }
+    out.sort_by_key(|e| e.1);
+}
+
+/// The unit normal of the half-plane for obstacle centre `c` at step `k`
+/// (SPEC §5): from the centre to the reference point, else to the robot, else
+/// the left normal of the reference heading.
+fn half_plane_normal(
+    p_ref: [f64; 3],
+    p0: &[f64],
+    c: Vector2<f64>,
+    c0: Vector2<f64>,
+) -> Vector2<f64> {
+    let v = Vector2::new(p_ref[0], p_ref[1]) - c;
+    if v.norm() >= EPS {
+        return v / v.norm();
+    }
+    let v = Vector2::new(p0[0], p0[1]) - c0;
+    if v.norm() >= EPS {
+        return v / v.norm();
+    }
+    Vector2::new(-p_ref[2].sin(), p_ref[2].cos())
+}

@@ -1,0 +1,371 @@
+//! LMPC: the QP of SPEC §5 with a sparsity pattern fixed at construction.
+
+use crate::{
+    MpcError, MpcSettings, MpcSolution, Reference, check_inputs, half_plane_normal, objective,
+    select_obstacles,
+};
+use nalgebra::DMatrix;
+use sidestep_geometry::Obstacle;
+use sidestep_robot::RobotModel;
+use sidestep_solvers::{CscMatrix, QpProblem, QpSettings, QpSolver};
+use std::time::Instant;
+
+/// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
+const ABSENT: f64 = 1e30;
+
+/// Decision vector layout: `X_1..N` (3 each), `u_0..N−1` (m each), `δ` (K).
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    n: usize,
+    m: usize,
+    k: usize,
+}
+
+impl Layout {
+    fn x(&self, step: usize) -> usize {
+        3 * (step - 1)
+    }
+    fn u(&self, step: usize) -> usize {
+        3 * self.n + self.m * step
+    }
+    fn d(&self, slot: usize) -> usize {
+        3 * self.n + self.m * self.n + slot
+    }
+    fn vars(&self) -> usize {
+        3 * self.n + self.m * self.n + self.k
+    }
+    fn rows(&self) -> usize {
+        3 * self.n + self.m * self.n + self.k + self.n * self.k
+    }
+}
+
+/// Linear cf-MPC on a QP backend `S` (SPEC §5 "LMPC").
+///
+/// Dynamics are linearised about the reference, obstacle discs become
+/// tangent half-planes `n·(p_k − c_j(k)) ≥ R_j − δ_j` with `n` the unit
+/// normal of SPEC §5 (the SPEC's `V·(p − c) ≥ |V|(R − δ)` divided by `|V|`:
+/// the same feasible set, better scaled). Rows for `max_obstacles` obstacles
+/// are reserved; absent ones are zero with bounds ±1e30.
+pub struct LinearMpc<S: QpSolver> {
+    model: Box<dyn RobotModel>,
+    settings: MpcSettings,
+    layout: Layout,
+    solver: S,
+    /// Values of A's entries in emission order, and their place in CSC order.
+    emitted: Vec<f64>,
+    perm: Vec<usize>,
+    a_values: Vec<f64>,
+    q: Vec<f64>,
+    l: Vec<f64>,
+    u: Vec<f64>,
+    a_k: DMatrix<f64>,
+    b_k: DMatrix<f64>,
+    selected: Vec<(f64, usize)>,
+    warm: Option<(Vec<f64>, Vec<f64>)>,
+    solution: MpcSolution,
+}
+
+impl<S: QpSolver> LinearMpc<S> {
+    /// Builds the QP structure for `model` and `settings` with the default
+    /// QP settings (tolerance 1e-8).
+    ///
+    /// # Errors
+    /// Invalid settings or a backend setup failure.
+    pub fn new(model: Box<dyn RobotModel>, settings: MpcSettings) -> Result<Self, MpcError> {
+        Self::with_qp_settings(model, settings, QpSettings::default())
+    }
+
+    /// As [`LinearMpc::new`] with explicit QP settings.
+    ///
+    /// # Errors
+    /// Invalid settings or a backend setup failure.
+    pub fn with_qp_settings(
+        model: Box<dyn RobotModel>,
+        settings: MpcSettings,
+        qp: QpSettings,
+    ) -> Result<Self, MpcError> {
+        settings.validate(model.as_ref())?;
+        let m = model.input_dim();
+        let layout = Layout {
+            n: settings.horizon,
+            m,
+            k: settings.max_obstacles,
+        };
+        let mut me = Self {
+            model,
+            layout,
+            solver: S::setup(&placeholder(), &qp)?,
+            emitted: Vec::new(),
+            perm: Vec::new(),
+            a_values: Vec::new(),
+            q: vec![0.0; layout.vars()],
+            l: vec![0.0; layout.rows()],
+            u: vec![0.0; layout.rows()],
+            a_k: DMatrix::zeros(3, 3),
+            b_k: DMatrix::zeros(3, m),
+            selected: Vec::new(),
+            warm: None,
+            solution: MpcSolution::empty(),
+            settings,
+        };
+        // The structure, from a neutral tick: zero state and reference.
+        let reference = Reference {
+            x: vec![[0.0; 3]; layout.n + 1],
+            u: vec![0.0; layout.n * m],
+            input_dim: m,
+        };
+        let mut triplets = Vec::new();
+        me.assemble(&[0.0; 3], &reference, &[], &[], &mut |r, c, v| {
+            triplets.push((r, c, v))
+        });
+        let pattern: Vec<(usize, usize)> = triplets.iter().map(|&(r, c, _)| (r, c)).collect();
+        let (mut a, perm) = csc_from_pattern(layout.rows(), layout.vars(), &pattern);
+        for (t, &(_, _, v)) in triplets.iter().enumerate() {
+            a.nzval[perm[t]] = v;
+        }
+        me.perm = perm;
+        me.emitted = vec![0.0; triplets.len()];
+        me.a_values = a.nzval.clone();
+        // Obstacle rows are one-sided (finite lower bound) in the structure.
+        let row_o = 3 * layout.n + layout.m * layout.n + layout.k;
+        for r in row_o..layout.rows() {
+            me.l[r] = 0.0;
+            me.u[r] = f64::INFINITY;
+        }
+        let problem = QpProblem::new(me.hessian(), me.q.clone(), a, me.l.clone(), me.u.clone())?;
+        me.solver = S::setup(&problem, &qp)?;
+        Ok(me)
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The robot model.
+    #[must_use]
+    pub fn model(&self) -> &dyn RobotModel {
+        self.model.as_ref()
+    }
+
+    /// The QP backend.
+    #[must_use]
+    pub fn backend(&self) -> &S {
+        &self.solver
+    }
+
+    /// Diagonal Hessian `2·diag(Q…, R…, ρ…)`, upper triangular CSC.
+    fn hessian(&self) -> CscMatrix<f64> {
+        let l = self.layout;
+        let mut diag = Vec::with_capacity(l.vars());
+        for _ in 0..l.n {
+            diag.extend(self.settings.q.iter().map(|w| 2.0 * w));
+        }
+        for _ in 0..l.n {
+            diag.extend(self.settings.r.iter().map(|w| 2.0 * w));
+        }
+        diag.extend(std::iter::repeat_n(2.0 * self.settings.rho, l.k));
+        let n = diag.len();
+        CscMatrix::new(n, n, (0..=n).collect(), (0..n).collect(), diag)
+    }
+
+    /// Emits every entry of A in a fixed order with its value for this tick,
+    /// and writes `q`, `l`, `u`. The order never depends on the data, so
+    /// the same call serves for the pattern and for the values.
+    fn assemble(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+        selected: &[(f64, usize)],
+        sink: &mut dyn FnMut(usize, usize, f64),
+    ) {
+        let lay = self.layout;
+        let (n, m, dt) = (lay.n, lay.m, self.settings.dt);
+        let mut f = [0.0; 3];
+        // Dynamics: X_{k+1} − A_k X_k − B_k u_k = f_d(r_k) − A_k X_r,k − B_k u_r,k
+        // (for k = 0 the known X_0 moves to the right-hand side).
+        for k in 0..n {
+            let (xr, ur) = (&reference.x[k], reference.u_at(k));
+            self.model
+                .jacobians(xr, ur, dt, &mut self.a_k, &mut self.b_k);
+            self.model.step(xr, ur, dt, &mut f);
+            for i in 0..3 {
+                sink(3 * k + i, lay.x(k + 1) + i, 1.0);
+                if k >= 1 {
+                    for c in 0..3 {
+                        sink(3 * k + i, lay.x(k) + c, -self.a_k[(i, c)]);
+                    }
+                }
+                for c in 0..m {
+                    sink(3 * k + i, lay.u(k) + c, -self.b_k[(i, c)]);
+                }
+                let mut rhs = f[i];
+                for c in 0..m {
+                    rhs -= self.b_k[(i, c)] * ur[c];
+                }
+                for c in 0..3 {
+                    let base = if k == 0 { x0[c] - xr[c] } else { -xr[c] };
+                    rhs += self.a_k[(i, c)] * base;
+                }
+                self.l[3 * k + i] = rhs;
+                self.u[3 * k + i] = rhs;
+            }
+        }
+        // Input bounds.
+        let row_b = 3 * n;
+        for k in 0..n {
+            for i in 0..m {
+                sink(row_b + m * k + i, lay.u(k) + i, 1.0);
+                self.l[row_b + m * k + i] = self.settings.bounds.min()[i];
+                self.u[row_b + m * k + i] = self.settings.bounds.max()[i];
+            }
+        }
+        // Slacks are non-negative.
+        let row_s = row_b + m * n;
+        for j in 0..lay.k {
+            sink(row_s + j, lay.d(j), 1.0);
+            self.l[row_s + j] = 0.0;
+            self.u[row_s + j] = f64::INFINITY;
+        }
+        // Obstacle half-planes n·p_k + δ_j ≥ R_j + n·c_j(k), k = 1..N.
+        let row_o = row_s + lay.k;
+        let radius = self.model.radius();
+        for k in 1..=n {
+            for slot in 0..lay.k {
+                let row = row_o + (k - 1) * lay.k + slot;
+                match selected.get(slot) {
+                    Some(&(_, j)) => {
+                        let o = &obstacles[j];
+                        let c = o.center_at(k as f64 * dt).coords;
+                        let c0 = o.center().coords;
+                        let nrm = half_plane_normal(reference.x[k], x0, c, c0);
+                        sink(row, lay.x(k), nrm.x);
+                        sink(row, lay.x(k) + 1, nrm.y);
+                        sink(row, lay.d(slot), 1.0);
+                        self.l[row] = o.radius() + radius + nrm.dot(&c);
+                        self.u[row] = f64::INFINITY;
+                    }
+                    None => {
+                        sink(row, lay.x(k), 0.0);
+                        sink(row, lay.x(k) + 1, 0.0);
+                        sink(row, lay.d(slot), 0.0);
+                        self.l[row] = -ABSENT;
+                        self.u[row] = ABSENT;
+                    }
+                }
+            }
+        }
+        // Linear cost: −2·Q·X_r for the states.
+        for k in 1..=n {
+            for i in 0..3 {
+                self.q[lay.x(k) + i] = -2.0 * self.settings.q[i] * reference.x[k][i];
+            }
+        }
+    }
+
+    /// Solves one tick from state `x0` along `reference` among `obstacles`
+    /// (radii not inflated; the model's radius is added).
+    ///
+    /// # Errors
+    /// Wrong dimensions or non-finite input; solver statuses are data.
+    pub fn solve(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        let t0 = Instant::now();
+        let l = self.layout;
+        check_inputs(&self.settings, l.m, x0, reference)?;
+        let mut reference = reference.clone();
+        reference.unwrap_headings(x0[2]);
+        let radius = self.model.radius();
+        let mut selected = std::mem::take(&mut self.selected);
+        select_obstacles(&self.settings, radius, &reference, obstacles, &mut selected);
+        let mut emitted = std::mem::take(&mut self.emitted);
+        let mut t = 0;
+        self.assemble(x0, &reference, obstacles, &selected, &mut |_, _, v| {
+            emitted[t] = v;
+            t += 1;
+        });
+        for (t, &v) in emitted.iter().enumerate() {
+            self.a_values[self.perm[t]] = v;
+        }
+        self.emitted = emitted;
+        self.solver.update_a(&self.a_values)?;
+        self.solver.update_q(&self.q)?;
+        self.solver.update_bounds(&self.l, &self.u)?;
+        if let Some((x, y)) = &self.warm {
+            self.solver.warm_start(x, y);
+        }
+        let qp = self.solver.solve()?;
+        let sol = &mut self.solution;
+        sol.status = qp.status;
+        sol.iterations = qp.iterations;
+        sol.x.clear();
+        sol.x.extend((1..=l.n).map(|k| {
+            let i = l.x(k);
+            [qp.x[i], qp.x[i + 1], qp.x[i + 2]]
+        }));
+        sol.u.clear();
+        sol.u.extend_from_slice(&qp.x[l.u(0)..l.u(0) + l.m * l.n]);
+        sol.slack.clear();
+        sol.slack.resize(obstacles.len(), 0.0);
+        for (slot, &(_, j)) in selected.iter().enumerate() {
+            sol.slack[j] = qp.x[l.d(slot)].max(0.0);
+        }
+        // Warm start for the next tick: shifted by one step.
+        let mut wx = qp.x.clone();
+        for k in 1..l.n {
+            let (dst, src) = (l.x(k), l.x(k + 1));
+            wx.copy_within(src..src + 3, dst);
+            let (dst, src) = (l.u(k - 1), l.u(k));
+            wx.copy_within(src..src + l.m, dst);
+        }
+        self.warm = sol.status.is_success().then(|| (wx, qp.y.clone()));
+        let active: Vec<f64> = selected.iter().map(|&(_, j)| sol.slack[j]).collect();
+        sol.objective = objective(&self.settings, &reference, &sol.x, &sol.u, &active);
+        self.selected = selected;
+        sol.solve_time = t0.elapsed();
+        Ok(&self.solution)
+    }
+}
+
+/// A one-variable QP to set a backend up before the real structure exists.
+fn placeholder() -> QpProblem {
+    let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+    let a = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+    QpProblem {
+        p,
+        q: vec![0.0],
+        a,
+        l: vec![-1.0],
+        u: vec![1.0],
+    }
+}
+
+/// CSC of the pattern `(row, col)` (duplicates not allowed) and, per entry in
+/// emission order, its index in the CSC arrays.
+fn csc_from_pattern(
+    m: usize,
+    n: usize,
+    entries: &[(usize, usize)],
+) -> (CscMatrix<f64>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..entries.len()).collect();
+    order.sort_by_key(|&t| (entries[t].1, entries[t].0));
+    let mut perm = vec![0; entries.len()];
+    let mut colptr = vec![0; n + 1];
+    let mut rowval = Vec::with_capacity(entries.len());
+    for (pos, &t) in order.iter().enumerate() {
+        perm[t] = pos;
+        rowval.push(entries[t].0);
+        colptr[entries[t].1 + 1] += 1;
+    }
+    for j in 0..n {
+        colptr[j + 1] += colptr[j];
+    }
+    let nz = vec![0.0; entries.len()];
+    (CscMatrix::new(m, n, colptr, rowval, nz), perm)
+}

@@ -1,0 +1,3 @@
+//! NMPC placeholder (filled in below).
+/// Nonlinear cf-MPC.
+pub struct NonlinearMpc;

@@ -1,0 +1,171 @@
+//! The timed reference trajectory of SPEC §3.
+
+use sidestep_geometry::{Path, Point2, segment_heading};
+use std::f64::consts::PI;
+
+/// A reference over a horizon: states `X_r,0..N` and inputs `u_r,0..N−1`
+/// (row-major, `input_dim` per step).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Reference {
+    /// `N + 1` states `(x, y, θ)`.
+    pub x: Vec<[f64; 3]>,
+    /// `N · input_dim` inputs, step-major.
+    pub u: Vec<f64>,
+    /// Inputs per step.
+    pub input_dim: usize,
+}
+
+impl Reference {
+    /// Horizon `N`.
+    #[must_use]
+    pub fn horizon(&self) -> usize {
+        self.x.len().saturating_sub(1)
+    }
+
+    /// Input of step `k`.
+    #[must_use]
+    pub fn u_at(&self, k: usize) -> &[f64] {
+        &self.u[k * self.input_dim..(k + 1) * self.input_dim]
+    }
+
+    /// Shifts θ_r,0 by a multiple of 2π to lie within π of `theta`, and each
+    /// later θ_r,k within π of θ_r,k−1 (SPEC §3).
+    pub fn unwrap_headings(&mut self, theta: f64) {
+        let mut prev = theta;
+        for s in &mut self.x {
+            s[2] = nearest_branch(s[2], prev);
+            prev = s[2];
+        }
+    }
+
+    /// The reference of SPEC §3 along `path` at speed `v_nom` sampled every
+    /// `dt` for `horizon` steps, with headings unwrapped against the robot's
+    /// `theta`. The forward input (the first) is `v_nom` while moving; the
+    /// others are 0. At the end it holds the goal with the last segment's
+    /// heading (`goal_heading` when given) and zero input. A single-point
+    /// path holds the point with `goal_heading` or `theta`.
+    #[must_use]
+    #[allow(clippy::too_many_arguments)]
+    pub fn along_path(
+        path: &Path,
+        goal_heading: Option<f64>,
+        theta: f64,
+        v_nom: f64,
+        dt: f64,
+        horizon: usize,
+        input_dim: usize,
+    ) -> Self {
+        let mut r = Self::default();
+        r.fill_along_path(path, goal_heading, theta, v_nom, dt, horizon, input_dim);
+        r
+    }
+
+    /// As [`Reference::along_path`], reusing this reference's buffers.
+    #[allow(clippy::too_many_arguments)]
+    pub fn fill_along_path(
+        &mut self,
+        path: &Path,
+        goal_heading: Option<f64>,
+        theta: f64,
+        v_nom: f64,
+        dt: f64,
+        horizon: usize,
+        input_dim: usize,
+    ) {
+        self.x.clear();
+        self.u.clear();
+        self.input_dim = input_dim;
+        let pts = &path.points;
+        let goal = pts.last().copied().unwrap_or_else(Point2::origin);
+        let end_heading = goal_heading
+            .or_else(|| path.final_heading())
+            .unwrap_or(theta);
+        let mut seg = 0;
+        let mut seg_start_t = 0.0;
+        for k in 0..=horizon {
+            let t = k as f64 * dt;
+            // Advance to the segment containing t (at a vertex: the one starting there).
+            while seg + 1 < pts.len() {
+                let len = (pts[seg + 1] - pts[seg]).norm() / v_nom;
+                if t < seg_start_t + len {
+                    break;
+                }
+                seg_start_t += len;
+                seg += 1;
+            }
+            let moving = seg + 1 < pts.len();
+            if moving {
+                let (a, b) = (pts[seg], pts[seg + 1]);
+                let frac = (t - seg_start_t) * v_nom / (b - a).norm();
+                let p = a + (b - a) * frac;
+                self.x.push([p.x, p.y, segment_heading(a, b)]);
+            } else {
+                self.x.push([goal.x, goal.y, end_heading]);
+            }
+            if k < horizon {
+                self.u
+                    .extend((0..input_dim).map(|i| if i == 0 && moving { v_nom } else { 0.0 }));
+            }
+        }
+        self.unwrap_headings(theta);
+    }
+}
+
+/// `a + 2πm` closest to `reference` (within π of it).
+#[must_use]
+pub fn nearest_branch(a: f64, reference: f64) -> f64 {
+    a - 2.0 * PI * ((a - reference) / (2.0 * PI)).round()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn straight_then_hold() {
+        let path = Path::from_points(
+            [Point2::new(0.0, 0.0), Point2::new(1.0, 0.0)],
+            0.0,
+            None,
+            0.0,
+        );
+        let r = Reference::along_path(&path, None, 0.0, 1.0, 0.25, 6, 3);
+        assert_eq!(r.x.len(), 7);
+        assert_eq!(r.x[2], [0.5, 0.0, 0.0]);
+        // t = 1.0 is the end: hold the goal with zero input from there on.
+        assert_eq!(r.x[4], [1.0, 0.0, 0.0]);
+        assert_eq!(r.u_at(3), &[1.0, 0.0, 0.0]);
+        assert_eq!(r.u_at(4), &[0.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn corner_takes_the_next_segment_and_headings_unwrap() {
+        // An L: 1 m east then 1 m north; at t = 1.0 the vertex takes the north segment.
+        let path = Path::from_points(
+            [
+                Point2::new(0.0, 0.0),
+                Point2::new(1.0, 0.0),
+                Point2::new(1.0, 1.0),
+            ],
+            0.0,
+            None,
+            0.0,
+        );
+        let r = Reference::along_path(&path, Some(PI), 3.0 * PI, 1.0, 0.5, 6, 2);
+        // Robot heading 3π: the first reference heading 0 becomes 2π.
+        assert!((r.x[0][2] - 2.0 * PI).abs() < 1e-12);
+        assert!((r.x[2][2] - 2.5 * PI).abs() < 1e-12);
+        assert_eq!((r.x[3][0], r.x[3][1]), (1.0, 0.5));
+        // End: goal heading π, unwrapped next to 2.5π → 3π.
+        assert!((r.x[6][2] - 3.0 * PI).abs() < 1e-12);
+        assert_eq!(r.u_at(5), &[0.0, 0.0]);
+    }
+
+    #[test]
+    fn single_point_holds() {
+        let path = Path::from_points([Point2::new(2.0, 1.0)], 0.3, None, 0.0);
+        let r = Reference::along_path(&path, None, 0.3, 1.0, 0.25, 3, 3);
+        assert!(r.x.iter().all(|s| *s == [2.0, 1.0, 0.3]));
+        assert!(r.u.iter().all(|&u| u == 0.0));
+    }
+}

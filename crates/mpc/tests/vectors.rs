@@ -1,0 +1,151 @@
+//! The MPC reference answers of `tests/data/vectors/mpc` (computed by a
+//! separate implementation: LMPC by two QP solvers agreeing to 1e-8, NMPC by
+//! IPOPT) against our LMPC and NMPC.
+
+#![allow(clippy::unwrap_used)]
+
+use serde_json::Value;
+use sidestep_geometry::{Obstacle, Point2, Vector2};
+use sidestep_mpc::{LinearMpc, MpcSettings, Reference};
+use sidestep_robot::{Bounds, model_by_name};
+use sidestep_solvers::{ClarabelQp, QpSolver};
+
+struct Case {
+    name: String,
+    form: String,
+    model: String,
+    radius: f64,
+    settings: MpcSettings,
+    x0: Vec<f64>,
+    reference: Reference,
+    obstacles: Vec<Obstacle>,
+    expected: Value,
+}
+
+fn num(v: &Value) -> f64 {
+    v.as_f64().unwrap()
+}
+
+fn nums(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(num).collect()
+}
+
+fn cases() -> Vec<Case> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/vectors/mpc");
+    let mut names: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.ends_with(".json") && !n.ends_with(".expected.json"))
+        .collect();
+    names.sort();
+    assert!(names.len() >= 32);
+    names
+        .into_iter()
+        .map(|name| {
+            let read = |n: &str| -> Value {
+                serde_json::from_str(&std::fs::read_to_string(dir.join(n)).unwrap()).unwrap()
+            };
+            let d = read(&name);
+            let expected = read(&name.replace(".json", ".expected.json"));
+            let model = d["robot"]["model"].as_str().unwrap().to_owned();
+            let radius = num(&d["robot"]["radius"]);
+            let robot = model_by_name(&model, Some(radius)).unwrap();
+            let m = robot.input_dim();
+            let xs: Vec<[f64; 3]> = d["reference"]["x"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|s| {
+                    let v = nums(s);
+                    [v[0], v[1], v[2]]
+                })
+                .collect();
+            let us: Vec<f64> = d["reference"]["u"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .flat_map(nums)
+                .collect();
+            let n = xs.len() - 1;
+            let q = nums(&d["q"]);
+            let obstacles: Vec<Obstacle> = d["obstacles"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|o| {
+                    Obstacle::new(Point2::new(num(&o["x"]), num(&o["y"])), num(&o["radius"]))
+                        .unwrap()
+                        .with_velocity(Vector2::new(num(&o["vx"]), num(&o["vy"])))
+                        .unwrap()
+                })
+                .collect();
+            let settings = MpcSettings {
+                horizon: n,
+                dt: num(&d["dt"]),
+                q: [q[0], q[1], q[2]],
+                r: nums(&d["r"]),
+                rho: num(&d["rho"]),
+                bounds: Bounds::new(nums(&d["u_min"]), nums(&d["u_max"])).unwrap(),
+                obstacle_range: d.get("obstacle_range").map_or(3.0, num),
+                max_obstacles: obstacles.len().max(1),
+            };
+            Case {
+                name,
+                form: d["form"].as_str().unwrap().to_owned(),
+                model,
+                radius,
+                settings,
+                x0: nums(&d["x0"]),
+                reference: Reference {
+                    x: xs,
+                    u: us,
+                    input_dim: m,
+                },
+                obstacles,
+                expected,
+            }
+        })
+        .collect()
+}
+
+fn check_linear<S: QpSolver>() {
+    let mut failures = vec![];
+    for c in cases().into_iter().filter(|c| c.form == "linear") {
+        let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
+        let mut mpc = LinearMpc::<S>::new(robot, c.settings.clone()).unwrap();
+        let sol = mpc.solve(&c.x0, &c.reference, &c.obstacles).unwrap();
+        let want = num(&c.expected["objective"]);
+        let du = sol
+            .u
+            .iter()
+            .zip(c.expected["u"].as_array().unwrap().iter().flat_map(nums))
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        let ds = sol
+            .slack
+            .iter()
+            .zip(nums(&c.expected["slack"]))
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        if !sol.status.is_success()
+            || (sol.objective - want).abs() > 1e-5 * want.abs().max(1.0)
+            || du > 2e-3
+            || ds > 1e-3
+        {
+            failures.push(format!(
+                "{}: {:?} J {} expected {want}, |du| {du:e}, |dslack| {ds:e}",
+                c.name, sol.status, sol.objective
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn lmpc_clarabel_matches_reference_vectors() {
+    check_linear::<ClarabelQp>();
+}
+
+#[cfg(feature = "osqp")]
+#[test]
+fn lmpc_osqp_matches_reference_vectors() {
+    check_linear::<sidestep_solvers::OsqpQp>();
+}
