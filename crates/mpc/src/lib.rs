@@ -44,6 +44,32 @@ use sidestep_robot::{Bounds, RobotModel};
 use sidestep_solvers::{SolveStatus, SolverError};
 use std::time::Duration;
 
+/// Decision vector layout: `X_1..N` (3 each), `u_0..N−1` (m each), `δ` (K).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Layout {
+    pub(crate) n: usize,
+    pub(crate) m: usize,
+    pub(crate) k: usize,
+}
+
+impl Layout {
+    pub(crate) fn x(&self, step: usize) -> usize {
+        3 * (step - 1)
+    }
+    pub(crate) fn u(&self, step: usize) -> usize {
+        3 * self.n + self.m * step
+    }
+    pub(crate) fn d(&self, slot: usize) -> usize {
+        3 * self.n + self.m * self.n + slot
+    }
+    pub(crate) fn vars(&self) -> usize {
+        3 * self.n + self.m * self.n + self.k
+    }
+    pub(crate) fn rows(&self) -> usize {
+        3 * self.n + self.m * self.n + self.k + self.n * self.k
+    }
+}
+
 /// Errors of the MPC: bad input named by field, or a solver setup failure.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]

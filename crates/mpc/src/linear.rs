@@ -1,8 +1,8 @@
 //! LMPC: the QP of SPEC §5 with a sparsity pattern fixed at construction.
 
 use crate::{
-    MpcError, MpcSettings, MpcSolution, Reference, check_inputs, half_plane_normal, objective,
-    select_obstacles,
+    Layout, MpcError, MpcSettings, MpcSolution, Reference, check_inputs, half_plane_normal,
+    objective, select_obstacles,
 };
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
@@ -12,32 +12,6 @@ use std::time::Instant;
 
 /// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
 const ABSENT: f64 = 1e30;
-
-/// Decision vector layout: `X_1..N` (3 each), `u_0..N−1` (m each), `δ` (K).
-#[derive(Debug, Clone, Copy)]
-struct Layout {
-    n: usize,
-    m: usize,
-    k: usize,
-}
-
-impl Layout {
-    fn x(&self, step: usize) -> usize {
-        3 * (step - 1)
-    }
-    fn u(&self, step: usize) -> usize {
-        3 * self.n + self.m * step
-    }
-    fn d(&self, slot: usize) -> usize {
-        3 * self.n + self.m * self.n + slot
-    }
-    fn vars(&self) -> usize {
-        3 * self.n + self.m * self.n + self.k
-    }
-    fn rows(&self) -> usize {
-        3 * self.n + self.m * self.n + self.k + self.n * self.k
-    }
-}
 
 /// Linear cf-MPC on a QP backend `S` (SPEC §5 "LMPC").
 ///

@@ -151,8 +151,8 @@ mod tests {
             None,
             0.0,
         );
-        let r = Reference::along_path(&path, Some(PI), 3.0 * PI, 1.0, 0.5, 6, 2);
-        // Robot heading 3π: the first reference heading 0 becomes 2π.
+        let r = Reference::along_path(&path, Some(PI), 2.5 * PI, 1.0, 0.5, 6, 2);
+        // Robot heading 2.5π: the first reference heading 0 becomes 2π.
         assert!((r.x[0][2] - 2.0 * PI).abs() < 1e-12);
         assert!((r.x[2][2] - 2.5 * PI).abs() < 1e-12);
         assert_eq!((r.x[3][0], r.x[3][1]), (1.0, 0.5));

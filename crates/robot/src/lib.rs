@@ -174,6 +174,56 @@ pub trait RobotModel: Send + Sync {
 
     /// `a = ∂f_d/∂X` (3 × 3) and `b = ∂f_d/∂u` (3 × input_dim) at `(x, u)`.
     fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>);
+
+    /// `out = Σ_i w_i ∇²f_d,i(x, u)` over `v = (X, u)` ((3 + m) square): the
+    /// curvature an exact-Hessian SQP needs. The default differentiates
+    /// [`RobotModel::jacobians`] by central differences (error ~1e-8).
+    fn weighted_hessian(&self, x: &[f64], u: &[f64], dt: f64, w: &[f64], out: &mut DMatrix<f64>) {
+        let m = self.input_dim();
+        let nv = STATE_DIM + m;
+        let h = 1e-5;
+        let (mut ap, mut bp) = (
+            DMatrix::zeros(STATE_DIM, STATE_DIM),
+            DMatrix::zeros(STATE_DIM, m),
+        );
+        let (mut am, mut bm) = (ap.clone(), bp.clone());
+        let (mut xv, mut uv) = (x.to_vec(), u.to_vec());
+        out.fill(0.0);
+        for b in 0..nv {
+            let bump = |xv: &mut Vec<f64>, uv: &mut Vec<f64>, d: f64| {
+                if b < STATE_DIM {
+                    xv[b] += d
+                } else {
+                    uv[b - STATE_DIM] += d
+                }
+            };
+            bump(&mut xv, &mut uv, h);
+            self.jacobians(&xv, &uv, dt, &mut ap, &mut bp);
+            bump(&mut xv, &mut uv, -2.0 * h);
+            self.jacobians(&xv, &uv, dt, &mut am, &mut bm);
+            bump(&mut xv, &mut uv, h);
+            for a in 0..nv {
+                let mut acc = 0.0;
+                for i in 0..STATE_DIM {
+                    let (p, q) = if a < STATE_DIM {
+                        (ap[(i, a)], am[(i, a)])
+                    } else {
+                        (bp[(i, a - STATE_DIM)], bm[(i, a - STATE_DIM)])
+                    };
+                    acc += w[i] * (p - q) / (2.0 * h);
+                }
+                out[(a, b)] = acc;
+            }
+        }
+        // Symmetrise.
+        for a in 0..nv {
+            for b in (a + 1)..nv {
+                let v = 0.5 * (out[(a, b)] + out[(b, a)]);
+                out[(a, b)] = v;
+                out[(b, a)] = v;
+            }
+        }
+    }
 }
 
 /// The ARTEMIS humanoid: body-frame velocities `u = (v_x, v_y, ω)`,
@@ -372,6 +422,19 @@ mod tests {
             let (dx, dy) = (next[0] - x[0], next[1] - x[1]);
             prop_assert!((-x[2].sin() * dx + x[2].cos() * dy).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn weighted_hessian_by_hand() {
+        // Humanoid: ∂²x⁺/∂θ² = (−cos θ v_x + sin θ v_y) dt, ∂²x⁺/∂θ∂v_x = −sin θ dt.
+        let (x, u, dt) = ([0.0, 0.0, 0.7], [1.2, -0.4, 0.3], 0.25);
+        let mut h = DMatrix::zeros(6, 6);
+        Humanoid::new().weighted_hessian(&x, &u, dt, &[1.0, 0.0, 0.0], &mut h);
+        let (s, c) = 0.7f64.sin_cos();
+        assert!((h[(2, 2)] - (-c * 1.2 + s * -0.4) * dt).abs() < 1e-7);
+        assert!((h[(2, 3)] + s * dt).abs() < 1e-7 && (h[(3, 2)] + s * dt).abs() < 1e-7);
+        assert!((h[(2, 4)] + c * dt).abs() < 1e-7);
+        assert!(h[(0, 0)].abs() < 1e-9 && h[(3, 3)].abs() < 1e-9);
     }
 
     #[test]

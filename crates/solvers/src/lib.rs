@@ -30,11 +30,13 @@
 mod clarabel_qp;
 #[cfg(feature = "osqp")]
 mod osqp_qp;
+mod sqp;
 
 pub use clarabel::algebra::CscMatrix;
 pub use clarabel_qp::ClarabelQp;
 #[cfg(feature = "osqp")]
 pub use osqp_qp::OsqpQp;
+pub use sqp::{NlpProblem, NlpSettings, NlpSolution, NlpSolver, Sqp, SqpMode, csc_from_pattern};
 
 use std::time::Duration;
 

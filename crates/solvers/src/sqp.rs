@@ -1,1 +1,456 @@
-//! placeholder replaced below
+//! Smooth NLPs and the SQP backend.
+//!
+//! An [`NlpProblem`] is `min f(z)  s.t.  c_l ≤ c(z) ≤ c_u,  z_l ≤ z ≤ z_u`
+//! with fixed sparsity patterns for the constraint Jacobian and for the
+//! (Gauss–Newton or exact) Hessian of the cost. [`Sqp`] solves it with
+//! sequential quadratic programming on any [`QpSolver`]: each iteration
+//! solves `min ½dᵀHd + ∇fᵀd  s.t.  c_l − c ≤ J d ≤ c_u − c,  z_l − z ≤ d ≤ z_u − z`
+//! and takes the largest step `α ∈ {1, ½, ¼, …}` that decreases the ℓ1
+//! merit `f + μ‖violation‖₁` (Armijo). `H` is the problem's Hessian of the
+//! Lagrangian at the last QP's multipliers (Gauss–Newton at the first
+//! iteration), which the problem keeps positive semi-definite.
+
+use crate::{
+    CscMatrix, QpProblem, QpSettings, QpSolver, SolveStatus, SolverError, is_finite_bound,
+};
+use std::time::{Duration, Instant};
+
+/// A smooth NLP with fixed sparsity (see the module docs).
+pub trait NlpProblem {
+    /// Number of variables.
+    fn n(&self) -> usize;
+    /// Number of constraint rows.
+    fn m(&self) -> usize;
+    /// Variable bounds (infinite allowed; which are finite must not change
+    /// between solves with the same solver).
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]);
+    /// Constraint bounds; rows with equal bounds are equalities.
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]);
+    /// Cost `f(z)`.
+    fn cost(&self, z: &[f64]) -> f64;
+    /// Gradient `∇f(z)`.
+    fn gradient(&self, z: &[f64], g: &mut [f64]);
+    /// Constraint values `c(z)`.
+    fn constraints(&self, z: &[f64], c: &mut [f64]);
+    /// `(row, column)` of every Jacobian entry, in a fixed order.
+    fn jacobian_pattern(&self) -> Vec<(usize, usize)>;
+    /// Jacobian values in pattern order.
+    fn jacobian_values(&self, z: &[f64], values: &mut [f64]);
+    /// `(row, column)` with `row ≤ column` of the Hessian's upper triangle.
+    fn hessian_pattern(&self) -> Vec<(usize, usize)>;
+    /// Values in pattern order of the Hessian of the Lagrangian
+    /// `f + yᵀc` for constraint multipliers `y` (zero at the first SQP
+    /// iteration: the Gauss–Newton Hessian of the cost), made positive
+    /// semi-definite where it is not (each QP must stay convex).
+    fn hessian_values(&self, z: &[f64], y: &[f64], values: &mut [f64]);
+}
+
+/// How many QPs an SQP solve may take.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SqpMode {
+    /// Iterate to the tolerance (or the iteration/time limit).
+    Full,
+    /// Real-time iteration: one full QP step per call, no line search; the
+    /// caller warm-starts from the shifted previous solution every tick.
+    RealTime,
+}
+
+/// Settings of the NLP backends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NlpSettings {
+    /// Stop when the step and the constraint violation are below this.
+    pub tolerance: f64,
+    /// Outer iteration limit.
+    pub max_iter: u32,
+    /// Wall-clock limit per solve, if any (checked between iterations).
+    pub time_limit: Option<Duration>,
+    /// Full SQP or real-time iteration.
+    pub mode: SqpMode,
+    /// Settings of each QP.
+    pub qp: QpSettings,
+}
+
+impl Default for NlpSettings {
+    /// Tolerance 1e-6, 300 iterations, no time limit, full SQP.
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-6,
+            max_iter: 300,
+            time_limit: None,
+            mode: SqpMode::Full,
+            qp: QpSettings::default(),
+        }
+    }
+}
+
+/// Result of an NLP solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NlpSolution {
+    /// Outcome.
+    pub status: SolveStatus,
+    /// The iterate.
+    pub z: Vec<f64>,
+    /// `f(z)`.
+    pub cost: f64,
+    /// ℓ1 constraint violation at `z`.
+    pub violation: f64,
+    /// Outer iterations.
+    pub iterations: u32,
+    /// Inner (QP) iterations summed.
+    pub qp_iterations: u32,
+    /// Time of the solve.
+    pub solve_time: Duration,
+}
+
+/// An NLP backend.
+pub trait NlpSolver: Send {
+    /// Backend name (`sqp`, `sqp-rti`, …).
+    fn name(&self) -> &'static str;
+
+    /// Solves `problem` from `z0`.
+    ///
+    /// # Errors
+    /// Wrong dimensions or a QP setup failure; limits are statuses.
+    fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError>;
+}
+
+/// SQP over the QP backend `S`.
+pub struct Sqp<S: QpSolver> {
+    settings: NlpSettings,
+    qp: Option<S>,
+    dims: (usize, usize, usize, usize),
+    jac_perm: Vec<usize>,
+    hes_perm: Vec<usize>,
+    jac: Vec<f64>,
+    hes: Vec<f64>,
+    a_vals: Vec<f64>,
+    p_vals: Vec<f64>,
+    grad: Vec<f64>,
+    c: Vec<f64>,
+    cl: Vec<f64>,
+    cu: Vec<f64>,
+    zl: Vec<f64>,
+    zu: Vec<f64>,
+    ql: Vec<f64>,
+    qu: Vec<f64>,
+    trial: Vec<f64>,
+    dir: Vec<f64>,
+    /// Constraint multipliers of the last QP.
+    y: Vec<f64>,
+    solution: NlpSolution,
+}
+
+impl<S: QpSolver> Sqp<S> {
+    /// An SQP solver; the QP is set up at the first solve.
+    ///
+    /// # Errors
+    /// Invalid settings.
+    pub fn new(settings: NlpSettings) -> Result<Self, SolverError> {
+        settings.qp.validate()?;
+        if !(settings.tolerance > 0.0 && settings.tolerance.is_finite()) {
+            return Err(SolverError::Setting("tolerance"));
+        }
+        if settings.max_iter == 0 {
+            return Err(SolverError::Setting("max_iter"));
+        }
+        Ok(Self {
+            settings,
+            qp: None,
+            dims: (0, 0, 0, 0),
+            jac_perm: Vec::new(),
+            hes_perm: Vec::new(),
+            jac: Vec::new(),
+            hes: Vec::new(),
+            a_vals: Vec::new(),
+            p_vals: Vec::new(),
+            grad: Vec::new(),
+            c: Vec::new(),
+            cl: Vec::new(),
+            cu: Vec::new(),
+            zl: Vec::new(),
+            zu: Vec::new(),
+            ql: Vec::new(),
+            qu: Vec::new(),
+            trial: Vec::new(),
+            dir: Vec::new(),
+            y: Vec::new(),
+            solution: NlpSolution {
+                status: SolveStatus::Unsolved,
+                z: Vec::new(),
+                cost: 0.0,
+                violation: 0.0,
+                iterations: 0,
+                qp_iterations: 0,
+                solve_time: Duration::ZERO,
+            },
+        })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &NlpSettings {
+        &self.settings
+    }
+
+    /// Builds the QP structure for `problem` (rows: Jacobian, then one
+    /// identity row per variable with a finite bound).
+    fn setup(&mut self, problem: &dyn NlpProblem) -> Result<(), SolverError> {
+        let (n, m) = (problem.n(), problem.m());
+        let jp = problem.jacobian_pattern();
+        let hp = problem.hessian_pattern();
+        self.zl.resize(n, 0.0);
+        self.zu.resize(n, 0.0);
+        problem.variable_bounds(&mut self.zl, &mut self.zu);
+        self.cl.resize(m, 0.0);
+        self.cu.resize(m, 0.0);
+        problem.constraint_bounds(&mut self.cl, &mut self.cu);
+        let mut entries: Vec<(usize, usize)> = jp.clone();
+        let mut rows = m;
+        for i in 0..n {
+            if is_finite_bound(self.zl[i]) || is_finite_bound(self.zu[i]) {
+                entries.push((rows, i));
+                rows += 1;
+            }
+        }
+        let (a, a_perm) = csc_pattern(rows, n, &entries);
+        let (p, h_perm) = csc_pattern(n, n, &hp);
+        if hp.iter().any(|&(r, c)| r > c) {
+            return Err(SolverError::Structure(
+                "Hessian pattern must be upper triangular".into(),
+            ));
+        }
+        self.jac_perm = a_perm;
+        self.hes_perm = h_perm;
+        self.jac = vec![0.0; jp.len()];
+        self.hes = vec![0.0; hp.len()];
+        self.a_vals = vec![0.0; entries.len()];
+        // Identity rows for the bounds.
+        for t in jp.len()..entries.len() {
+            self.a_vals[self.jac_perm[t]] = 1.0;
+        }
+        self.p_vals = vec![0.0; hp.len()];
+        self.ql = vec![0.0; rows];
+        self.qu = vec![0.0; rows];
+        for i in 0..m {
+            self.ql[i] = self.cl[i];
+            self.qu[i] = self.cu[i];
+        }
+        let mut r = m;
+        for i in 0..n {
+            if is_finite_bound(self.zl[i]) || is_finite_bound(self.zu[i]) {
+                self.ql[r] = self.zl[i];
+                self.qu[r] = self.zu[i];
+                r += 1;
+            }
+        }
+        let mut a_init = a;
+        a_init.nzval.copy_from_slice(&self.a_vals);
+        let qp = QpProblem::new(p, vec![0.0; n], a_init, self.ql.clone(), self.qu.clone())?;
+        self.qp = Some(S::setup(&qp, &self.settings.qp)?);
+        self.dims = (n, m, jp.len(), hp.len());
+        self.grad = vec![0.0; n];
+        self.c = vec![0.0; m];
+        Ok(())
+    }
+
+    /// ℓ1 violation of the constraints and bounds at `z`.
+    fn violation(&mut self, problem: &dyn NlpProblem, z: &[f64]) -> f64 {
+        problem.constraints(z, &mut self.c);
+        let mut v = 0.0;
+        for i in 0..self.c.len() {
+            v += (self.cl[i] - self.c[i]).max(0.0) + (self.c[i] - self.cu[i]).max(0.0);
+        }
+        for i in 0..z.len() {
+            v += (self.zl[i] - z[i]).max(0.0) + (z[i] - self.zu[i]).max(0.0);
+        }
+        v
+    }
+}
+
+impl<S: QpSolver> NlpSolver for Sqp<S> {
+    fn name(&self) -> &'static str {
+        match self.settings.mode {
+            SqpMode::Full => "sqp",
+            SqpMode::RealTime => "sqp-rti",
+        }
+    }
+
+    fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError> {
+        let t0 = Instant::now();
+        let (n, m) = (problem.n(), problem.m());
+        if z0.len() != n {
+            return Err(SolverError::Dimension {
+                field: "z0",
+                expected: n,
+                got: z0.len(),
+            });
+        }
+        let jn = problem.jacobian_pattern().len();
+        if self.qp.is_none() || self.dims.0 != n || self.dims.1 != m || self.dims.2 != jn {
+            self.setup(problem)?;
+        }
+        problem.variable_bounds(&mut self.zl, &mut self.zu);
+        problem.constraint_bounds(&mut self.cl, &mut self.cu);
+        let mut z = std::mem::take(&mut self.solution.z);
+        z.clear();
+        // Start inside the variable bounds.
+        z.extend(
+            z0.iter()
+                .enumerate()
+                .map(|(i, &v)| v.clamp(self.zl[i], self.zu[i])),
+        );
+        // Multipliers restart from zero (Gauss–Newton) each solve.
+        self.y.clear();
+        self.y.resize(m, 0.0);
+        let rti = self.settings.mode == SqpMode::RealTime;
+        let max_iter = if rti { 1 } else { self.settings.max_iter };
+        let tol = self.settings.tolerance;
+        let mut mu = 10.0f64;
+        let mut status = SolveStatus::MaxIterations;
+        let (mut iters, mut qp_iters) = (0, 0);
+        let mut viol = self.violation(problem, &z);
+        let mut cost = problem.cost(&z);
+        for _ in 0..max_iter {
+            if let Some(limit) = self.settings.time_limit {
+                if t0.elapsed() >= limit {
+                    status = SolveStatus::MaxTime;
+                    break;
+                }
+            }
+            iters += 1;
+            // QP data at z.
+            problem.gradient(&z, &mut self.grad);
+            problem.constraints(&z, &mut self.c);
+            problem.jacobian_values(&z, &mut self.jac);
+            problem.hessian_values(&z, &self.y, &mut self.hes);
+            for (t, &v) in self.jac.iter().enumerate() {
+                self.a_vals[self.jac_perm[t]] = v;
+            }
+            for (t, &v) in self.hes.iter().enumerate() {
+                self.p_vals[self.hes_perm[t]] = v;
+            }
+            for i in 0..m {
+                self.ql[i] = shift(self.cl[i], self.c[i]);
+                self.qu[i] = shift(self.cu[i], self.c[i]);
+            }
+            let mut r = m;
+            for i in 0..n {
+                if is_finite_bound(self.zl[i]) || is_finite_bound(self.zu[i]) {
+                    self.ql[r] = shift(self.zl[i], z[i]);
+                    self.qu[r] = shift(self.zu[i], z[i]);
+                    r += 1;
+                }
+            }
+            let Some(qp) = self.qp.as_mut() else {
+                return Err(SolverError::Structure("QP not set up".into()));
+            };
+            qp.update_p(&self.p_vals)?;
+            qp.update_q(&self.grad)?;
+            qp.update_a(&self.a_vals)?;
+            qp.update_bounds(&self.ql, &self.qu)?;
+            let sol = qp.solve()?;
+            qp_iters += sol.iterations;
+            if !sol.status.is_success() {
+                status = sol.status;
+                break;
+            }
+            let ymax = sol.y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            self.y.clear();
+            self.y.extend_from_slice(&sol.y[..m]);
+            self.dir.clear();
+            self.dir.extend_from_slice(&sol.x);
+            let d = std::mem::take(&mut self.dir);
+            let step = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            if rti || (step < tol && viol < tol) {
+                if rti {
+                    for i in 0..n {
+                        z[i] += d[i];
+                    }
+                }
+                self.dir = d;
+                status = SolveStatus::Solved;
+                break;
+            }
+            // ℓ1 merit with μ above the largest multiplier.
+            mu = mu.max(1.1 * ymax + 1.0);
+            let gd: f64 = self.grad.iter().zip(d.iter()).map(|(g, v)| g * v).sum();
+            let merit = cost + mu * viol;
+            let slope = gd - mu * viol;
+            let mut alpha = 1.0;
+            let mut accepted = false;
+            self.trial.resize(n, 0.0);
+            while alpha > 1e-8 {
+                for i in 0..n {
+                    self.trial[i] = z[i] + alpha * d[i];
+                }
+                let trial = std::mem::take(&mut self.trial);
+                let tv = self.violation(problem, &trial);
+                let tc = problem.cost(&trial);
+                self.trial = trial;
+                if tc + mu * tv <= merit + 1e-4 * alpha * slope.min(0.0) + 1e-12 * merit.abs() {
+                    z.copy_from_slice(&self.trial);
+                    cost = tc;
+                    viol = tv;
+                    accepted = true;
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            self.dir = d;
+            if !accepted {
+                status = SolveStatus::LineSearchFailed;
+                break;
+            }
+        }
+        let viol = self.violation(problem, &z);
+        let s = &mut self.solution;
+        s.cost = problem.cost(&z);
+        s.violation = viol;
+        s.z = z;
+        s.status = status;
+        s.iterations = iters;
+        s.qp_iterations = qp_iters;
+        s.solve_time = t0.elapsed();
+        Ok(&self.solution)
+    }
+}
+
+/// `bound − value`, keeping infinite bounds infinite.
+fn shift(bound: f64, value: f64) -> f64 {
+    if is_finite_bound(bound) {
+        bound - value
+    } else {
+        bound
+    }
+}
+
+/// CSC of a pattern and each entry's index in the CSC arrays.
+fn csc_pattern(m: usize, n: usize, entries: &[(usize, usize)]) -> (CscMatrix<f64>, Vec<usize>) {
+    let mut order: Vec<usize> = (0..entries.len()).collect();
+    order.sort_by_key(|&t| (entries[t].1, entries[t].0));
+    let mut perm = vec![0; entries.len()];
+    let mut colptr = vec![0; n + 1];
+    let mut rowval = Vec::with_capacity(entries.len());
+    for (pos, &t) in order.iter().enumerate() {
+        perm[t] = pos;
+        rowval.push(entries[t].0);
+        colptr[entries[t].1 + 1] += 1;
+    }
+    for j in 0..n {
+        colptr[j + 1] += colptr[j];
+    }
+    (
+        CscMatrix::new(m, n, colptr, rowval, vec![0.0; entries.len()]),
+        perm,
+    )
+}
+
+/// Public for reuse by problem builders: see [`csc_pattern`].
+#[doc(hidden)]
+pub fn csc_from_pattern(
+    m: usize,
+    n: usize,
+    entries: &[(usize, usize)],
+) -> (CscMatrix<f64>, Vec<usize>) {
+    csc_pattern(m, n, entries)
+}
