@@ -146,13 +146,26 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             table: &self.table,
             scratch: &self.scratch,
         };
-        let nlp = self.backend.solve(&problem, &self.z0)?;
+        // Inputs and slacks are the tail of z: the condensed form's variables.
+        let tail = lay.u(0);
+        let condensed = self.backend.prefers_condensed();
+        let nlp = if condensed {
+            let single = Condensed {
+                full: &problem,
+                sens: RefCell::new(vec![0.0; 3 * lay.m * lay.n * lay.n]),
+            };
+            self.backend.solve(&single, &self.z0[tail..])?
+        } else {
+            self.backend.solve(&problem, &self.z0)?
+        };
+        let offset = if condensed { 0 } else { tail };
         let sol = &mut self.solution;
         sol.status = nlp.status;
         sol.iterations = nlp.qp_iterations;
         sol.u.clear();
         sol.u
-            .extend_from_slice(&nlp.z[lay.u(0)..lay.u(0) + lay.m * lay.n]);
+            .extend_from_slice(&nlp.z[offset..offset + lay.m * lay.n]);
+        let slacks = &nlp.z[offset + lay.m * lay.n..];
         // Roll the inputs out through the model: exact dynamics.
         sol.x.clear();
         let mut state = [x0[0], x0[1], x0[2]];
@@ -170,12 +183,17 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         sol.slack.clear();
         sol.slack.resize(obstacles.len(), 0.0);
         for (slot, &(_, j)) in self.selected.iter().enumerate() {
-            sol.slack[j] = nlp.z[lay.d(slot)].max(0.0);
+            sol.slack[j] = slacks[slot].max(0.0);
         }
         let active: Vec<f64> = self.selected.iter().map(|&(_, j)| sol.slack[j]).collect();
         sol.objective = objective(&self.settings, &reference, &sol.x, &sol.u, &active);
         // Warm start: shifted by one step.
-        let mut w = nlp.z.clone();
+        let mut w = self.z0.clone();
+        for k in 1..=lay.n {
+            w[lay.x(k)..lay.x(k) + 3].copy_from_slice(&sol.x[k - 1]);
+        }
+        w[tail..tail + lay.m * lay.n].copy_from_slice(&sol.u);
+        w[tail + lay.m * lay.n..].copy_from_slice(slacks);
         for k in 1..lay.n {
             let (dst, src) = (lay.x(k), lay.x(k + 1));
             w.copy_within(src..src + 3, dst);
@@ -469,4 +487,181 @@ fn project_psd(h: DMatrix<f64>) -> DMatrix<f64> {
     }
     let clipped = eig.eigenvalues.map(|l| l.max(floor));
     &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose()
+}
+
+/// The condensed (single-shooting) form of [`Nmpc`]: variables `u` and `δ`,
+/// states rolled out from `x0`, only the obstacle rows as constraints.
+/// Derivatives come from forward sensitivities `S_k = ∂X_k/∂u`.
+struct Condensed<'a, 'b> {
+    full: &'b Nmpc<'a>,
+    /// `S_k` for k = 1..N, each 3 × (m·N), row-major.
+    sens: RefCell<Vec<f64>>,
+}
+
+impl Condensed<'_, '_> {
+    /// The full variable vector `(X(u), u, δ)` for condensed variables `w`.
+    fn expand(&self, w: &[f64]) -> Vec<f64> {
+        let lay = self.full.lay;
+        let mut z = vec![0.0; lay.vars()];
+        z[lay.u(0)..].copy_from_slice(w);
+        let mut state = [self.full.x0[0], self.full.x0[1], self.full.x0[2]];
+        let mut next = [0.0; 3];
+        for k in 0..lay.n {
+            let u = &w[k * lay.m..(k + 1) * lay.m];
+            self.full
+                .model
+                .step(&state, u, self.full.settings.dt, &mut next);
+            z[lay.x(k + 1)..lay.x(k + 1) + 3].copy_from_slice(&next);
+            state = next;
+        }
+        z
+    }
+
+    /// Fills the sensitivities along the rollout `z`.
+    fn sensitivities(&self, z: &[f64]) {
+        let lay = self.full.lay;
+        let nu = lay.m * lay.n;
+        let mut s = self.sens.borrow_mut();
+        s.iter_mut().for_each(|v| *v = 0.0);
+        let mut guard = self.full.scratch.borrow_mut();
+        let (a, b) = &mut *guard;
+        for k in 0..lay.n {
+            let u = &z[lay.u(k)..lay.u(k) + lay.m];
+            self.full
+                .model
+                .jacobians(self.full.state(z, k), u, self.full.settings.dt, a, b);
+            // S_{k+1} = A_k S_k + B_k E_k (S_0 = 0).
+            let (prev, cur) = s.split_at_mut(3 * nu * k);
+            let cur = &mut cur[..3 * nu];
+            if k >= 1 {
+                let sp = &prev[3 * nu * (k - 1)..];
+                for i in 0..3 {
+                    for col in 0..nu {
+                        cur[i * nu + col] = (0..3).map(|c| a[(i, c)] * sp[c * nu + col]).sum();
+                    }
+                }
+            }
+            for i in 0..3 {
+                for c in 0..lay.m {
+                    cur[i * nu + k * lay.m + c] += b[(i, c)];
+                }
+            }
+        }
+    }
+}
+
+impl NlpProblem for Condensed<'_, '_> {
+    fn n(&self) -> usize {
+        self.full.lay.m * self.full.lay.n + self.full.lay.k
+    }
+
+    fn m(&self) -> usize {
+        self.full.lay.n * self.full.lay.k
+    }
+
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        let lay = self.full.lay;
+        let (mut lo, mut hi) = (vec![0.0; lay.vars()], vec![0.0; lay.vars()]);
+        self.full.variable_bounds(&mut lo, &mut hi);
+        lower.copy_from_slice(&lo[lay.u(0)..]);
+        upper.copy_from_slice(&hi[lay.u(0)..]);
+    }
+
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        let lay = self.full.lay;
+        let rows = self.full.m();
+        let (mut lo, mut hi) = (vec![0.0; rows], vec![0.0; rows]);
+        self.full.constraint_bounds(&mut lo, &mut hi);
+        lower.copy_from_slice(&lo[3 * lay.n..]);
+        upper.copy_from_slice(&hi[3 * lay.n..]);
+    }
+
+    fn cost(&self, w: &[f64]) -> f64 {
+        self.full.cost(&self.expand(w))
+    }
+
+    fn gradient(&self, w: &[f64], g: &mut [f64]) {
+        let lay = self.full.lay;
+        let nu = lay.m * lay.n;
+        let z = self.expand(w);
+        let mut gz = vec![0.0; lay.vars()];
+        self.full.gradient(&z, &mut gz);
+        self.sensitivities(&z);
+        let s = self.sens.borrow();
+        g.copy_from_slice(&gz[lay.u(0)..]);
+        for k in 1..=lay.n {
+            let sk = &s[3 * nu * (k - 1)..3 * nu * k];
+            for i in 0..3 {
+                let gx = gz[lay.x(k) + i];
+                for col in 0..nu {
+                    g[col] += gx * sk[i * nu + col];
+                }
+            }
+        }
+    }
+
+    fn constraints(&self, w: &[f64], c: &mut [f64]) {
+        let lay = self.full.lay;
+        let z = self.expand(w);
+        let mut all = vec![0.0; self.full.m()];
+        self.full.constraints(&z, &mut all);
+        c.copy_from_slice(&all[3 * lay.n..]);
+    }
+
+    fn jacobian_pattern(&self) -> Vec<(usize, usize)> {
+        let lay = self.full.lay;
+        let nu = lay.m * lay.n;
+        let mut p = Vec::new();
+        for k in 1..=lay.n {
+            for slot in 0..lay.k {
+                let row = (k - 1) * lay.k + slot;
+                p.extend((0..lay.m * k).map(|col| (row, col)));
+                p.push((row, nu + slot));
+            }
+        }
+        p
+    }
+
+    fn jacobian_values(&self, w: &[f64], v: &mut [f64]) {
+        let lay = self.full.lay;
+        let nu = lay.m * lay.n;
+        let z = self.expand(w);
+        self.sensitivities(&z);
+        let s = self.sens.borrow();
+        let mut t = 0;
+        for k in 1..=lay.n {
+            let sk = &s[3 * nu * (k - 1)..3 * nu * k];
+            for slot in 0..lay.k {
+                let entry = self.full.table[(k - 1) * lay.k + slot];
+                let (gx, gy, gd) = match entry {
+                    Some((cx, cy, _)) => {
+                        (2.0 * (z[lay.x(k)] - cx), 2.0 * (z[lay.x(k) + 1] - cy), 1.0)
+                    }
+                    None => (0.0, 0.0, 0.0),
+                };
+                for col in 0..lay.m * k {
+                    v[t] = gx * sk[col] + gy * sk[nu + col];
+                    t += 1;
+                }
+                v[t] = gd;
+                t += 1;
+            }
+        }
+    }
+
+    fn hessian_pattern(&self) -> Vec<(usize, usize)> {
+        (0..self.n()).map(|i| (i, i)).collect()
+    }
+
+    fn hessian_values(&self, _w: &[f64], _y: &[f64], v: &mut [f64]) {
+        // First-order backends do not use it; a diagonal bound for the others.
+        let lay = self.full.lay;
+        for (i, x) in v.iter_mut().enumerate() {
+            *x = if i < lay.m * lay.n {
+                2.0 * self.full.settings.r[i % lay.m] + 1.0
+            } else {
+                2.0 * self.full.settings.rho
+            };
+        }
+    }
 }

@@ -212,3 +212,70 @@ fn check_nonlinear(mode: sidestep_solvers::SqpMode) {
 fn nmpc_sqp_matches_reference_vectors() {
     check_nonlinear(sidestep_solvers::SqpMode::Full);
 }
+
+/// Vectors on which SQP and PANOC find different local optima.
+const MULTIPLE_OPTIMA: [&str; 4] = [
+    "mpc_humanoid_non_N20_dt025_01.json",
+    "mpc_humanoid_non_N5_dt025_01.json",
+    "mpc_unicycle_non_N10_dt025_01.json",
+    "mpc_unicycle_non_N20_dt025_01.json",
+];
+
+#[test]
+fn nmpc_panoc_agrees_with_sqp() {
+    use sidestep_mpc::NonlinearMpc;
+    use sidestep_solvers::{NlpSettings, Panoc, Sqp};
+    let mut report = vec![];
+    let mut bad = vec![];
+    let mut worst = 0.0f64;
+    for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
+        let robot = || model_by_name(&c.model, Some(c.radius)).unwrap();
+        let sqp = Sqp::<ClarabelQp>::new(NlpSettings::default()).unwrap();
+        let mut a = NonlinearMpc::new(robot(), c.settings.clone(), sqp).unwrap();
+        let ja = a
+            .solve(&c.x0, &c.reference, &c.obstacles)
+            .unwrap()
+            .objective;
+        let panoc = Panoc::new(NlpSettings {
+            tolerance: 1e-7,
+            ..NlpSettings::default()
+        })
+        .unwrap();
+        let mut b = NonlinearMpc::new(robot(), c.settings.clone(), panoc).unwrap();
+        let sb = b.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
+        let rel = (sb.objective - ja).abs() / ja.max(1e-9);
+        worst = worst.max(rel);
+        let mut viol = 0.0f64;
+        for (k, s) in sb.x.iter().enumerate() {
+            for (j, o) in c.obstacles.iter().enumerate() {
+                let ctr = o.center_at((k + 1) as f64 * c.settings.dt);
+                let r = o.radius() + c.radius;
+                let d2 = (s[0] - ctr.x).powi(2) + (s[1] - ctr.y).powi(2);
+                viol = viol.max(r * r - d2 - sb.slack[j]);
+            }
+        }
+        report.push(format!(
+            "{}: sqp {ja} panoc {} ({:?}) rel {rel:e} viol {viol:e}",
+            c.name, sb.objective, sb.status
+        ));
+        // The NLP is not convex: from the same first guess the two methods
+        // end in different local optima on these four vectors (PANOC's is
+        // lower on three of them, and below IPOPT's reference J). There both
+        // must still be feasible, solved points.
+        let multi = MULTIPLE_OPTIMA.contains(&c.name.as_str());
+        if !sb.status.is_success() || viol > 1e-6 || (!multi && rel > 1e-4) {
+            bad.push(format!(
+                "{}: panoc {} vs sqp {ja}, viol {viol:e}",
+                c.name, sb.objective
+            ));
+        }
+    }
+    println!("{}", report.join("\n"));
+    let _ = worst;
+    assert!(
+        bad.is_empty(),
+        "{}\n--\n{}",
+        bad.join("\n"),
+        report.join("\n")
+    );
+}

@@ -6,8 +6,9 @@
 //!   built) and `OsqpQp` (ADMM, warm-started; cargo feature `osqp`).
 //! * [`NlpSolver`]: a smooth NLP given by an [`NlpProblem`]; backend [`Sqp`],
 //!   sequential quadratic programming on top of any [`QpSolver`] with a
-//!   Gauss–Newton Hessian, an ℓ1 merit line search and a real-time-iteration
-//!   mode.
+//!   Hessian of the Lagrangian kept positive semi-definite, an ℓ1 merit line
+//!   search and a real-time-iteration mode; and [`Panoc`], PANOC with an
+//!   augmented Lagrangian through the `optimization_engine` crate.
 //!
 //! Status is data: an iteration or time limit returns `Ok` with the iterate and
 //! its [`SolveStatus`]; `Err` is for bad input, setup failure or a breakdown.
@@ -30,12 +31,14 @@
 mod clarabel_qp;
 #[cfg(feature = "osqp")]
 mod osqp_qp;
+mod panoc;
 mod sqp;
 
 pub use clarabel::algebra::CscMatrix;
 pub use clarabel_qp::ClarabelQp;
 #[cfg(feature = "osqp")]
 pub use osqp_qp::OsqpQp;
+pub use panoc::Panoc;
 pub use sqp::{NlpProblem, NlpSettings, NlpSolution, NlpSolver, Sqp, SqpMode, csc_from_pattern};
 
 use std::time::Duration;

@@ -112,6 +112,14 @@ pub trait NlpSolver: Send {
     /// # Errors
     /// Wrong dimensions or a QP setup failure; limits are statuses.
     fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError>;
+
+    /// Whether an optimal-control problem should be handed over condensed
+    /// (single shooting: inputs only, states rolled out) rather than sparse
+    /// (multiple shooting: states and inputs, dynamics as constraints).
+    /// First-order methods such as PANOC want the condensed form.
+    fn prefers_condensed(&self) -> bool {
+        false
+    }
 }
 
 /// SQP over the QP backend `S`.

@@ -1,0 +1,98 @@
+//! NLP backends on a small problem with a known solution.
+
+#![allow(clippy::unwrap_used)]
+
+use sidestep_solvers::{
+    ClarabelQp, NlpProblem, NlpSettings, NlpSolver, Panoc, SolveStatus, Sqp, SqpMode,
+};
+
+/// min (x − 2)² + (y − 1)²  s.t.  x² + y² ≤ 1 (a disc), x ≥ 0.
+/// Solution: the point of the unit circle towards (2, 1): (2, 1)/√5.
+struct Disc;
+
+impl NlpProblem for Disc {
+    fn n(&self) -> usize {
+        2
+    }
+    fn m(&self) -> usize {
+        1
+    }
+    fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.copy_from_slice(&[0.0, f64::NEG_INFINITY]);
+        upper.copy_from_slice(&[f64::INFINITY, f64::INFINITY]);
+    }
+    fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower[0] = f64::NEG_INFINITY;
+        upper[0] = 1.0;
+    }
+    fn cost(&self, z: &[f64]) -> f64 {
+        (z[0] - 2.0).powi(2) + (z[1] - 1.0).powi(2)
+    }
+    fn gradient(&self, z: &[f64], g: &mut [f64]) {
+        g[0] = 2.0 * (z[0] - 2.0);
+        g[1] = 2.0 * (z[1] - 1.0);
+    }
+    fn constraints(&self, z: &[f64], c: &mut [f64]) {
+        c[0] = z[0] * z[0] + z[1] * z[1];
+    }
+    fn jacobian_pattern(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (0, 1)]
+    }
+    fn jacobian_values(&self, z: &[f64], v: &mut [f64]) {
+        v[0] = 2.0 * z[0];
+        v[1] = 2.0 * z[1];
+    }
+    fn hessian_pattern(&self) -> Vec<(usize, usize)> {
+        vec![(0, 0), (1, 1)]
+    }
+    fn hessian_values(&self, _z: &[f64], y: &[f64], v: &mut [f64]) {
+        // ∇²(f + y c) = 2 + 2y on the diagonal (y ≥ 0 here: upper bound active).
+        v[0] = 2.0 + 2.0 * y[0].max(0.0);
+        v[1] = 2.0 + 2.0 * y[0].max(0.0);
+    }
+}
+
+fn check(solver: &mut dyn NlpSolver, tol: f64) {
+    let name = solver.name();
+    let sol = solver.solve(&Disc, &[0.5, -0.5]).unwrap();
+    let s5 = 5f64.sqrt();
+    assert_eq!(sol.status, SolveStatus::Solved, "{name}");
+    assert!(
+        (sol.z[0] - 2.0 / s5).abs() < tol && (sol.z[1] - 1.0 / s5).abs() < tol,
+        "{name} {:?}",
+        sol.z
+    );
+    assert!((sol.cost - (s5 - 1.0).powi(2)).abs() < tol);
+}
+
+#[test]
+fn sqp_solves_the_disc_problem() {
+    check(
+        &mut Sqp::<ClarabelQp>::new(NlpSettings::default()).unwrap(),
+        1e-6,
+    );
+}
+
+#[test]
+fn panoc_solves_the_disc_problem() {
+    check(
+        &mut Panoc::new(NlpSettings {
+            tolerance: 1e-8,
+            ..NlpSettings::default()
+        })
+        .unwrap(),
+        1e-5,
+    );
+}
+
+#[test]
+fn rti_takes_one_qp() {
+    let settings = NlpSettings {
+        mode: SqpMode::RealTime,
+        ..NlpSettings::default()
+    };
+    let mut sqp = Sqp::<ClarabelQp>::new(settings).unwrap();
+    let sol = sqp.solve(&Disc, &[0.5, -0.5]).unwrap();
+    assert_eq!(sol.iterations, 1);
+    assert_eq!(sqp.name(), "sqp-rti");
+}
