@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad input or usage, 3 no path, 4 solver failure.
 #![deny(missing_docs)]
 
+mod mpc;
 mod plan;
 mod scenario;
 mod svg;
@@ -60,6 +61,20 @@ enum Command {
         #[arg(long)]
         edges: bool,
     },
+    /// Solve one cf-MPC problem file (SPEC §6) and print the solution.
+    Mpc {
+        /// MPC problem JSON file.
+        file: PathBuf,
+        /// Print one JSON object instead of the summary.
+        #[arg(long)]
+        json: bool,
+        /// Backend, overriding the file's `solver`: clarabel, osqp, sqp, sqp-rti, panoc, ipopt.
+        #[arg(long)]
+        solver: Option<String>,
+        /// Draw the reference, the prediction and the obstacles to this SVG file.
+        #[arg(long, value_name = "OUT")]
+        svg: Option<PathBuf>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -72,6 +87,12 @@ fn main() -> ExitCode {
             svg,
             edges,
         } => plan::run(&file, planner.as_deref(), json, svg.as_deref(), edges),
+        Command::Mpc {
+            file,
+            json,
+            solver,
+            svg,
+        } => mpc::run(&file, json, solver.as_deref(), svg.as_deref()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

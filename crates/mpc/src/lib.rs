@@ -34,10 +34,12 @@
 mod linear;
 mod nonlinear;
 mod reference;
+mod tracker;
 
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;
 pub use reference::{Reference, nearest_branch};
+pub use tracker::{Backend, Form, Tracker, UnknownBackend};
 
 use sidestep_geometry::{EPS, Obstacle, Vector2};
 use sidestep_robot::{Bounds, RobotModel};
@@ -98,6 +100,14 @@ pub enum MpcError {
     /// The solver layer refused the problem.
     #[error(transparent)]
     Solver(#[from] SolverError),
+    /// The backend is not compiled into this build.
+    #[error("solver {backend} is not in this build: enable the cargo feature {feature}")]
+    Unavailable {
+        /// Backend name.
+        backend: &'static str,
+        /// The feature to enable.
+        feature: &'static str,
+    },
 }
 
 /// Settings shared by both MPC forms (SPEC §5 defaults).

@@ -1,0 +1,142 @@
+//! End-to-end tests of `sidestep mpc`: answers, pictures and bad input.
+
+#![allow(clippy::unwrap_used)]
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_sidestep"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn vector(name: &str) -> String {
+    root()
+        .join("tests/data/vectors/mpc")
+        .join(name)
+        .to_string_lossy()
+        .into_owned()
+}
+
+#[test]
+fn linear_json_matches_the_vector() {
+    let (code, out, err) = run(&[
+        "mpc",
+        &vector("mpc_unicycle_lin_N10_dt025_00.json"),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v["status"], "Solved");
+    assert!((v["objective"].as_f64().unwrap() - 49.751978974802476).abs() < 1e-4);
+    for key in ["u", "x", "slack", "iterations", "solve_time_us"] {
+        assert!(v.get(key).is_some(), "{key}");
+    }
+    assert_eq!(v["u"].as_array().unwrap().len(), 10);
+    assert_eq!(v["u"][0].as_array().unwrap().len(), 2);
+}
+
+#[test]
+fn nonlinear_with_each_backend_and_svg() {
+    let f = vector("mpc_humanoid_non_N5_dt025_00.json");
+    for solver in ["sqp", "sqp-rti", "panoc"] {
+        let (code, out, err) = run(&["mpc", &f, "--json", "--solver", solver]);
+        assert_eq!(code, 0, "{solver}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        assert_eq!(v["solver"], solver);
+    }
+    let svg = std::env::temp_dir().join(format!("sidestep-mpc-{}.svg", std::process::id()));
+    let lin = vector("mpc_humanoid_lin_N5_dt025_00.json");
+    let (code, _, err) = run(&["mpc", &lin, "--svg", svg.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let doc = std::fs::read_to_string(&svg).unwrap();
+    assert!(doc.starts_with("<svg") && doc.contains("linearised half-planes"));
+}
+
+#[test]
+fn bad_input_is_exit_2_naming_the_field() {
+    let base: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(vector("mpc_humanoid_lin_N5_dt025_00.json")).unwrap(),
+    )
+    .unwrap();
+    let mut cases: Vec<(serde_json::Value, &str)> = Vec::new();
+    let mut with = |f: &dyn Fn(&mut serde_json::Value), needle: &'static str| {
+        let mut v = base.clone();
+        f(&mut v);
+        cases.push((v, needle));
+    };
+    with(&|v| v["x0"] = serde_json::json!([0.0, 0.0]), "x0");
+    with(&|v| v["q"] = serde_json::json!([1.0, -1.0, 1.0]), "q[1]");
+    with(&|v| v["r"] = serde_json::json!([0.1, 0.1]), "r");
+    with(&|v| v["rho"] = serde_json::json!(0.0), "rho");
+    with(&|v| v["dt"] = serde_json::json!(-0.25), "dt");
+    with(
+        &|v| v["u_min"] = serde_json::json!([3.0, -0.3, -1.5]),
+        "u_min[0]",
+    );
+    with(&|v| v["solver"] = serde_json::json!("gurobi"), "solver");
+    with(&|v| v["solver"] = serde_json::json!("panoc"), "solver");
+    with(&|v| v["form"] = serde_json::json!("quadratic"), "form");
+    with(
+        &|v| v["reference"]["x"][2] = serde_json::json!([0.0, 1.0]),
+        "reference.x[2]",
+    );
+    with(
+        &|v| v["reference"]["u"][1] = serde_json::json!([1.0, 0.0]),
+        "reference.u[1]",
+    );
+    with(
+        &|v| v["robot"]["model"] = serde_json::json!("tank"),
+        "robot.model",
+    );
+    with(&|v| v["extra"] = serde_json::json!(1), "extra");
+    let dir = std::env::temp_dir().join(format!("sidestep-mpc-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (i, (v, needle)) in cases.iter().enumerate() {
+        let p = dir.join(format!("bad{i}.json"));
+        std::fs::write(&p, v.to_string()).unwrap();
+        let (code, _, err) = run(&["mpc", p.to_str().unwrap()]);
+        assert_eq!(code, 2, "case {i} ({needle}): {err}");
+        assert!(err.contains(needle), "case {i}: {err:?} lacks {needle:?}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err:?}");
+    }
+    // NaN cannot be written in JSON; a string there is a type error with line/column.
+    let p = dir.join("nan.json");
+    std::fs::write(
+        &p,
+        base.to_string().replace("\"dt\":0.25", "\"dt\":\"NaN\""),
+    )
+    .unwrap();
+    let (code, _, err) = run(&["mpc", p.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("line 1 column"), "{err}");
+    let (code, _, err) = run(&[
+        "mpc",
+        &vector("mpc_humanoid_non_N5_dt025_00.json"),
+        "--solver",
+        "ipopt",
+    ]);
+    assert_eq!(code, 2);
+    assert!(err.contains("feature"), "{err}");
+    if !cfg!(feature = "osqp") {
+        let (code, _, err) = run(&[
+            "mpc",
+            &vector("mpc_humanoid_lin_N5_dt025_00.json"),
+            "--solver",
+            "osqp",
+        ]);
+        assert_eq!(code, 2);
+        assert!(err.contains("feature osqp"), "{err}");
+    }
+}

@@ -1,0 +1,233 @@
+//! One object-safe interface over both forms and every backend, chosen by
+//! name at run time (files, command lines, the simulator).
+
+use crate::{LinearMpc, MpcError, MpcSettings, MpcSolution, NonlinearMpc, Reference};
+use sidestep_geometry::Obstacle;
+use sidestep_robot::RobotModel;
+use sidestep_solvers::{ClarabelQp, NlpSettings, NlpSolver, Panoc, QpSolver, Sqp, SqpMode};
+use std::fmt;
+use std::str::FromStr;
+
+/// The two MPC forms of SPEC §5.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Form {
+    /// LMPC, a QP.
+    Linear,
+    /// NMPC, an NLP.
+    Nonlinear,
+}
+
+impl Form {
+    /// `linear` or `nonlinear`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Linear => "linear",
+            Self::Nonlinear => "nonlinear",
+        }
+    }
+
+    /// The backend used when none is named.
+    #[must_use]
+    pub fn default_backend(self) -> Backend {
+        match self {
+            Self::Linear => Backend::Clarabel,
+            Self::Nonlinear => Backend::Sqp,
+        }
+    }
+}
+
+/// A solver backend by name (SPEC §6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Backend {
+    /// QP: Clarabel (always built).
+    Clarabel,
+    /// QP: OSQP (cargo feature `osqp`).
+    Osqp,
+    /// NLP: SQP to convergence on Clarabel.
+    Sqp,
+    /// NLP: SQP, one real-time iteration per tick, on Clarabel.
+    SqpRti,
+    /// NLP: PANOC with an augmented Lagrangian (optimization_engine).
+    Panoc,
+    /// NLP: IPOPT (not built here).
+    Ipopt,
+}
+
+impl Backend {
+    /// All backends.
+    pub const ALL: [Self; 6] = [
+        Self::Clarabel,
+        Self::Osqp,
+        Self::Sqp,
+        Self::SqpRti,
+        Self::Panoc,
+        Self::Ipopt,
+    ];
+
+    /// Its name in files.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Clarabel => "clarabel",
+            Self::Osqp => "osqp",
+            Self::Sqp => "sqp",
+            Self::SqpRti => "sqp-rti",
+            Self::Panoc => "panoc",
+            Self::Ipopt => "ipopt",
+        }
+    }
+
+    /// The form it solves.
+    #[must_use]
+    pub fn form(self) -> Form {
+        match self {
+            Self::Clarabel | Self::Osqp => Form::Linear,
+            _ => Form::Nonlinear,
+        }
+    }
+
+    /// Whether this build includes it.
+    #[must_use]
+    pub fn available(self) -> bool {
+        match self {
+            Self::Osqp => cfg!(feature = "osqp"),
+            Self::Ipopt => false,
+            _ => true,
+        }
+    }
+
+    /// A tracker of this backend's form for `model` and `settings`.
+    ///
+    /// # Errors
+    /// [`MpcError::Unavailable`] for a backend not compiled in; otherwise as
+    /// the constructors.
+    pub fn build(
+        self,
+        model: Box<dyn RobotModel>,
+        settings: MpcSettings,
+    ) -> Result<Box<dyn Tracker>, MpcError> {
+        let nlp = NlpSettings::default();
+        Ok(match self {
+            Self::Clarabel => Box::new(LinearMpc::<ClarabelQp>::new(model, settings)?),
+            #[cfg(feature = "osqp")]
+            Self::Osqp => Box::new(LinearMpc::<sidestep_solvers::OsqpQp>::new(model, settings)?),
+            Self::Sqp => Box::new(NonlinearMpc::new(
+                model,
+                settings,
+                Sqp::<ClarabelQp>::new(nlp)?,
+            )?),
+            Self::SqpRti => {
+                let rti = NlpSettings {
+                    mode: SqpMode::RealTime,
+                    ..nlp
+                };
+                Box::new(NonlinearMpc::new(
+                    model,
+                    settings,
+                    Sqp::<ClarabelQp>::new(rti)?,
+                )?)
+            }
+            Self::Panoc => {
+                let p = NlpSettings {
+                    tolerance: 1e-7,
+                    ..nlp
+                };
+                Box::new(NonlinearMpc::new(model, settings, Panoc::new(p)?)?)
+            }
+            #[allow(unreachable_patterns)]
+            other => {
+                return Err(MpcError::Unavailable {
+                    backend: other.name(),
+                    feature: match other {
+                        Self::Osqp => {
+                            "osqp (cargo build --features sidestep-cli/osqp; needs cmake)"
+                        }
+                        _ => "ipopt (not supported in this build: coinor-libipopt-dev is not used)",
+                    },
+                });
+            }
+        })
+    }
+}
+
+impl fmt::Display for Backend {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An unknown backend name.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown solver {0:?} (expected clarabel, osqp, sqp, sqp-rti, panoc or ipopt)")]
+pub struct UnknownBackend(pub String);
+
+impl FromStr for Backend {
+    type Err = UnknownBackend;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL
+            .into_iter()
+            .find(|b| b.name() == s)
+            .ok_or_else(|| UnknownBackend(s.to_owned()))
+    }
+}
+
+/// Either MPC form behind one object-safe interface.
+pub trait Tracker: Send {
+    /// The form.
+    fn form(&self) -> Form;
+    /// The backend's name.
+    fn backend_name(&self) -> &'static str;
+    /// The settings.
+    fn settings(&self) -> &MpcSettings;
+    /// One tick (see [`LinearMpc::solve`]).
+    ///
+    /// # Errors
+    /// Bad input or a solver setup failure.
+    fn solve(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError>;
+}
+
+impl<S: QpSolver> Tracker for LinearMpc<S> {
+    fn form(&self) -> Form {
+        Form::Linear
+    }
+    fn backend_name(&self) -> &'static str {
+        self.backend().name()
+    }
+    fn settings(&self) -> &MpcSettings {
+        LinearMpc::settings(self)
+    }
+    fn solve(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        LinearMpc::solve(self, x0, reference, obstacles)
+    }
+}
+
+impl<B: NlpSolver> Tracker for NonlinearMpc<B> {
+    fn form(&self) -> Form {
+        Form::Nonlinear
+    }
+    fn backend_name(&self) -> &'static str {
+        self.backend().name()
+    }
+    fn settings(&self) -> &MpcSettings {
+        NonlinearMpc::settings(self)
+    }
+    fn solve(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        NonlinearMpc::solve(self, x0, reference, obstacles)
+    }
+}
