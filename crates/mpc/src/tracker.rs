@@ -90,8 +90,9 @@ impl Backend {
     /// Whether this build includes it.
     #[must_use]
     pub fn available(self) -> bool {
+        let osqp = cfg!(feature = "osqp");
         match self {
-            Self::Osqp => cfg!(feature = "osqp"),
+            Self::Osqp => osqp,
             Self::Ipopt => false,
             _ => true,
         }
