@@ -31,11 +31,13 @@
 //! ```
 #![deny(missing_docs)]
 
+mod fallback;
 mod linear;
 mod nonlinear;
 mod reference;
 mod tracker;
 
+pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;
 pub use reference::{Reference, nearest_branch};

@@ -1,0 +1,217 @@
+//! Closed forms and invariants of both MPC forms.
+
+#![allow(clippy::unwrap_used)]
+
+use sidestep_geometry::{Obstacle, Path, Point2};
+use sidestep_mpc::{Backend, Fallback, LinearMpc, MpcSettings, NonlinearMpc, Reference};
+use sidestep_robot::{Humanoid, RobotModel, Unicycle};
+use sidestep_solvers::{ClarabelQp, NlpSettings, Sqp};
+
+#[test]
+fn lmpc_one_step_closed_form() {
+    // N = 1, x0 = X_r,0 = 0, u_r = (1, 0, 0), dt = 0.25: X_1 − X_r,1 = dt(u − u_r),
+    // so u_0 = q c / (q c + r) with c = dt², and J = q c r / (q c + r).
+    let robot = Humanoid::new();
+    let mut s = MpcSettings::defaults_for(&robot);
+    s.horizon = 1;
+    let reference = Reference {
+        x: vec![[0.0, 0.0, 0.0], [0.25, 0.0, 0.0]],
+        u: vec![1.0, 0.0, 0.0],
+        input_dim: 3,
+    };
+    let mut mpc = LinearMpc::<ClarabelQp>::new(Box::new(robot), s).unwrap();
+    let sol = mpc.solve(&[0.0; 3], &reference, &[]).unwrap();
+    let (q, c, r) = (10.0, 0.0625, 0.1);
+    assert!((sol.u[0] - q * c / (q * c + r)).abs() < 1e-7, "{:?}", sol.u);
+    assert!(sol.u[1].abs() < 1e-7 && sol.u[2].abs() < 1e-7);
+    assert!(
+        (sol.objective - q * c * r / (q * c + r)).abs() < 1e-7,
+        "{}",
+        sol.objective
+    );
+}
+
+/// A reference the model follows exactly: rolled out from x0 with inputs u.
+fn feasible_reference(
+    model: &dyn RobotModel,
+    x0: [f64; 3],
+    u: &[f64],
+    n: usize,
+    dt: f64,
+) -> Reference {
+    let m = model.input_dim();
+    let mut x = vec![x0];
+    let mut next = [0.0; 3];
+    for k in 0..n {
+        model.step(&x[k], &u[k * m..(k + 1) * m], dt, &mut next);
+        x.push(next);
+    }
+    Reference {
+        x,
+        u: u.to_vec(),
+        input_dim: m,
+    }
+}
+
+#[test]
+fn exactly_feasible_reference_is_tracked_at_zero_cost() {
+    for (model, u) in [
+        (
+            Box::new(Humanoid::new()) as Box<dyn RobotModel>,
+            [0.8, 0.1, 0.3],
+        ),
+        (Box::new(Unicycle::new()), [0.8, 0.3, 0.0]),
+    ] {
+        let m = model.input_dim();
+        let n = 8;
+        let us: Vec<f64> = (0..n)
+            .flat_map(|k| u[..m].iter().map(move |v| v * (1.0 + 0.05 * k as f64)))
+            .collect();
+        let x0 = [1.0, -0.5, 0.4];
+        let reference = feasible_reference(model.as_ref(), x0, &us, n, 0.25);
+        let mut s = MpcSettings::defaults_for(model.as_ref());
+        s.horizon = n;
+        s.r = vec![0.0; m];
+        for backend in [Backend::Clarabel, Backend::Sqp] {
+            let model = if m == 3 {
+                Box::new(Humanoid::new()) as Box<dyn RobotModel>
+            } else {
+                Box::new(Unicycle::new())
+            };
+            let mut t = backend.build(model, s.clone()).unwrap();
+            let sol = t.solve(&x0, &reference, &[]).unwrap();
+            assert!(sol.status.is_success());
+            assert!(sol.objective < 1e-9, "{backend}: J = {}", sol.objective);
+            let du = sol
+                .u
+                .iter()
+                .zip(&us)
+                .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            assert!(du < 1e-4, "{backend}: du = {du}");
+        }
+    }
+}
+
+#[test]
+fn reference_through_an_obstacle_is_pushed_out() {
+    let robot = Humanoid::new();
+    let s = MpcSettings::defaults_for(&robot);
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(6.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 3);
+    let obstacles = [Obstacle::new(Point2::new(1.5, 0.05), 0.3).unwrap()];
+    let rr = 0.3 + robot.radius();
+    for backend in [Backend::Clarabel, Backend::Sqp, Backend::Panoc] {
+        let mut t = backend.build(Box::new(Humanoid::new()), s.clone()).unwrap();
+        let sol = t
+            .solve(&[0.0, 0.0, 0.0], &reference, &obstacles)
+            .unwrap()
+            .clone();
+        assert!(sol.status.is_success(), "{backend}");
+        let delta = sol.slack[0];
+        for (k, p) in sol.x.iter().enumerate() {
+            let d = ((p[0] - 1.5).powi(2) + (p[1] - 0.05).powi(2)).sqrt();
+            // LMPC: δ in m; NMPC: δ in m² (|p − c|² + δ ≥ R²).
+            let ok = if backend == Backend::Clarabel {
+                d >= rr - delta - 1e-6
+            } else {
+                d * d >= rr * rr - delta - 1e-6
+            };
+            assert!(ok, "{backend} step {k}: distance {d}, slack {delta}");
+        }
+        // The prediction left the straight line, and the slack is paid for in J.
+        assert!(
+            sol.x.iter().any(|p| p[1].abs() > 0.2),
+            "{backend}: {:?}",
+            sol.x
+        );
+        assert!(sol.objective >= s.rho * delta * delta);
+    }
+}
+
+#[test]
+fn nmpc_states_satisfy_the_dynamics() {
+    let robot = Unicycle::new();
+    let s = MpcSettings::defaults_for(&robot);
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(2.0, 2.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 2);
+    let obstacles = [Obstacle::new(Point2::new(1.0, 1.1), 0.2).unwrap()];
+    let sqp = Sqp::<ClarabelQp>::new(NlpSettings::default()).unwrap();
+    let mut mpc = NonlinearMpc::new(Box::new(Unicycle::new()), s, sqp).unwrap();
+    let sol = mpc.solve(&[0.0, 0.0, 0.3], &reference, &obstacles).unwrap();
+    let mut x = [0.0, 0.0, 0.3];
+    let mut next = [0.0; 3];
+    for (k, p) in sol.x.iter().enumerate() {
+        robot.step(&x, &sol.u[2 * k..2 * k + 2], 0.25, &mut next);
+        for i in 0..3 {
+            assert!((next[i] - p[i]).abs() < 1e-9);
+        }
+        x = next;
+    }
+}
+
+#[cfg(feature = "osqp")]
+#[test]
+fn clarabel_and_osqp_agree_on_lmpc() {
+    use sidestep_solvers::OsqpQp;
+    let robot = Humanoid::new();
+    let s = MpcSettings::defaults_for(&robot);
+    let path = Path::from_points(
+        [
+            Point2::new(0.0, 0.0),
+            Point2::new(3.0, 1.0),
+            Point2::new(6.0, 0.0),
+        ],
+        0.0,
+        None,
+        0.0,
+    );
+    let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 3);
+    let obstacles = [
+        Obstacle::new(Point2::new(1.5, 0.6), 0.3).unwrap(),
+        Obstacle::new(Point2::new(2.5, 0.7), 0.2).unwrap(),
+    ];
+    let mut a = LinearMpc::<ClarabelQp>::new(Box::new(Humanoid::new()), s.clone()).unwrap();
+    let mut b = LinearMpc::<OsqpQp>::new(Box::new(Humanoid::new()), s).unwrap();
+    let sa = a
+        .solve(&[0.1, -0.1, 0.2], &reference, &obstacles)
+        .unwrap()
+        .clone();
+    let sb = b
+        .solve(&[0.1, -0.1, 0.2], &reference, &obstacles)
+        .unwrap()
+        .clone();
+    assert!(
+        (sa.objective - sb.objective).abs() < 1e-6,
+        "{} vs {}",
+        sa.objective,
+        sb.objective
+    );
+    for (p, q) in sa.x.iter().zip(&sb.x) {
+        for i in 0..3 {
+            assert!((p[i] - q[i]).abs() < 1e-6, "{p:?} vs {q:?}");
+        }
+    }
+}
+
+#[test]
+fn fallback_replays_then_stops() {
+    let bounds = Humanoid::new().default_bounds();
+    let mut fb = Fallback::new(&bounds, 0.25);
+    assert_eq!(fb.input(0.0), &[0.0, 0.0, 0.0]);
+    fb.remember(&[1.0, 0.1, 0.0, 0.5, 0.0, 0.0], 3);
+    assert_eq!(fb.input(0.1), &[1.0, 0.1, 0.0]);
+    assert_eq!(fb.input(0.25), &[0.5, 0.0, 0.0]);
+    assert_eq!(fb.input(0.5), &[0.0, 0.0, 0.0]);
+    assert_eq!(fb.input(f64::NAN), &[0.0, 0.0, 0.0]);
+    assert_eq!(fb.count(), 5);
+}
