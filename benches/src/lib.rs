@@ -1,1 +1,52 @@
-//! Bench support.
+//! Shared set-ups of the sidestep benches.
+
+use sidestep_geometry::{Obstacle, Path, Point2};
+use sidestep_mpc::{Backend, MpcSettings, Reference};
+use sidestep_robot::Humanoid;
+
+/// One MPC tick: the robot's state and the reference from there.
+pub type Tick = ([f64; 3], Reference);
+
+/// The paper's MPC bench scene: ARTEMIS along a straight 8 m path with two
+/// obstacles on it, dt = 0.25 s, horizon `n`.
+#[must_use]
+pub fn mpc_scene(n: usize) -> (MpcSettings, Vec<Obstacle>, Path) {
+    let robot = Humanoid::new();
+    let mut s = MpcSettings::defaults_for(&robot);
+    s.horizon = n;
+    let obstacles = vec![
+        Obstacle::new(Point2::new(2.0, 0.1), 0.3).expect("valid"),
+        Obstacle::new(Point2::new(4.0, -0.15), 0.3).expect("valid"),
+    ];
+    let path = Path::from_points([Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)], 0.0, None, 0.0);
+    (s, obstacles, path)
+}
+
+/// `count` consecutive ticks of a closed loop with a perfect model, run once
+/// with Clarabel's LMPC: each tick starts at the previous prediction's first
+/// state, on the path's reference from the nearest point on.
+#[must_use]
+pub fn mpc_ticks(n: usize, count: usize) -> Vec<Tick> {
+    let (s, obstacles, path) = mpc_scene(n);
+    let mut tracker = Backend::Clarabel
+        .build(Box::new(Humanoid::new()), s.clone())
+        .expect("valid settings");
+    let mut x = [0.0, 0.0, 0.0];
+    let mut ticks = Vec::with_capacity(count);
+    for _ in 0..count {
+        // Reference from the robot's projection on the straight path.
+        let (a, b) = (path.points[0], path.points[1]);
+        let d = (b - a) / (b - a).norm();
+        let t = (Point2::new(x[0], x[1]) - a).dot(&d).max(0.0);
+        let start = a + d * t;
+        let rest = Path::from_points([start, b], x[2], None, 0.0);
+        let reference = Reference::along_path(&rest, None, x[2], 1.0, s.dt, n, 3);
+        let next = match tracker.solve(&x, &reference, &obstacles) {
+            Ok(sol) if sol.status.is_success() => sol.x[0],
+            _ => x,
+        };
+        ticks.push((x, reference));
+        x = next;
+    }
+    ticks
+}

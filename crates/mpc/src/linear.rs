@@ -117,6 +117,11 @@ impl<S: QpSolver> LinearMpc<S> {
         &self.settings
     }
 
+    /// Drops the warm start: the next solve starts from the reference.
+    pub fn forget_warm_start(&mut self) {
+        self.warm = None;
+    }
+
     /// The robot model.
     #[must_use]
     pub fn model(&self) -> &dyn RobotModel {

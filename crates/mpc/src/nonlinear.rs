@@ -67,6 +67,11 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         &self.settings
     }
 
+    /// Drops the warm start: the next solve starts from the reference.
+    pub fn forget_warm_start(&mut self) {
+        self.warm = None;
+    }
+
     /// The NLP backend.
     #[must_use]
     pub fn backend(&self) -> &B {

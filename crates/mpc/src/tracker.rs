@@ -181,6 +181,8 @@ pub trait Tracker: Send {
     fn backend_name(&self) -> &'static str;
     /// The settings.
     fn settings(&self) -> &MpcSettings;
+    /// Forgets the previous solution, so that the next solve starts cold.
+    fn forget_warm_start(&mut self);
     /// One tick (see [`LinearMpc::solve`]).
     ///
     /// # Errors
@@ -203,6 +205,9 @@ impl<S: QpSolver> Tracker for LinearMpc<S> {
     fn settings(&self) -> &MpcSettings {
         LinearMpc::settings(self)
     }
+    fn forget_warm_start(&mut self) {
+        LinearMpc::forget_warm_start(self);
+    }
     fn solve(
         &mut self,
         x0: &[f64],
@@ -222,6 +227,9 @@ impl<B: NlpSolver> Tracker for NonlinearMpc<B> {
     }
     fn settings(&self) -> &MpcSettings {
         NonlinearMpc::settings(self)
+    }
+    fn forget_warm_start(&mut self) {
+        NonlinearMpc::forget_warm_start(self);
     }
     fn solve(
         &mut self,

@@ -1,0 +1,106 @@
+//! MPC benches: the per-tick update + solve (structure set up beforehand) of
+//! LMPC on each QP backend and NMPC on each NLP backend, horizons 5–20, two
+//! obstacles on the reference, dt = 0.25 s; warm (consecutive ticks of a
+//! closed loop, warm-started) and cold (warm start dropped before each solve).
+//! After the criterion groups it prints median and p99 per cell.
+
+use criterion::{Criterion, criterion_group};
+use sidestep_benches::{Tick, mpc_scene, mpc_ticks};
+use sidestep_mpc::{Backend, Tracker};
+use sidestep_robot::Humanoid;
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+const TICKS: usize = 24;
+
+fn backends() -> Vec<Backend> {
+    Backend::ALL.into_iter().filter(|b| b.available()).collect()
+}
+
+fn tracker(b: Backend, n: usize) -> Box<dyn Tracker> {
+    let (s, _, _) = mpc_scene(n);
+    b.build(Box::new(Humanoid::new()), s).expect("available backend")
+}
+
+fn run(t: &mut dyn Tracker, ticks: &[Tick], i: usize, cold: bool) {
+    let (_, obstacles, _) = mpc_scene(1);
+    let (x, r) = &ticks[i % ticks.len()];
+    if cold {
+        t.forget_warm_start();
+    }
+    black_box(t.solve(x, r, &obstacles).ok());
+}
+
+fn bench(c: &mut Criterion) {
+    for n in [5, 10, 15, 20] {
+        let ticks = mpc_ticks(n, TICKS);
+        let mut g = c.benchmark_group(format!("mpc/N{n}"));
+        for b in backends() {
+            for cold in [false, true] {
+                let mut t = tracker(b, n);
+                for i in 0..TICKS {
+                    run(t.as_mut(), &ticks, i, cold);
+                }
+                let mut i = 0;
+                let label = if cold { "cold" } else { "warm" };
+                g.bench_function(format!("{b}/{label}"), |bch| {
+                    bch.iter(|| {
+                        i += 1;
+                        run(t.as_mut(), &ticks, i, cold);
+                    });
+                });
+            }
+        }
+        g.finish();
+    }
+}
+
+fn report() {
+    println!("\nper-tick update + solve, median / p99 (µs), {TICKS} closed-loop ticks × 20 rounds");
+    print!("{:<10} {:>5}", "backend", "mode");
+    for n in [5, 10, 15, 20] {
+        print!(" | {:>17}", format!("N = {n}"));
+    }
+    println!();
+    for b in backends() {
+        for cold in [false, true] {
+            print!("{:<10} {:>5}", b.name(), if cold { "cold" } else { "warm" });
+            for n in [5, 10, 15, 20] {
+                let ticks = mpc_ticks(n, TICKS);
+                let mut t = tracker(b, n);
+                let mut times = Vec::new();
+                for round in 0..20 {
+                    for i in 0..TICKS {
+                        let t0 = Instant::now();
+                        run(t.as_mut(), &ticks, i, cold);
+                        if round > 0 {
+                            times.push(t0.elapsed());
+                        }
+                    }
+                }
+                times.sort_unstable();
+                let us = |d: Duration| d.as_secs_f64() * 1e6;
+                print!(" | {:>7.1} / {:>7.1}", us(times[times.len() / 2]), us(times[times.len() * 99 / 100]));
+            }
+            println!();
+        }
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .sample_size(20)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_millis(1200));
+    targets = bench
+}
+
+fn main() {
+    benches();
+    Criterion::default().configure_from_args().final_summary();
+    let wanted = std::env::var("SIDESTEP_BENCH_REPORT").map_or(true, |v| v != "0");
+    if wanted && std::env::args().all(|a| a != "--list") {
+        report();
+    }
+}
