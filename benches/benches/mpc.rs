@@ -19,7 +19,8 @@ fn backends() -> Vec<Backend> {
 
 fn tracker(b: Backend, n: usize) -> Box<dyn Tracker> {
     let (s, _, _) = mpc_scene(n);
-    b.build(Box::new(Humanoid::new()), s).expect("available backend")
+    b.build(Box::new(Humanoid::new()), s)
+        .expect("available backend")
 }
 
 fn run(t: &mut dyn Tracker, ticks: &[Tick], i: usize, cold: bool) {
@@ -35,6 +36,7 @@ fn bench(c: &mut Criterion) {
     for n in [5, 10, 15, 20] {
         let ticks = mpc_ticks(n, TICKS);
         let mut g = c.benchmark_group(format!("mpc/N{n}"));
+        g.sample_size(10);
         for b in backends() {
             for cold in [false, true] {
                 let mut t = tracker(b, n);
@@ -69,18 +71,27 @@ fn report() {
                 let ticks = mpc_ticks(n, TICKS);
                 let mut t = tracker(b, n);
                 let mut times = Vec::new();
+                let start = Instant::now();
+                // 20 rounds, or fewer for a slow backend (about 3 s a cell).
                 for round in 0..20 {
                     for i in 0..TICKS {
                         let t0 = Instant::now();
                         run(t.as_mut(), &ticks, i, cold);
-                        if round > 0 {
+                        if round > 0 || start.elapsed() > Duration::from_secs(3) {
                             times.push(t0.elapsed());
                         }
+                    }
+                    if start.elapsed() > Duration::from_secs(3) && !times.is_empty() {
+                        break;
                     }
                 }
                 times.sort_unstable();
                 let us = |d: Duration| d.as_secs_f64() * 1e6;
-                print!(" | {:>7.1} / {:>7.1}", us(times[times.len() / 2]), us(times[times.len() * 99 / 100]));
+                print!(
+                    " | {:>7.1} / {:>7.1}",
+                    us(times[times.len() / 2]),
+                    us(times[times.len() * 99 / 100])
+                );
             }
             println!();
         }

@@ -14,11 +14,18 @@ pub fn mpc_scene(n: usize) -> (MpcSettings, Vec<Obstacle>, Path) {
     let robot = Humanoid::new();
     let mut s = MpcSettings::defaults_for(&robot);
     s.horizon = n;
+    // Rows reserved for four obstacles (two are on the path).
+    s.max_obstacles = 4;
     let obstacles = vec![
         Obstacle::new(Point2::new(2.0, 0.1), 0.3).expect("valid"),
         Obstacle::new(Point2::new(4.0, -0.15), 0.3).expect("valid"),
     ];
-    let path = Path::from_points([Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)], 0.0, None, 0.0);
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)],
+        0.0,
+        None,
+        0.0,
+    );
     (s, obstacles, path)
 }
 

@@ -35,7 +35,12 @@ pub struct LinearMpc<S: QpSolver> {
     a_k: DMatrix<f64>,
     b_k: DMatrix<f64>,
     selected: Vec<(f64, usize)>,
-    warm: Option<(Vec<f64>, Vec<f64>)>,
+    /// Shifted previous primal and dual, and whether they are usable.
+    warm: bool,
+    warm_x: Vec<f64>,
+    warm_y: Vec<f64>,
+    active: Vec<f64>,
+    reference: Reference,
     solution: MpcSolution,
 }
 
@@ -78,7 +83,11 @@ impl<S: QpSolver> LinearMpc<S> {
             a_k: DMatrix::zeros(3, 3),
             b_k: DMatrix::zeros(3, m),
             selected: Vec::new(),
-            warm: None,
+            warm: false,
+            warm_x: Vec::new(),
+            warm_y: Vec::new(),
+            active: Vec::new(),
+            reference: Reference::default(),
             solution: MpcSolution::empty(),
             settings,
         };
@@ -119,7 +128,7 @@ impl<S: QpSolver> LinearMpc<S> {
 
     /// Drops the warm start: the next solve starts from the reference.
     pub fn forget_warm_start(&mut self) {
-        self.warm = None;
+        self.warm = false;
     }
 
     /// The robot model.
@@ -258,14 +267,16 @@ impl<S: QpSolver> LinearMpc<S> {
         let t0 = Instant::now();
         let l = self.layout;
         check_inputs(&self.settings, l.m, x0, reference)?;
-        let mut reference = reference.clone();
-        reference.unwrap_headings(x0[2]);
+        let mut reference_buf = std::mem::take(&mut self.reference);
+        reference_buf.copy_from(reference);
+        reference_buf.unwrap_headings(x0[2]);
+        let reference = &reference_buf;
         let radius = self.model.radius();
         let mut selected = std::mem::take(&mut self.selected);
         select_obstacles(&self.settings, radius, &reference, obstacles, &mut selected);
         let mut emitted = std::mem::take(&mut self.emitted);
         let mut t = 0;
-        self.assemble(x0, &reference, obstacles, &selected, &mut |_, _, v| {
+        self.assemble(x0, reference, obstacles, &selected, &mut |_, _, v| {
             emitted[t] = v;
             t += 1;
         });
@@ -276,8 +287,8 @@ impl<S: QpSolver> LinearMpc<S> {
         self.solver.update_a(&self.a_values)?;
         self.solver.update_q(&self.q)?;
         self.solver.update_bounds(&self.l, &self.u)?;
-        if let Some((x, y)) = &self.warm {
-            self.solver.warm_start(x, y);
+        if self.warm {
+            self.solver.warm_start(&self.warm_x, &self.warm_y);
         }
         let qp = self.solver.solve()?;
         let sol = &mut self.solution;
@@ -296,17 +307,24 @@ impl<S: QpSolver> LinearMpc<S> {
             sol.slack[j] = qp.x[l.d(slot)].max(0.0);
         }
         // Warm start for the next tick: shifted by one step.
-        let mut wx = qp.x.clone();
+        let wx = &mut self.warm_x;
+        wx.clear();
+        wx.extend_from_slice(&qp.x);
         for k in 1..l.n {
             let (dst, src) = (l.x(k), l.x(k + 1));
             wx.copy_within(src..src + 3, dst);
             let (dst, src) = (l.u(k - 1), l.u(k));
             wx.copy_within(src..src + l.m, dst);
         }
-        self.warm = sol.status.is_success().then(|| (wx, qp.y.clone()));
-        let active: Vec<f64> = selected.iter().map(|&(_, j)| sol.slack[j]).collect();
-        sol.objective = objective(&self.settings, &reference, &sol.x, &sol.u, &active);
+        self.warm_y.clear();
+        self.warm_y.extend_from_slice(&qp.y);
+        self.warm = sol.status.is_success();
+        self.active.clear();
+        self.active
+            .extend(selected.iter().map(|&(_, j)| sol.slack[j]));
+        sol.objective = objective(&self.settings, reference, &sol.x, &sol.u, &self.active);
         self.selected = selected;
+        self.reference = reference_buf;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
     }

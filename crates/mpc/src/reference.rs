@@ -16,6 +16,15 @@ pub struct Reference {
 }
 
 impl Reference {
+    /// Copies `other` into this reference, reusing its buffers.
+    pub fn copy_from(&mut self, other: &Reference) {
+        self.x.clear();
+        self.x.extend_from_slice(&other.x);
+        self.u.clear();
+        self.u.extend_from_slice(&other.u);
+        self.input_dim = other.input_dim;
+    }
+
     /// Horizon `N`.
     #[must_use]
     pub fn horizon(&self) -> usize {

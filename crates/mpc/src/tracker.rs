@@ -8,6 +8,18 @@ use sidestep_solvers::{ClarabelQp, NlpSettings, NlpSolver, Panoc, QpSolver, Sqp,
 use std::fmt;
 use std::str::FromStr;
 
+/// OSQP in the MPC: ADMM's tail converges slowly, so it stops at 1e-5 and
+/// polishes (one solve of the identified active set), which measured as
+/// exact as Clarabel at 1e-8 on the LMPC vectors and several times faster
+/// than OSQP run to 1e-8.
+#[cfg(feature = "osqp")]
+const OSQP_MPC: sidestep_solvers::QpSettings = sidestep_solvers::QpSettings {
+    eps_abs: 1e-5,
+    eps_rel: 1e-5,
+    max_iter: 4000,
+    time_limit: None,
+};
+
 /// The two MPC forms of SPEC §5.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Form {
@@ -112,7 +124,9 @@ impl Backend {
         Ok(match self {
             Self::Clarabel => Box::new(LinearMpc::<ClarabelQp>::new(model, settings)?),
             #[cfg(feature = "osqp")]
-            Self::Osqp => Box::new(LinearMpc::<sidestep_solvers::OsqpQp>::new(model, settings)?),
+            Self::Osqp => Box::new(LinearMpc::<sidestep_solvers::OsqpQp>::with_qp_settings(
+                model, settings, OSQP_MPC,
+            )?),
             Self::Sqp => Box::new(NonlinearMpc::new(
                 model,
                 settings,
@@ -130,8 +144,10 @@ impl Backend {
                 )?)
             }
             Self::Panoc => {
+                // 1e-5 keeps a solve in tens of milliseconds; the tests that
+                // compare PANOC with SQP build it at 1e-7 themselves.
                 let p = NlpSettings {
-                    tolerance: 1e-7,
+                    tolerance: 1e-5,
                     ..nlp
                 };
                 Box::new(NonlinearMpc::new(model, settings, Panoc::new(p)?)?)

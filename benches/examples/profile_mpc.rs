@@ -1,0 +1,39 @@
+//! Times one MPC backend over closed-loop ticks: `profile_mpc BACKEND N`.
+use sidestep_benches::{mpc_scene, mpc_ticks};
+use sidestep_mpc::Backend;
+use sidestep_robot::Humanoid;
+use std::time::Instant;
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let backend: Backend = args
+        .first()
+        .map_or("clarabel", String::as_str)
+        .parse()
+        .expect("backend");
+    let n: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(20);
+    let ticks = mpc_ticks(n, 24);
+    let (s, obstacles, _) = mpc_scene(n);
+    let mut t = backend
+        .build(Box::new(Humanoid::new()), s)
+        .expect("available");
+    let mut times = Vec::new();
+    let mut j = 0.0;
+    for round in 0..10 {
+        for (x, r) in &ticks {
+            let t0 = Instant::now();
+            if let Ok(sol) = t.solve(x, r, &obstacles) {
+                j += sol.objective;
+            }
+            if round > 0 {
+                times.push(t0.elapsed().as_secs_f64() * 1e6);
+            }
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    println!(
+        "{backend} N={n}: median {:.1} µs, p99 {:.1} µs (J sum {j:.6})",
+        times[times.len() / 2],
+        times[times.len() * 99 / 100]
+    );
+}
