@@ -273,7 +273,7 @@ impl<S: QpSolver> LinearMpc<S> {
         let reference = &reference_buf;
         let radius = self.model.radius();
         let mut selected = std::mem::take(&mut self.selected);
-        select_obstacles(&self.settings, radius, &reference, obstacles, &mut selected);
+        select_obstacles(&self.settings, radius, reference, obstacles, &mut selected);
         let mut emitted = std::mem::take(&mut self.emitted);
         let mut t = 0;
         self.assemble(x0, reference, obstacles, &selected, &mut |_, _, v| {
