@@ -115,11 +115,17 @@ fn reference_through_an_obstacle_is_pushed_out() {
         let delta = sol.slack[0];
         for (k, p) in sol.x.iter().enumerate() {
             let d = ((p[0] - 1.5).powi(2) + (p[1] - 0.05).powi(2)).sqrt();
-            // LMPC: δ in m; NMPC: δ in m² (|p − c|² + δ ≥ R²).
-            let ok = if backend == Backend::Clarabel {
-                d >= rr - delta - 1e-6
+            // LMPC: δ in m; NMPC: δ in m² (|p − c|² + δ ≥ R²). PANOC is
+            // built at tolerance 1e-5: its constraints hold to that.
+            let tol = if backend == Backend::Panoc {
+                1e-4
             } else {
-                d * d >= rr * rr - delta - 1e-6
+                1e-6
+            };
+            let ok = if backend == Backend::Clarabel {
+                d >= rr - delta - tol
+            } else {
+                d * d >= rr * rr - delta - tol
             };
             assert!(ok, "{backend} step {k}: distance {d}, slack {delta}");
         }
