@@ -7,7 +7,7 @@ use crate::{
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
-use sidestep_solvers::{CscMatrix, QpProblem, QpSettings, QpSolver};
+use sidestep_solvers::{CscMatrix, QpProblem, QpSettings, QpSolver, csc_from_pattern};
 use std::time::Instant;
 
 /// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
@@ -341,28 +341,4 @@ fn placeholder() -> QpProblem {
         l: vec![-1.0],
         u: vec![1.0],
     }
-}
-
-/// CSC of the pattern `(row, col)` (duplicates not allowed) and, per entry in
-/// emission order, its index in the CSC arrays.
-fn csc_from_pattern(
-    m: usize,
-    n: usize,
-    entries: &[(usize, usize)],
-) -> (CscMatrix<f64>, Vec<usize>) {
-    let mut order: Vec<usize> = (0..entries.len()).collect();
-    order.sort_by_key(|&t| (entries[t].1, entries[t].0));
-    let mut perm = vec![0; entries.len()];
-    let mut colptr = vec![0; n + 1];
-    let mut rowval = Vec::with_capacity(entries.len());
-    for (pos, &t) in order.iter().enumerate() {
-        perm[t] = pos;
-        rowval.push(entries[t].0);
-        colptr[entries[t].1 + 1] += 1;
-    }
-    for j in 0..n {
-        colptr[j + 1] += colptr[j];
-    }
-    let nz = vec![0.0; entries.len()];
-    (CscMatrix::new(m, n, colptr, rowval, nz), perm)
 }

@@ -221,3 +221,59 @@ fn fallback_replays_then_stops() {
     assert_eq!(fb.input(f64::NAN), &[0.0, 0.0, 0.0]);
     assert_eq!(fb.count(), 5);
 }
+
+#[test]
+fn moving_obstacles_are_predicted_at_constant_velocity() {
+    // An opponent crossing the path: static, it would be 1 m off the line at
+    // its closest; moving at −1 m/s in y it sits on the line at t = 1.0 s
+    // (k = 4), where the robot will be. The prediction must avoid c(k) = c + v·k·dt.
+    let robot = Humanoid::new();
+    let s = MpcSettings::defaults_for(&robot);
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(6.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 3);
+    let crossing = Obstacle::new(Point2::new(1.0, 1.0), 0.2)
+        .unwrap()
+        .with_velocity(sidestep_geometry::Vector2::new(0.0, -1.0))
+        .unwrap();
+    let rr = 0.2 + robot.radius();
+    let mut t = Backend::Clarabel
+        .build(Box::new(Humanoid::new()), s.clone())
+        .unwrap();
+    let sol = t.solve(&[0.0, 0.0, 0.0], &reference, &[crossing]).unwrap();
+    assert!(sol.status.is_success());
+    let delta = sol.slack[0];
+    let mut closest = f64::INFINITY;
+    for (k, p) in sol.x.iter().enumerate() {
+        let c = crossing.center_at((k + 1) as f64 * s.dt);
+        let d = ((p[0] - c.x).powi(2) + (p[1] - c.y).powi(2)).sqrt();
+        assert!(
+            d >= rr - delta - 1e-6,
+            "step {}: {d} < {rr} − {delta}",
+            k + 1
+        );
+        closest = closest.min(d);
+    }
+    // Without prediction the robot would drive straight through c(4) = (1, 0).
+    assert!(closest < 1.0, "the obstacle was never near: {closest}");
+    assert!(
+        sol.x.iter().any(|p| p[1].abs() > 0.05 || p[0] < 0.9),
+        "{:?}",
+        sol.x
+    );
+}
+
+#[test]
+fn public_types_are_send() {
+    fn send<T: Send>() {}
+    send::<LinearMpc<ClarabelQp>>();
+    send::<NonlinearMpc<Sqp<ClarabelQp>>>();
+    send::<NonlinearMpc<sidestep_solvers::Panoc>>();
+    send::<Box<dyn sidestep_mpc::Tracker>>();
+    send::<Fallback>();
+    send::<sidestep_mpc::MpcSolution>();
+}

@@ -188,14 +188,7 @@ impl QpSolver for ClarabelQp {
             rowval,
             zero_row,
             bounds: (problem.l.clone(), problem.u.clone()),
-            solution: QpSolution {
-                status: SolveStatus::Unsolved,
-                x: vec![0.0; n],
-                y: vec![0.0; m],
-                objective: 0.0,
-                iterations: 0,
-                solve_time: Duration::ZERO,
-            },
+            solution: QpSolution::unsolved(n, m),
         })
     }
 

@@ -319,6 +319,21 @@ pub struct QpSolution {
     pub solve_time: Duration,
 }
 
+impl QpSolution {
+    /// An unsolved solution for `n` variables and `m` rows.
+    #[must_use]
+    pub fn unsolved(n: usize, m: usize) -> Self {
+        Self {
+            status: SolveStatus::Unsolved,
+            x: vec![0.0; n],
+            y: vec![0.0; m],
+            objective: 0.0,
+            iterations: 0,
+            solve_time: Duration::ZERO,
+        }
+    }
+}
+
 /// A sparse convex QP backend with a fixed structure: set up once, update
 /// values, re-solve.
 pub trait QpSolver: Send {

@@ -8,7 +8,6 @@ use crate::{
 };
 use osqp::{CscMatrix as OsqpCsc, Problem, Settings, Status};
 use std::borrow::Cow;
-use std::time::Duration;
 
 const OSQP_INFTY: f64 = 1e30;
 
@@ -78,14 +77,7 @@ impl QpSolver for OsqpQp {
             u,
             setup_l: qp.l.clone(),
             setup_u: qp.u.clone(),
-            solution: QpSolution {
-                status: SolveStatus::Unsolved,
-                x: vec![0.0; n],
-                y: vec![0.0; m],
-                objective: 0.0,
-                iterations: 0,
-                solve_time: Duration::ZERO,
-            },
+            solution: QpSolution::unsolved(n, m),
         })
     }
 

@@ -10,7 +10,7 @@ use optimization_engine::constraints::Rectangle;
 use optimization_engine::core::ExitStatus;
 use optimization_engine::panoc::PANOCCache;
 use std::cell::RefCell;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// PANOC + ALM (optimization_engine) behind [`NlpSolver`].
 pub struct Panoc {
@@ -35,15 +35,7 @@ impl Panoc {
         Ok(Self {
             settings,
             cache: None,
-            solution: NlpSolution {
-                status: SolveStatus::Unsolved,
-                z: Vec::new(),
-                cost: 0.0,
-                violation: 0.0,
-                iterations: 0,
-                qp_iterations: 0,
-                solve_time: Duration::ZERO,
-            },
+            solution: NlpSolution::unsolved(),
         })
     }
 }

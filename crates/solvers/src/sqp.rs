@@ -102,6 +102,22 @@ pub struct NlpSolution {
     pub solve_time: Duration,
 }
 
+impl NlpSolution {
+    /// The empty, unsolved solution backends start from.
+    #[must_use]
+    pub fn unsolved() -> Self {
+        Self {
+            status: SolveStatus::Unsolved,
+            z: Vec::new(),
+            cost: 0.0,
+            violation: 0.0,
+            iterations: 0,
+            qp_iterations: 0,
+            solve_time: Duration::ZERO,
+        }
+    }
+}
+
 /// An NLP backend.
 pub trait NlpSolver: Send {
     /// Backend name (`sqp`, `sqp-rti`, …).
@@ -182,15 +198,7 @@ impl<S: QpSolver> Sqp<S> {
             trial: Vec::new(),
             dir: Vec::new(),
             y: Vec::new(),
-            solution: NlpSolution {
-                status: SolveStatus::Unsolved,
-                z: Vec::new(),
-                cost: 0.0,
-                violation: 0.0,
-                iterations: 0,
-                qp_iterations: 0,
-                solve_time: Duration::ZERO,
-            },
+            solution: NlpSolution::unsolved(),
         })
     }
 
@@ -220,8 +228,8 @@ impl<S: QpSolver> Sqp<S> {
                 rows += 1;
             }
         }
-        let (a, a_perm) = csc_pattern(rows, n, &entries);
-        let (p, h_perm) = csc_pattern(n, n, &hp);
+        let (a, a_perm) = csc_from_pattern(rows, n, &entries);
+        let (p, h_perm) = csc_from_pattern(n, n, &hp);
         if hp.iter().any(|&(r, c)| r > c) {
             return Err(SolverError::Structure(
                 "Hessian pattern must be upper triangular".into(),
@@ -432,8 +440,16 @@ fn shift(bound: f64, value: f64) -> f64 {
     }
 }
 
-/// CSC of a pattern and each entry's index in the CSC arrays.
-fn csc_pattern(m: usize, n: usize, entries: &[(usize, usize)]) -> (CscMatrix<f64>, Vec<usize>) {
+/// The CSC matrix (values zero) of a sparsity pattern of `(row, column)`
+/// entries without duplicates, and for each entry, in the given order, its
+/// index into the CSC value array: fill values in your own order, then
+/// scatter them with the permutation.
+#[must_use]
+pub fn csc_from_pattern(
+    m: usize,
+    n: usize,
+    entries: &[(usize, usize)],
+) -> (CscMatrix<f64>, Vec<usize>) {
     let mut order: Vec<usize> = (0..entries.len()).collect();
     order.sort_by_key(|&t| (entries[t].1, entries[t].0));
     let mut perm = vec![0; entries.len()];
@@ -451,14 +467,4 @@ fn csc_pattern(m: usize, n: usize, entries: &[(usize, usize)]) -> (CscMatrix<f64
         CscMatrix::new(m, n, colptr, rowval, vec![0.0; entries.len()]),
         perm,
     )
-}
-
-/// Public for reuse by problem builders: see [`csc_pattern`].
-#[doc(hidden)]
-pub fn csc_from_pattern(
-    m: usize,
-    n: usize,
-    entries: &[(usize, usize)],
-) -> (CscMatrix<f64>, Vec<usize>) {
-    csc_pattern(m, n, entries)
 }
