@@ -1,0 +1,382 @@
+//! Seeded, deterministic closed-loop simulation of sidestep's stack.
+//!
+//! Each tick the robot estimates its pose and the opponents it can see
+//! ([`Perception`]), re-plans with a [`Planner`](sidestep_graph::Planner),
+//! builds the SPEC §3 reference, tracks it with a
+//! [`Tracker`](sidestep_mpc::Tracker), applies the first input (or the
+//! [`Fallback`](sidestep_mpc::Fallback) after a failed solve) to its true
+//! state, and the opponents move by their [`Behaviour`]. Everything goes
+//! through the public traits of the other crates; the simulator adds no
+//! planning or MPC logic of its own. The same seed gives the same episode,
+//! bit for bit.
+//!
+//! ```
+//! use sidestep_sim::{Opponent, Perception, Scenario, Stack, run_episode};
+//!
+//! let scenario = Scenario::crossing(vec![Opponent::fixed(0.0, 0.1, 0.3)]);
+//! let report = run_episode(&scenario, &Stack::default(), &Perception::perfect(), 7, &mut ())?;
+//! assert!(report.reached && report.collisions == 0);
+//! # Ok::<(), sidestep_sim::SimError>(())
+//! ```
+#![deny(missing_docs)]
+
+mod world;
+
+pub use world::{Behaviour, Field, Opponent, Perception, Rng};
+
+use sidestep_geometry::{Obstacle, Path, Point2, Pose, Vector2};
+use sidestep_graph::{PlannerKind, PlannerSettings, Query};
+use sidestep_mpc::{Backend, Fallback, MpcSettings, Reference, Tracker};
+use sidestep_robot::{Humanoid, RobotModel};
+use std::time::{Duration, Instant};
+
+/// Errors of the simulator: bad configuration, named.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// The planner refused its settings.
+    #[error("planner: {0}")]
+    Planner(#[from] sidestep_graph::PlanError),
+    /// The tracker refused its settings.
+    #[error("tracker: {0}")]
+    Tracker(#[from] sidestep_mpc::MpcError),
+    /// A scenario field is out of range.
+    #[error("scenario.{0}")]
+    Scenario(&'static str),
+}
+
+/// An episode's world: start, goal (the ball), opponents, timing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scenario {
+    /// The field.
+    pub field: Field,
+    /// The robot's true start pose.
+    pub start: Pose,
+    /// The goal position.
+    pub goal: Point2<f64>,
+    /// Opponents at time 0.
+    pub opponents: Vec<Opponent>,
+    /// Control period (s).
+    pub tick: f64,
+    /// Episode time limit (s).
+    pub max_time: f64,
+    /// The goal is reached within this distance (m).
+    pub goal_tolerance: f64,
+}
+
+impl Scenario {
+    /// ARTEMIS crossing the field from (−5.5, 0) to the ball at (5.5, 0)
+    /// among `opponents`, 50 Hz control, 30 s limit, 0.2 m tolerance.
+    #[must_use]
+    pub fn crossing(opponents: Vec<Opponent>) -> Self {
+        Self {
+            field: Field::default(),
+            start: Pose {
+                position: Point2::new(-5.5, 0.0),
+                theta: 0.0,
+            },
+            goal: Point2::new(5.5, 0.0),
+            opponents,
+            tick: 0.02,
+            max_time: 30.0,
+            goal_tolerance: 0.2,
+        }
+    }
+}
+
+/// The stack under test and its ablations.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Stack {
+    /// Planner; `None` tracks the straight line to the goal (ablation).
+    pub planner: Option<PlannerKind>,
+    /// Planner settings (the robot radius is set from the model).
+    pub planner_settings: PlannerSettings,
+    /// MPC backend.
+    pub tracker: Backend,
+    /// MPC settings.
+    pub mpc: MpcSettings,
+    /// Hand the MPC the obstacles (false: the ablation without constraints).
+    pub constraints: bool,
+    /// Nominal speed of the reference (m/s).
+    pub v_nom: f64,
+    /// Safety margin added to every perceived opponent radius (m): the plan
+    /// touches inflated discs and the MPC checks them only at its samples,
+    /// so without a margin the robot grazes opponents.
+    pub margin: f64,
+}
+
+impl Default for Stack {
+    /// DAVG (10 sides, turn weight 0.3) + LMPC on Clarabel, paper defaults,
+    /// a 0.1 m safety margin.
+    fn default() -> Self {
+        let robot = Humanoid::new();
+        Self {
+            planner: Some(PlannerKind::Davg),
+            planner_settings: PlannerSettings {
+                sides: 10,
+                turn_weight: 0.3,
+                robot_radius: robot.radius(),
+            },
+            tracker: Backend::Clarabel,
+            mpc: MpcSettings::defaults_for(&robot),
+            constraints: true,
+            v_nom: 1.0,
+            margin: 0.1,
+        }
+    }
+}
+
+/// Per-tick record for pictures and logs; implement what you need.
+pub trait Observer {
+    /// Called after every tick with the true state, the opponents, the plan
+    /// and the MPC prediction of that tick.
+    fn tick(
+        &mut self,
+        _t: f64,
+        _state: &[f64; 3],
+        _opponents: &[Opponent],
+        _plan: &Path,
+        _prediction: &[[f64; 3]],
+    ) {
+    }
+}
+
+impl Observer for () {}
+
+/// Median, p99 and maximum of per-tick compute times.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Timing {
+    /// Median.
+    pub p50: Duration,
+    /// 99th percentile.
+    pub p99: Duration,
+    /// Maximum.
+    pub max: Duration,
+}
+
+impl Timing {
+    fn of(mut v: Vec<Duration>) -> Self {
+        if v.is_empty() {
+            return Self::default();
+        }
+        v.sort_unstable();
+        Self {
+            p50: v[v.len() / 2],
+            p99: v[(v.len() * 99 / 100).min(v.len() - 1)],
+            max: v[v.len() - 1],
+        }
+    }
+}
+
+/// What an episode measured.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeReport {
+    /// The robot got within tolerance of the goal.
+    pub reached: bool,
+    /// Time to the goal, or the time limit.
+    pub time: f64,
+    /// Distance the robot travelled (m).
+    pub path_length: f64,
+    /// Smallest true clearance robot disc to opponent disc (m; negative: overlap).
+    pub min_clearance: f64,
+    /// Collisions: times a contact began.
+    pub collisions: u32,
+    /// Ticks whose solve did not succeed.
+    pub solver_failures: u32,
+    /// Ticks that applied the fallback input.
+    pub fallbacks: u32,
+    /// Times the first obstacle was passed on the other side than the tick before.
+    pub flips: u32,
+    /// Plan compute time per tick.
+    pub plan_time: Timing,
+    /// MPC compute time per tick.
+    pub solve_time: Timing,
+    /// The robot's true final state.
+    pub final_state: [f64; 3],
+}
+
+/// Runs one episode of `scenario` with `stack` and `perception` from `seed`.
+///
+/// # Errors
+/// Invalid planner or MPC settings.
+pub fn run_episode(
+    scenario: &Scenario,
+    stack: &Stack,
+    perception: &Perception,
+    seed: u64,
+    observer: &mut dyn Observer,
+) -> Result<EpisodeReport, SimError> {
+    let robot = Humanoid::new();
+    let tracker = stack.tracker.build(Box::new(robot), stack.mpc.clone())?;
+    run_with_tracker(scenario, stack, perception, seed, tracker, observer)
+}
+
+/// As [`run_episode`] with a tracker of your own (a test double, a model of
+/// your robot's), which must accept the humanoid's three inputs.
+///
+/// # Errors
+/// Invalid planner settings.
+pub fn run_with_tracker(
+    scenario: &Scenario,
+    stack: &Stack,
+    perception: &Perception,
+    seed: u64,
+    mut tracker: Box<dyn Tracker>,
+    observer: &mut dyn Observer,
+) -> Result<EpisodeReport, SimError> {
+    if !(scenario.tick > 0.0 && scenario.tick.is_finite()) {
+        return Err(SimError::Scenario("tick must be > 0"));
+    }
+    let model = Humanoid::new();
+    let m = model.input_dim();
+    let mut planner = match stack.planner {
+        Some(kind) => Some(kind.build(PlannerSettings {
+            robot_radius: model.radius(),
+            ..stack.planner_settings
+        })?),
+        None => None,
+    };
+    let mut rng = Rng::new(seed);
+    let mut opponents = scenario.opponents.clone();
+    for o in &mut opponents {
+        if let Behaviour::Flasher { period, .. } = o.behaviour {
+            o.phase = rng.uniform(0.0, period);
+        }
+        if let Behaviour::RandomWalk { speed, .. } = o.behaviour {
+            let a = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+            o.velocity = Vector2::new(a.cos(), a.sin()) * speed;
+        }
+    }
+    let mut fallback = Fallback::new(&stack.mpc.bounds, stack.mpc.dt);
+    let mut since_good = f64::INFINITY;
+    let mut x = [
+        scenario.start.position.x,
+        scenario.start.position.y,
+        scenario.start.theta,
+    ];
+    let mut next = [0.0; 3];
+    let (mut plan_times, mut solve_times) = (Vec::new(), Vec::new());
+    let mut path = Path::default();
+    let mut reference = Reference::default();
+    let mut seen: Vec<Obstacle> = Vec::new();
+    let mut report = EpisodeReport {
+        reached: false,
+        time: scenario.max_time,
+        path_length: 0.0,
+        min_clearance: f64::INFINITY,
+        collisions: 0,
+        solver_failures: 0,
+        fallbacks: 0,
+        flips: 0,
+        plan_time: Timing::default(),
+        solve_time: Timing::default(),
+        final_state: x,
+    };
+    let mut in_contact = vec![false; opponents.len()];
+    let mut last_side: Option<f64> = None;
+    let steps = (scenario.max_time / scenario.tick).ceil() as usize;
+    let mut u = vec![0.0; m];
+    for step in 0..steps {
+        let t = step as f64 * scenario.tick;
+        if (Point2::new(x[0], x[1]) - scenario.goal).norm() <= scenario.goal_tolerance {
+            report.reached = true;
+            report.time = t;
+            break;
+        }
+        // Perception.
+        let est = [
+            x[0] + perception.pose_sigma * rng.gaussian(),
+            x[1] + perception.pose_sigma * rng.gaussian(),
+            x[2] + perception.heading_sigma * rng.gaussian(),
+        ];
+        seen.clear();
+        for o in &opponents {
+            let noise = Vector2::new(rng.gaussian(), rng.gaussian()) * perception.obstacle_sigma;
+            let dropped = rng.uniform(0.0, 1.0) < perception.dropout;
+            if o.present(t) && !dropped && perception.in_view(&x, o.position) {
+                let mut grown = *o;
+                grown.radius += stack.margin.max(0.0);
+                if let Some(obs) = grown.as_obstacle(o.position + noise, o.velocity) {
+                    seen.push(obs);
+                }
+            }
+        }
+        // Plan.
+        let start = Pose {
+            position: Point2::new(est[0], est[1]),
+            theta: sidestep_geometry::wrap_angle(est[2]),
+        };
+        let t0 = Instant::now();
+        let planned = match (&mut planner, Query::new(start, scenario.goal, None)) {
+            (Some(p), Ok(q)) => p.plan_into(&seen, &q, &mut path).is_ok(),
+            _ => false,
+        };
+        if !planned {
+            path.set_points([start.position, scenario.goal], start.theta, None, 0.0);
+        }
+        plan_times.push(t0.elapsed());
+        // Which side of the first bend the plan passes (for flip counting).
+        if path.points.len() >= 3 {
+            let (a, b, g) = (path.points[0], path.points[1], scenario.goal);
+            let side = (g - a).perp(&(b - a)).signum();
+            if last_side.is_some_and(|s| s != side) {
+                report.flips += 1;
+            }
+            last_side = Some(side);
+        }
+        // Track.
+        reference.fill_along_path(
+            &path,
+            None,
+            est[2],
+            stack.v_nom,
+            stack.mpc.dt,
+            stack.mpc.horizon,
+            m,
+        );
+        let obstacles: &[Obstacle] = if stack.constraints { &seen } else { &[] };
+        let t0 = Instant::now();
+        let result = tracker.solve(&est, &reference, obstacles);
+        solve_times.push(t0.elapsed());
+        let ok = match result {
+            Ok(sol) if sol.status.is_success() => {
+                u.copy_from_slice(&sol.u[..m]);
+                fallback.remember(&sol.u, m);
+                since_good = 0.0;
+                observer.tick(t, &x, &opponents, &path, &sol.x);
+                true
+            }
+            _ => false,
+        };
+        if !ok {
+            report.solver_failures += 1;
+            report.fallbacks += 1;
+            u.copy_from_slice(fallback.input(since_good));
+            observer.tick(t, &x, &opponents, &path, &[]);
+        }
+        since_good += scenario.tick;
+        // Advance the world.
+        model.step(&x, &u, scenario.tick, &mut next);
+        report.path_length += ((next[0] - x[0]).powi(2) + (next[1] - x[1]).powi(2)).sqrt();
+        x = next;
+        let p = Point2::new(x[0], x[1]);
+        for (o, contact) in opponents.iter_mut().zip(in_contact.iter_mut()) {
+            o.step(scenario.tick, p, scenario.goal, &scenario.field, &mut rng);
+            if !o.present(t + scenario.tick) {
+                *contact = false;
+                continue;
+            }
+            let clearance = (o.position - p).norm() - o.radius - model.radius();
+            report.min_clearance = report.min_clearance.min(clearance);
+            let now = clearance < 0.0;
+            if now && !*contact {
+                report.collisions += 1;
+            }
+            *contact = now;
+        }
+    }
+    report.final_state = x;
+    report.plan_time = Timing::of(plan_times);
+    report.solve_time = Timing::of(solve_times);
+    Ok(report)
+}

@@ -1,0 +1,184 @@
+//! Closed-loop behaviour of the stack in the simulator.
+
+#![allow(clippy::unwrap_used)]
+
+use sidestep_sim::{Opponent, Perception, Scenario, Stack, run_episode};
+
+#[test]
+fn static_scene_reaches_the_goal_without_collision() {
+    let scenario = Scenario::crossing(vec![
+        Opponent::fixed(0.0, 0.1, 0.3),
+        Opponent::fixed(2.5, -0.4, 0.3),
+    ]);
+    let r = run_episode(
+        &scenario,
+        &Stack::default(),
+        &Perception::perfect(),
+        1,
+        &mut (),
+    )
+    .unwrap();
+    println!("{r:?}");
+    assert!(r.reached, "{r:?}");
+    assert_eq!(r.collisions, 0, "{r:?}");
+    assert!(r.min_clearance > 0.0);
+    // Roughly the 11 m crossing at about 1 m/s.
+    assert!(r.time > 10.0 && r.time < 20.0, "{}", r.time);
+}
+
+use sidestep_geometry::{Obstacle, Point2, Pose};
+use sidestep_mpc::{Backend, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
+use sidestep_robot::Humanoid;
+use sidestep_sim::{Behaviour, run_with_tracker};
+
+fn busy() -> Scenario {
+    Scenario::crossing(vec![
+        Opponent::fixed(-1.0, 0.2, 0.3),
+        Opponent::new(1.5, 2.0, 0.3, Behaviour::Interceptor { max_speed: 0.4 }),
+        Opponent::new(
+            3.0,
+            -2.0,
+            0.25,
+            Behaviour::RandomWalk {
+                speed: 0.5,
+                turn_sigma: 1.0,
+            },
+        ),
+        Opponent::new(
+            2.0,
+            0.0,
+            0.3,
+            Behaviour::Flasher {
+                period: 4.0,
+                duty: 0.5,
+            },
+        ),
+    ])
+}
+
+#[test]
+fn same_seed_same_episode_bit_for_bit() {
+    let p = Perception::default();
+    let a = run_episode(&busy(), &Stack::default(), &p, 42, &mut ()).unwrap();
+    let b = run_episode(&busy(), &Stack::default(), &p, 42, &mut ()).unwrap();
+    let c = run_episode(&busy(), &Stack::default(), &p, 43, &mut ()).unwrap();
+    assert_eq!(
+        a.final_state.map(f64::to_bits),
+        b.final_state.map(f64::to_bits)
+    );
+    assert_eq!(a.path_length.to_bits(), b.path_length.to_bits());
+    assert_eq!(
+        (a.collisions, a.flips, a.time.to_bits()),
+        (b.collisions, b.flips, b.time.to_bits())
+    );
+    assert_ne!(
+        a.final_state.map(f64::to_bits),
+        c.final_state.map(f64::to_bits)
+    );
+}
+
+/// A tracker that fails every third tick and otherwise defers to LMPC.
+struct Flaky {
+    inner: Box<dyn Tracker>,
+    calls: u32,
+    failed: MpcSolution,
+}
+
+impl Tracker for Flaky {
+    fn form(&self) -> sidestep_mpc::Form {
+        self.inner.form()
+    }
+    fn backend_name(&self) -> &'static str {
+        "flaky"
+    }
+    fn settings(&self) -> &MpcSettings {
+        self.inner.settings()
+    }
+    fn forget_warm_start(&mut self) {
+        self.inner.forget_warm_start();
+    }
+    fn solve(
+        &mut self,
+        x0: &[f64],
+        r: &Reference,
+        o: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        self.calls += 1;
+        if self.calls % 3 == 0 {
+            return Ok(&self.failed);
+        }
+        self.inner.solve(x0, r, o)
+    }
+}
+
+#[test]
+fn injected_solver_failures_are_survived_by_the_fallback() {
+    let stack = Stack::default();
+    let inner = Backend::Clarabel
+        .build(Box::new(Humanoid::new()), stack.mpc.clone())
+        .unwrap();
+    let mut failed = a_solution();
+    failed.status = sidestep_solvers::SolveStatus::MaxIterations;
+    let flaky = Box::new(Flaky {
+        inner,
+        calls: 0,
+        failed,
+    });
+    let scenario = Scenario::crossing(vec![Opponent::fixed(0.0, 0.1, 0.3)]);
+    let r = run_with_tracker(&scenario, &stack, &Perception::perfect(), 5, flaky, &mut ()).unwrap();
+    assert!(r.solver_failures > 100, "{r:?}");
+    assert_eq!(r.fallbacks, r.solver_failures);
+    assert!(r.reached && r.collisions == 0, "{r:?}");
+}
+
+/// Some real solution, to turn into a failed one.
+fn a_solution() -> MpcSolution {
+    let stack = Stack::default();
+    let mut t = Backend::Clarabel
+        .build(Box::new(Humanoid::new()), stack.mpc.clone())
+        .unwrap();
+    let path = sidestep_geometry::Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(1.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let r = Reference::along_path(&path, None, 0.0, 1.0, 0.25, stack.mpc.horizon, 3);
+    t.solve(&[0.0, 0.0, 0.0], &r, &[]).unwrap().clone()
+}
+
+#[test]
+fn starting_inside_an_obstacle_the_robot_leaves_it() {
+    // The robot starts overlapping an opponent (inside its inflated disc):
+    // the planner's escape vertex and the MPC slack take it out.
+    let mut scenario = Scenario::crossing(vec![Opponent::fixed(-5.2, 0.1, 0.3)]);
+    scenario.start = Pose {
+        position: Point2::new(-5.5, 0.0),
+        theta: 0.0,
+    };
+    let r = run_episode(
+        &scenario,
+        &Stack::default(),
+        &Perception::default(),
+        3,
+        &mut (),
+    )
+    .unwrap();
+    assert!(r.min_clearance < 0.0, "it did start inside: {r:?}");
+    assert!(r.reached, "{r:?}");
+    assert!(r.collisions <= 1, "only the initial contact: {r:?}");
+}
+
+#[test]
+fn busy_field_with_noise_is_crossed() {
+    let r = run_episode(
+        &busy(),
+        &Stack::default(),
+        &Perception::default(),
+        11,
+        &mut (),
+    )
+    .unwrap();
+    assert!(r.reached, "{r:?}");
+    assert!(r.plan_time.p50 > std::time::Duration::ZERO && r.solve_time.max >= r.solve_time.p99);
+}
