@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad input or usage, 3 no path, 4 solver failure.
 #![deny(missing_docs)]
 
+mod demo;
 mod mpc;
 mod plan;
 mod scenario;
@@ -61,6 +62,13 @@ enum Command {
         #[arg(long)]
         edges: bool,
     },
+    /// Run the built-in match (ARTEMIS past four opponents) and write
+    /// DIR/demo.svg and DIR/demo.html.
+    Demo {
+        /// Output folder.
+        #[arg(long, value_name = "DIR", default_value = "demo-out")]
+        out: PathBuf,
+    },
     /// Solve one cf-MPC problem file (SPEC §6) and print the solution.
     Mpc {
         /// MPC problem JSON file.
@@ -93,6 +101,7 @@ fn main() -> ExitCode {
             solver,
             svg,
         } => mpc::run(&file, json, solver.as_deref(), svg.as_deref()),
+        Command::Demo { out } => demo::run(&out),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

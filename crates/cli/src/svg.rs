@@ -51,6 +51,11 @@ impl Svg {
         self.height
     }
 
+    /// Width in pixels.
+    pub fn width_px(&self) -> f64 {
+        self.width
+    }
+
     /// Raw SVG markup.
     pub fn raw(&mut self, s: &str) {
         self.body.push_str(s);

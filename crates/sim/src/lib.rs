@@ -24,6 +24,9 @@ mod world;
 
 pub use world::{Behaviour, Field, Opponent, Perception, Rng};
 
+mod record;
+pub use record::{OpponentFrame, Recorder};
+
 use sidestep_geometry::{Obstacle, Path, Point2, Pose, Vector2};
 use sidestep_graph::{PlannerKind, PlannerSettings, Query};
 use sidestep_mpc::{Backend, Fallback, MpcSettings, Reference, Tracker};
@@ -126,19 +129,35 @@ impl Default for Stack {
     }
 }
 
-/// Per-tick record for pictures and logs; implement what you need.
+/// What one tick saw and did, handed to an [`Observer`].
+#[derive(Debug, Clone, Copy)]
+pub struct TickRecord<'a> {
+    /// Time (s).
+    pub t: f64,
+    /// True state before the tick's input is applied.
+    pub state: &'a [f64; 3],
+    /// Opponents (true state).
+    pub opponents: &'a [Opponent],
+    /// The tick's plan.
+    pub plan: &'a Path,
+    /// The tick's reference (step 0 is where the robot should be now).
+    pub reference: &'a Reference,
+    /// The MPC prediction `X_1..N` (empty after a failed solve).
+    pub prediction: &'a [[f64; 3]],
+    /// Largest slack of the tick's solution (0 after a failure).
+    pub slack: f64,
+    /// Whether the fallback input was applied.
+    pub fallback: bool,
+    /// Compute time of the plan.
+    pub plan_time: Duration,
+    /// Compute time of the MPC solve.
+    pub solve_time: Duration,
+}
+
+/// Per-tick hook for pictures and logs; the default does nothing.
 pub trait Observer {
-    /// Called after every tick with the true state, the opponents, the plan
-    /// and the MPC prediction of that tick.
-    fn tick(
-        &mut self,
-        _t: f64,
-        _state: &[f64; 3],
-        _opponents: &[Opponent],
-        _plan: &Path,
-        _prediction: &[[f64; 3]],
-    ) {
-    }
+    /// Called once per tick.
+    fn tick(&mut self, _record: &TickRecord<'_>) {}
 }
 
 impl Observer for () {}
@@ -335,24 +354,39 @@ pub fn run_with_tracker(
             m,
         );
         let obstacles: &[Obstacle] = if stack.constraints { &seen } else { &[] };
+        let plan_time = *plan_times.last().unwrap_or(&Duration::ZERO);
         let t0 = Instant::now();
         let result = tracker.solve(&est, &reference, obstacles);
-        solve_times.push(t0.elapsed());
-        let ok = match result {
+        let solve_time = t0.elapsed();
+        solve_times.push(solve_time);
+        let mut record = TickRecord {
+            t,
+            state: &x,
+            opponents: &opponents,
+            plan: &path,
+            reference: &reference,
+            prediction: &[],
+            slack: 0.0,
+            fallback: false,
+            plan_time,
+            solve_time,
+        };
+        match result {
             Ok(sol) if sol.status.is_success() => {
                 u.copy_from_slice(&sol.u[..m]);
                 fallback.remember(&sol.u, m);
                 since_good = 0.0;
-                observer.tick(t, &x, &opponents, &path, &sol.x);
-                true
+                record.prediction = &sol.x;
+                record.slack = sol.slack.iter().fold(0.0, |a: f64, &b| a.max(b));
+                observer.tick(&record);
             }
-            _ => false,
-        };
-        if !ok {
-            report.solver_failures += 1;
-            report.fallbacks += 1;
-            u.copy_from_slice(fallback.input(since_good));
-            observer.tick(t, &x, &opponents, &path, &[]);
+            _ => {
+                report.solver_failures += 1;
+                report.fallbacks += 1;
+                u.copy_from_slice(fallback.input(since_good));
+                record.fallback = true;
+                observer.tick(&record);
+            }
         }
         since_good += scenario.tick;
         // Advance the world.

@@ -1,0 +1,50 @@
+//! `sidestep demo` writes well-formed pictures and a summary.
+
+#![allow(clippy::unwrap_used)]
+
+use std::process::Command;
+
+#[test]
+fn demo_writes_wellformed_svg_and_html() {
+    let dir = std::env::temp_dir().join(format!("sidestep-demo-{}", std::process::id()));
+    let out = Command::new(env!("CARGO_BIN_EXE_sidestep"))
+        .args(["demo", "--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("reached goal") && stdout.contains("collisions"),
+        "{stdout}"
+    );
+    let svg = std::fs::read_to_string(dir.join("demo.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    assert_eq!(doc.root_element().tag_name().name(), "svg");
+    // Field panel and time-series panel: the robot trace and three series.
+    assert!(
+        doc.descendants()
+            .filter(|n| n.has_tag_name("polyline"))
+            .count()
+            >= 4
+    );
+    let html = std::fs::read_to_string(dir.join("demo.html")).unwrap();
+    let opt = roxmltree::ParsingOptions {
+        allow_dtd: true,
+        ..Default::default()
+    };
+    let doc = roxmltree::Document::parse_with_options(&html, opt).unwrap();
+    assert_eq!(doc.root_element().tag_name().name(), "html");
+    let ids: Vec<&str> = doc
+        .descendants()
+        .filter_map(|n| n.attribute("id"))
+        .collect();
+    for id in ["field", "slider", "play", "robot"] {
+        assert!(ids.contains(&id), "missing #{id}");
+    }
+    // Nothing is fetched from a network.
+    assert!(!html.contains("src=\"http") && !html.contains("href=\"http"));
+}
