@@ -7,6 +7,7 @@ mod demo;
 mod mpc;
 mod plan;
 mod scenario;
+mod sim;
 mod svg;
 
 use clap::{Parser, Subcommand};
@@ -69,6 +70,33 @@ enum Command {
         #[arg(long, value_name = "DIR", default_value = "demo-out")]
         out: PathBuf,
     },
+    /// Monte-Carlo over seeded random matches, in parallel, with a summary table.
+    Sim {
+        /// Number of episodes.
+        #[arg(long, default_value_t = 100)]
+        episodes: u64,
+        /// First seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Planner: vg, avg or davg (default davg).
+        #[arg(long)]
+        planner: Option<String>,
+        /// Tracker form: lmpc or nmpc.
+        #[arg(long, default_value = "lmpc")]
+        tracker: String,
+        /// Backend: clarabel, osqp (LMPC); sqp, sqp-rti, panoc (NMPC).
+        #[arg(long)]
+        solver: Option<String>,
+        /// Opponents per match (the first two are interceptors).
+        #[arg(long, default_value_t = 4)]
+        opponents: usize,
+        /// Print the per-episode records as JSON.
+        #[arg(long)]
+        json: bool,
+        /// Also run the ablations on the same episodes.
+        #[arg(long)]
+        compare: bool,
+    },
     /// Solve one cf-MPC problem file (SPEC §6) and print the solution.
     Mpc {
         /// MPC problem JSON file.
@@ -102,6 +130,25 @@ fn main() -> ExitCode {
             svg,
         } => mpc::run(&file, json, solver.as_deref(), svg.as_deref()),
         Command::Demo { out } => demo::run(&out),
+        Command::Sim {
+            episodes,
+            seed,
+            planner,
+            tracker,
+            solver,
+            opponents,
+            json,
+            compare,
+        } => sim::run(&sim::SimArgs {
+            episodes,
+            seed,
+            planner: planner.as_deref(),
+            tracker: &tracker,
+            solver: solver.as_deref(),
+            opponents,
+            json,
+            compare,
+        }),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -48,3 +48,37 @@ fn demo_writes_wellformed_svg_and_html() {
     // Nothing is fetched from a network.
     assert!(!html.contains("src=\"http") && !html.contains("href=\"http"));
 }
+
+#[test]
+fn sim_prints_a_table_and_json_records() {
+    let run = |args: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_sidestep"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            out.status.code(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+        )
+    };
+    let (code, out) = run(&["sim", "--episodes", "2", "--json"]);
+    assert_eq!(code, Some(0));
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 2);
+    assert!(v[0]["reached"].is_boolean() && v[0]["collisions"].is_u64());
+    let (code, out) = run(&["sim", "--episodes", "2", "--compare"]);
+    assert_eq!(code, Some(0));
+    for label in [
+        "davg + clarabel",
+        "(a) no planner",
+        "(b) no MPC obstacles",
+        "(c) vg",
+        "(c) avg",
+    ] {
+        assert!(out.contains(label), "{out}");
+    }
+    let (code, _) = run(&["sim", "--tracker", "mpc"]);
+    assert_eq!(code, Some(2));
+    let (code, _) = run(&["sim", "--tracker", "lmpc", "--solver", "sqp"]);
+    assert_eq!(code, Some(2));
+}

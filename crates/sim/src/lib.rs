@@ -24,7 +24,9 @@ mod world;
 
 pub use world::{Behaviour, Field, Opponent, Perception, Rng};
 
+mod monte_carlo;
 mod record;
+pub use monte_carlo::{Summary, monte_carlo, random_match};
 pub use record::{OpponentFrame, Recorder};
 
 use sidestep_geometry::{Obstacle, Path, Point2, Pose, Vector2};

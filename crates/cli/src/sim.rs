@@ -1,0 +1,187 @@
+//! `sidestep sim`: Monte-Carlo over seeded random matches.
+
+use crate::CliError;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use sidestep_graph::PlannerKind;
+use sidestep_mpc::{Backend, Form};
+use sidestep_sim::{EpisodeReport, Perception, Stack, Summary, monte_carlo};
+use std::io::IsTerminal;
+
+/// Options of `sidestep sim`.
+pub struct SimArgs<'a> {
+    pub episodes: u64,
+    pub seed: u64,
+    pub planner: Option<&'a str>,
+    pub tracker: &'a str,
+    pub solver: Option<&'a str>,
+    pub opponents: usize,
+    pub json: bool,
+    pub compare: bool,
+}
+
+fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
+    let mut s = Stack::default();
+    if let Some(p) = a.planner {
+        s.planner = Some(
+            p.parse::<PlannerKind>()
+                .map_err(|e| CliError::input(format!("--planner: {e}")))?,
+        );
+    }
+    let form = match a.tracker {
+        "lmpc" => Form::Linear,
+        "nmpc" => Form::Nonlinear,
+        other => {
+            return Err(CliError::input(format!(
+                "--tracker: unknown tracker {other:?} (expected lmpc or nmpc)"
+            )));
+        }
+    };
+    s.tracker = match a.solver {
+        Some(name) => name
+            .parse::<Backend>()
+            .map_err(|e| CliError::input(format!("--solver: {e}")))?,
+        None => form.default_backend(),
+    };
+    if s.tracker.form() != form {
+        return Err(CliError::input(format!(
+            "--solver: {} does not solve the {} form",
+            s.tracker,
+            form.name()
+        )));
+    }
+    if !s.tracker.available() {
+        return Err(CliError::input(format!(
+            "--solver: {} is not in this build (cargo feature {})",
+            s.tracker, s.tracker
+        )));
+    }
+    Ok(s)
+}
+
+fn run_one(label: &str, stack: &Stack, a: &SimArgs<'_>) -> Result<Vec<EpisodeReport>, CliError> {
+    let bar = if std::io::stderr().is_terminal() {
+        let b = ProgressBar::new(a.episodes);
+        if let Ok(style) = ProgressStyle::with_template("{msg:<24} [{bar:40}] {pos}/{len} {eta}") {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b.set_message(label.to_owned());
+        Some(b)
+    } else {
+        None
+    };
+    let tick = || {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    };
+    let reports = monte_carlo(
+        stack,
+        &Perception::default(),
+        a.episodes,
+        a.seed,
+        a.opponents,
+        &tick,
+    )
+    .map_err(|e| CliError::input(e.to_string()))?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(reports)
+}
+
+fn header() {
+    println!(
+        "{:<26} {:>8} {:>10} {:>9} {:>11} {:>10} {:>10} {:>7}",
+        "stack", "success", "collision", "time (s)", "clear. (m)", "p50 (µs)", "p99 (µs)", "flips"
+    );
+}
+
+fn row(label: &str, s: &Summary) {
+    println!(
+        "{:<26} {:>7.1}% {:>9.1}% {:>9.2} {:>11.3} {:>10.1} {:>10.1} {:>7.1}",
+        label,
+        100.0 * s.success_rate,
+        100.0 * s.collision_rate,
+        s.mean_time,
+        s.median_clearance,
+        s.compute_p50_us,
+        s.compute_p99_us,
+        s.mean_flips
+    );
+}
+
+pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
+    if a.episodes == 0 {
+        return Err(CliError::input("--episodes must be >= 1"));
+    }
+    let ours = stack(a)?;
+    let mut runs: Vec<(String, Stack)> = vec![(
+        format!(
+            "{} + {}",
+            ours.planner.map_or("none", PlannerKind::name),
+            ours.tracker
+        ),
+        ours.clone(),
+    )];
+    if a.compare {
+        runs.push((
+            "(a) no planner".into(),
+            Stack {
+                planner: None,
+                ..ours.clone()
+            },
+        ));
+        runs.push((
+            "(b) no MPC obstacles".into(),
+            Stack {
+                constraints: false,
+                ..ours.clone()
+            },
+        ));
+        for k in [PlannerKind::Vg, PlannerKind::Avg] {
+            if Some(k) != ours.planner {
+                runs.push((
+                    format!("(c) {k} + {}", ours.tracker),
+                    Stack {
+                        planner: Some(k),
+                        ..ours.clone()
+                    },
+                ));
+            }
+        }
+    }
+    let mut all = Vec::new();
+    for (label, s) in &runs {
+        let reports = run_one(label, s, a)?;
+        all.push((label.clone(), reports));
+    }
+    if a.json {
+        let records: Vec<_> = all
+            .iter()
+            .flat_map(|(label, reports)| {
+                reports.iter().enumerate().map(move |(i, r)| {
+                    json!({
+                        "stack": label, "seed": a.seed + i as u64, "reached": r.reached, "time": r.time,
+                        "path_length": r.path_length, "min_clearance": r.min_clearance,
+                        "collisions": r.collisions, "solver_failures": r.solver_failures,
+                        "fallbacks": r.fallbacks, "flips": r.flips,
+                        "plan_us": [r.plan_time.p50.as_secs_f64() * 1e6, r.plan_time.p99.as_secs_f64() * 1e6, r.plan_time.max.as_secs_f64() * 1e6],
+                        "solve_us": [r.solve_time.p50.as_secs_f64() * 1e6, r.solve_time.p99.as_secs_f64() * 1e6, r.solve_time.max.as_secs_f64() * 1e6],
+                    })
+                })
+            })
+            .collect();
+        println!("{}", serde_json::Value::Array(records));
+        return Ok(());
+    }
+    println!(
+        "{} episodes from seed {}, {} opponents (two interceptors), σ = 5 cm, FOV 120°",
+        a.episodes, a.seed, a.opponents
+    );
+    header();
+    for (label, reports) in &all {
+        row(label, &Summary::of(reports));
+    }
+    Ok(())
+}

@@ -1,0 +1,142 @@
+//! Seeded random matches and Monte-Carlo runs over them, in parallel.
+
+use crate::{
+    Behaviour, EpisodeReport, Opponent, Perception, Rng, Scenario, SimError, Stack, run_episode,
+};
+use rayon::prelude::*;
+use sidestep_geometry::{Point2, Pose};
+
+/// A random match from `seed`: the robot crosses from the left to the ball
+/// on the right past `opponents` opponents, the first two interceptors
+/// (0.2–0.35 m/s), the rest static, random walkers and flashers around the
+/// middle of the field.
+#[must_use]
+pub fn random_match(seed: u64, opponents: usize) -> Scenario {
+    let mut rng = Rng::new(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x5EED);
+    let start = Point2::new(-5.5, rng.uniform(-2.0, 2.0));
+    let goal = Point2::new(5.5, rng.uniform(-2.0, 2.0));
+    let ops = (0..opponents)
+        .map(|i| {
+            let r = rng.uniform(0.25, 0.35);
+            match i {
+                0 | 1 => {
+                    let side = if i == 0 { 1.0 } else { -1.0 };
+                    let speed = rng.uniform(0.2, 0.35);
+                    Opponent::new(
+                        rng.uniform(-1.0, 3.0),
+                        side * rng.uniform(2.5, 3.8),
+                        r,
+                        Behaviour::Interceptor { max_speed: speed },
+                    )
+                }
+                _ => {
+                    let (x, y) = (rng.uniform(-3.0, 3.0), rng.uniform(-2.5, 2.5));
+                    let b = match i % 3 {
+                        0 => Behaviour::Static,
+                        1 => Behaviour::RandomWalk {
+                            speed: 0.3,
+                            turn_sigma: 0.8,
+                        },
+                        _ => Behaviour::Flasher {
+                            period: 4.0,
+                            duty: 0.6,
+                        },
+                    };
+                    Opponent::new(x, y, r, b)
+                }
+            }
+        })
+        .collect();
+    let mut s = Scenario::crossing(ops);
+    s.start = Pose {
+        position: start,
+        theta: 0.0,
+    };
+    s.goal = goal;
+    s
+}
+
+/// Runs `episodes` random matches (seeds `seed..seed + episodes`) in
+/// parallel; `progress` is called once per finished episode.
+///
+/// # Errors
+/// Invalid stack settings.
+pub fn monte_carlo(
+    stack: &Stack,
+    perception: &Perception,
+    episodes: u64,
+    seed: u64,
+    opponents: usize,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<EpisodeReport>, SimError> {
+    (seed..seed + episodes)
+        .into_par_iter()
+        .map(|s| {
+            let r = run_episode(&random_match(s, opponents), stack, perception, s, &mut ());
+            progress();
+            r
+        })
+        .collect()
+}
+
+/// Aggregates of a Monte-Carlo run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Summary {
+    /// Episodes.
+    pub episodes: usize,
+    /// Fraction that reached the goal.
+    pub success_rate: f64,
+    /// Fraction with at least one collision.
+    pub collision_rate: f64,
+    /// Mean time to goal over successful episodes (s).
+    pub mean_time: f64,
+    /// Median of the episodes' minimum clearance (m).
+    pub median_clearance: f64,
+    /// Median of the episodes' plan + solve medians (µs).
+    pub compute_p50_us: f64,
+    /// 99th percentile of the episodes' plan + solve p99 (µs).
+    pub compute_p99_us: f64,
+    /// Mean plan side flips per episode.
+    pub mean_flips: f64,
+    /// Fallbacks over all episodes.
+    pub fallbacks: u32,
+}
+
+impl Summary {
+    /// The summary of `reports`.
+    #[must_use]
+    pub fn of(reports: &[EpisodeReport]) -> Self {
+        let n = reports.len().max(1) as f64;
+        let pct = |mut v: Vec<f64>, q: f64| {
+            if v.is_empty() {
+                return f64::NAN;
+            }
+            v.sort_by(f64::total_cmp);
+            v[((v.len() - 1) as f64 * q).round() as usize]
+        };
+        let reached: Vec<&EpisodeReport> = reports.iter().filter(|r| r.reached).collect();
+        Self {
+            episodes: reports.len(),
+            success_rate: reached.len() as f64 / n,
+            collision_rate: reports.iter().filter(|r| r.collisions > 0).count() as f64 / n,
+            mean_time: reached.iter().map(|r| r.time).sum::<f64>() / reached.len().max(1) as f64,
+            median_clearance: pct(reports.iter().map(|r| r.min_clearance).collect(), 0.5),
+            compute_p50_us: pct(
+                reports
+                    .iter()
+                    .map(|r| (r.plan_time.p50 + r.solve_time.p50).as_secs_f64() * 1e6)
+                    .collect(),
+                0.5,
+            ),
+            compute_p99_us: pct(
+                reports
+                    .iter()
+                    .map(|r| (r.plan_time.p99 + r.solve_time.p99).as_secs_f64() * 1e6)
+                    .collect(),
+                0.99,
+            ),
+            mean_flips: reports.iter().map(|r| f64::from(r.flips)).sum::<f64>() / n,
+            fallbacks: reports.iter().map(|r| r.fallbacks).sum(),
+        }
+    }
+}
