@@ -26,12 +26,7 @@ impl Panoc {
     /// # Errors
     /// Invalid settings.
     pub fn new(settings: NlpSettings) -> Result<Self, SolverError> {
-        if !(settings.tolerance > 0.0 && settings.tolerance.is_finite()) {
-            return Err(SolverError::Setting("tolerance"));
-        }
-        if settings.max_iter == 0 {
-            return Err(SolverError::Setting("max_iter"));
-        }
+        settings.validate()?;
         Ok(Self {
             settings,
             cache: None,

@@ -83,6 +83,23 @@ impl Default for NlpSettings {
     }
 }
 
+impl NlpSettings {
+    /// Checks every field (and the QP settings).
+    ///
+    /// # Errors
+    /// [`SolverError::Setting`] naming the field.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        self.qp.validate()?;
+        if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
+            return Err(SolverError::Setting("tolerance"));
+        }
+        if self.max_iter == 0 {
+            return Err(SolverError::Setting("max_iter"));
+        }
+        Ok(())
+    }
+}
+
 /// Result of an NLP solve.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NlpSolution {
@@ -170,13 +187,7 @@ impl<S: QpSolver> Sqp<S> {
     /// # Errors
     /// Invalid settings.
     pub fn new(settings: NlpSettings) -> Result<Self, SolverError> {
-        settings.qp.validate()?;
-        if !(settings.tolerance > 0.0 && settings.tolerance.is_finite()) {
-            return Err(SolverError::Setting("tolerance"));
-        }
-        if settings.max_iter == 0 {
-            return Err(SolverError::Setting("max_iter"));
-        }
+        settings.validate()?;
         Ok(Self {
             settings,
             qp: None,

@@ -96,3 +96,24 @@ fn rti_takes_one_qp() {
     assert_eq!(sol.iterations, 1);
     assert_eq!(sqp.name(), "sqp-rti");
 }
+
+#[test]
+fn bad_nlp_settings_are_named() {
+    use sidestep_solvers::SolverError;
+    let bad = NlpSettings {
+        tolerance: 0.0,
+        ..NlpSettings::default()
+    };
+    assert_eq!(
+        Panoc::new(bad).err(),
+        Some(SolverError::Setting("tolerance"))
+    );
+    let bad = NlpSettings {
+        max_iter: 0,
+        ..NlpSettings::default()
+    };
+    assert_eq!(
+        Sqp::<ClarabelQp>::new(bad).err(),
+        Some(SolverError::Setting("max_iter"))
+    );
+}
