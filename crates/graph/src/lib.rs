@@ -32,7 +32,7 @@
 //! edges tangent at both ends (only those can lie on a shortest path around
 //! convex obstacles; a tangent vertex of a regular polygon is found in O(1)),
 //! and each edge's visibility is checked only when the search pops it. The
-//! brute-force [`reference`] planner (full graph, petgraph A*) is the oracle
+//! brute-force [`reference`](mod@reference) planner (full graph, petgraph A*) is the oracle
 //! the tests compare against, and the `planners` bench times both.
 #![deny(missing_docs)]
 

@@ -3,8 +3,8 @@
 //! Each tick the robot estimates its pose and the opponents it can see
 //! ([`Perception`]), re-plans with a [`Planner`](sidestep_graph::Planner),
 //! builds the SPEC §3 reference, tracks it with a
-//! [`Tracker`](sidestep_mpc::Tracker), applies the first input (or the
-//! [`Fallback`](sidestep_mpc::Fallback) after a failed solve) to its true
+//! [`Tracker`], applies the first input (or the
+//! [`Fallback`] after a failed solve) to its true
 //! state, and the opponents move by their [`Behaviour`]. Everything goes
 //! through the public traits of the other crates; the simulator adds no
 //! planning or MPC logic of its own. The same seed gives the same episode,
