@@ -370,70 +370,57 @@ macro_rules! planner_debug {
 }
 planner_debug!(Vg, Avg, Davg);
 
-/// VG: the Euclidean shortest path (SPEC §2.1); `cost = length`.
-pub struct Vg {
-    core: Core,
+/// VG and AVG: the whole obstacle set, differing only in the turn weight.
+macro_rules! full_graph_planner {
+    ($(#[$doc:meta])* $name:ident, $new_doc:literal, $weight:expr) => {
+        $(#[$doc])*
+        pub struct $name {
+            core: Core,
+        }
+
+        impl $name {
+            #[doc = $new_doc]
+            ///
+            /// # Errors
+            /// As [`PlannerSettings::validate`].
+            pub fn new(settings: PlannerSettings) -> Result<Self, PlanError> {
+                Ok(Self {
+                    core: Core::new(settings)?,
+                })
+            }
+        }
+
+        impl Planner for $name {
+            fn kind(&self) -> PlannerKind {
+                PlannerKind::$name
+            }
+            fn plan_into(
+                &mut self,
+                obstacles: &[Obstacle],
+                query: &Query,
+                out: &mut Path,
+            ) -> Result<GraphStats, PlanError> {
+                let weight: fn(&PlannerSettings) -> f64 = $weight;
+                let w = weight(&self.core.settings);
+                self.core.plan_all(obstacles, query, w, out)
+            }
+            planner_common!();
+        }
+    };
 }
 
-impl Vg {
-    /// A VG planner (the turn weight is ignored).
-    ///
-    /// # Errors
-    /// As [`PlannerSettings::validate`].
-    pub fn new(settings: PlannerSettings) -> Result<Self, PlanError> {
-        Ok(Self {
-            core: Core::new(settings)?,
-        })
-    }
-}
-
-impl Planner for Vg {
-    fn kind(&self) -> PlannerKind {
-        PlannerKind::Vg
-    }
-    fn plan_into(
-        &mut self,
-        obstacles: &[Obstacle],
-        query: &Query,
-        out: &mut Path,
-    ) -> Result<GraphStats, PlanError> {
-        self.core.plan_all(obstacles, query, 0.0, out)
-    }
-    planner_common!();
-}
-
-/// AVG: shortest path with a turning cost (SPEC §2.2); `cost = length + w·turn`.
-pub struct Avg {
-    core: Core,
-}
-
-impl Avg {
-    /// An AVG planner.
-    ///
-    /// # Errors
-    /// As [`PlannerSettings::validate`].
-    pub fn new(settings: PlannerSettings) -> Result<Self, PlanError> {
-        Ok(Self {
-            core: Core::new(settings)?,
-        })
-    }
-}
-
-impl Planner for Avg {
-    fn kind(&self) -> PlannerKind {
-        PlannerKind::Avg
-    }
-    fn plan_into(
-        &mut self,
-        obstacles: &[Obstacle],
-        query: &Query,
-        out: &mut Path,
-    ) -> Result<GraphStats, PlanError> {
-        let w = self.core.settings.turn_weight;
-        self.core.plan_all(obstacles, query, w, out)
-    }
-    planner_common!();
-}
+full_graph_planner!(
+    /// VG: the Euclidean shortest path (SPEC §2.1); `cost = length`.
+    Vg,
+    "A VG planner (the turn weight is ignored).",
+    |_| 0.0
+);
+full_graph_planner!(
+    /// AVG: shortest path with a turning cost (SPEC §2.2); `cost = length + w·turn`.
+    Avg,
+    "An AVG planner.",
+    |s| s.turn_weight
+);
 
 /// DAVG: AVG on the active region of SPEC §2.3.
 pub struct Davg {

@@ -57,6 +57,26 @@ pub(crate) struct Layout {
 }
 
 impl Layout {
+    /// The layout for `settings` and `input_dim` inputs.
+    pub(crate) fn new(settings: &MpcSettings, input_dim: usize) -> Self {
+        Self {
+            n: settings.horizon,
+            m: input_dim,
+            k: settings.max_obstacles,
+        }
+    }
+
+    /// Shifts a decision vector by one step in place (the warm start):
+    /// `X_k ← X_{k+1}`, `u_{k−1} ← u_k`; the last state and input repeat.
+    pub(crate) fn shift(&self, w: &mut [f64]) {
+        for k in 1..self.n {
+            let (dst, src) = (self.x(k), self.x(k + 1));
+            w.copy_within(src..src + 3, dst);
+            let (dst, src) = (self.u(k - 1), self.u(k));
+            w.copy_within(src..src + self.m, dst);
+        }
+    }
+
     pub(crate) fn x(&self, step: usize) -> usize {
         3 * (step - 1)
     }

@@ -65,11 +65,7 @@ impl<S: QpSolver> LinearMpc<S> {
     ) -> Result<Self, MpcError> {
         settings.validate(model.as_ref())?;
         let m = model.input_dim();
-        let layout = Layout {
-            n: settings.horizon,
-            m,
-            k: settings.max_obstacles,
-        };
+        let layout = Layout::new(&settings, m);
         let mut me = Self {
             model,
             layout,
@@ -310,12 +306,7 @@ impl<S: QpSolver> LinearMpc<S> {
         let wx = &mut self.warm_x;
         wx.clear();
         wx.extend_from_slice(&qp.x);
-        for k in 1..l.n {
-            let (dst, src) = (l.x(k), l.x(k + 1));
-            wx.copy_within(src..src + 3, dst);
-            let (dst, src) = (l.u(k - 1), l.u(k));
-            wx.copy_within(src..src + l.m, dst);
-        }
+        l.shift(wx);
         self.warm_y.clear();
         self.warm_y.extend_from_slice(&qp.y);
         self.warm = sol.status.is_success();

@@ -42,11 +42,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
     ) -> Result<Self, MpcError> {
         settings.validate(model.as_ref())?;
         let m = model.input_dim();
-        let layout = Layout {
-            n: settings.horizon,
-            m,
-            k: settings.max_obstacles,
-        };
+        let layout = Layout::new(&settings, m);
         Ok(Self {
             scratch: RefCell::new((DMatrix::zeros(3, 3), DMatrix::zeros(3, m))),
             model,
@@ -199,12 +195,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         }
         w[tail..tail + lay.m * lay.n].copy_from_slice(&sol.u);
         w[tail + lay.m * lay.n..].copy_from_slice(slacks);
-        for k in 1..lay.n {
-            let (dst, src) = (lay.x(k), lay.x(k + 1));
-            w.copy_within(src..src + 3, dst);
-            let (dst, src) = (lay.u(k - 1), lay.u(k));
-            w.copy_within(src..src + lay.m, dst);
-        }
+        lay.shift(&mut w);
         self.warm = sol.status.is_success().then_some((w, ids));
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)

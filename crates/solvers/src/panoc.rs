@@ -47,13 +47,7 @@ impl NlpSolver for Panoc {
     fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError> {
         let t0 = Instant::now();
         let (n, m) = (problem.n(), problem.m());
-        if z0.len() != n {
-            return Err(SolverError::Dimension {
-                field: "z0",
-                expected: n,
-                got: z0.len(),
-            });
-        }
+        crate::check_update("z0", z0, n)?;
         let tol = self.settings.tolerance;
         if !matches!(self.cache, Some((cn, cm, _)) if cn == n && cm == m) {
             self.cache = Some((n, m, AlmCache::new(PANOCCache::new(n, tol, 10), m, 0)));

@@ -305,13 +305,7 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
     fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError> {
         let t0 = Instant::now();
         let (n, m) = (problem.n(), problem.m());
-        if z0.len() != n {
-            return Err(SolverError::Dimension {
-                field: "z0",
-                expected: n,
-                got: z0.len(),
-            });
-        }
+        crate::check_update("z0", z0, n)?;
         let jn = problem.jacobian_pattern().len();
         if self.qp.is_none() || self.dims.0 != n || self.dims.1 != m || self.dims.2 != jn {
             self.setup(problem)?;
