@@ -122,6 +122,11 @@ pub(crate) struct Engine {
     e_skip: Vec<(u32, u32)>,
     visible_edges: usize,
     scratch: Vec<u32>,
+    /// Per node: heading to the goal, NaN until first needed.
+    goal_head: Vec<f64>,
+    /// Per polygon: `|G − c| − 2R`, the polygon's part of the bundle bound,
+    /// or `None` when all its vertices are covered (it has no edge to give).
+    to_goal: Vec<Option<f64>>,
 }
 
 impl Engine {
@@ -231,6 +236,14 @@ impl Engine {
             if self.members[id] > 1 {
                 self.free_dir[id] = true;
             }
+        }
+        self.to_goal.clear();
+        for (i, p) in self.polys.iter().enumerate() {
+            let live = self.canon[2 + i * n..2 + (i + 1) * n]
+                .iter()
+                .any(|&c| c != NONE);
+            self.to_goal
+                .push(live.then(|| (g - p.center()).norm() - 2.0 * p.circumradius()));
         }
         Ok(())
     }
@@ -392,6 +405,12 @@ impl Engine {
         // directions are allowed (2π/n each): a polygon whose circumcircle lies
         // inside the interior wedge at j, or inside its mirror image, can have
         // no candidate and is never bundled.
+        // Angular slack of the exact tangency test at j (EPS over the side).
+        let pad = owner.map_or(0.0, |(oi, _)| {
+            1e-7 + 16.0 * EPS
+                / (2.0 * self.polys[oi].circumradius() * (std::f64::consts::PI / n as f64).sin())
+                    .max(EPS)
+        });
         let wedge = owner.map(|(oi, k)| {
             let a = self.vertex_pos(oi, (k + n - 1) % n);
             let b = self.vertex_pos(oi, (k + 1) % n);
@@ -409,6 +428,9 @@ impl Engine {
             (la, lb)
         });
         for (i, poly) in self.polys.iter().enumerate() {
+            let Some(to_goal) = self.to_goal[i] else {
+                continue;
+            };
             if owner.is_some_and(|(oi, _)| oi == i) {
                 continue;
             }
@@ -419,8 +441,11 @@ impl Engine {
                 if (da >= r && db >= r) || (da <= -r && db <= -r) {
                     continue;
                 }
+                if !tangents_may_leave(pj, poly, (la, lb), pad) {
+                    continue;
+                }
             }
-            let lb = ((pj - c).norm() + (goal - c).norm() - 2.0 * poly.circumradius()).max(hj);
+            let lb = ((pj - c).norm() + to_goal).max(hj);
             self.b_order.push(i as u32);
             self.b_lb.push(lb);
         }
@@ -438,7 +463,47 @@ impl Engine {
         self.b_range.resize(self.b_order.len(), (NONE, NONE));
         self.b_count[j as usize] = count as u32;
     }
+}
 
+/// Whether a line from `p` tangent to `poly` can leave in a direction allowed
+/// at `p`, the tangent vertex with interior wedge normals `(la, lb)` (unit,
+/// pointing into the wedge, as in `expand`). Seen from `p`, each tangent
+/// direction lies between the tangents to the inscribed and to the
+/// circumscribed circle; a side whose whole arc lies strictly (by `pad`
+/// radians) inside the interior wedge or its mirror image has no edge that is
+/// tangent at `p`. Conservative: `true` when in doubt.
+fn tangents_may_leave(
+    p: Point2<f64>,
+    poly: &RegularPolygon,
+    (la, lb): (nalgebra::Vector2<f64>, nalgebra::Vector2<f64>),
+    pad: f64,
+) -> bool {
+    let rel = poly.center() - p;
+    let d = rel.norm();
+    let (r_out, r_in) = (poly.circumradius(), poly.apothem());
+    if d <= r_out * (1.0 + 1e-6) + 1e-6 {
+        return true;
+    }
+    let q = rel / d;
+    let rot = |s: f64, sign: f64| {
+        let c = (1.0 - s * s).max(0.0).sqrt();
+        let s = sign * s;
+        nalgebra::Vector2::new(q.x * c - q.y * s, q.x * s + q.y * c)
+    };
+    // Strictly inside the interior wedge (both normals positive) or its
+    // mirror (both negative), by the angular margin `pad`.
+    let inside =
+        |u: nalgebra::Vector2<f64>, sign: f64| sign * la.dot(&u) > pad && sign * lb.dot(&u) > pad;
+    let (so, si) = (r_out / d, r_in / d);
+    [1.0, -1.0].into_iter().any(|side| {
+        let (e1, e2) = (rot(si, side), rot(so, side));
+        !([1.0, -1.0]
+            .into_iter()
+            .any(|w| inside(e1, w) && inside(e2, w)))
+    })
+}
+
+impl Engine {
     /// A candidate edge `j → t`, subject to tangency at `j`; `t_poly` is a
     /// polygon the edge is known to be tangent to at `t` (or NONE). Polygons
     /// tangent at an end cannot be entered and are skipped by the visibility
@@ -569,6 +634,8 @@ impl Engine {
         self.closed.clear();
         self.heap.clear();
         self.visible_edges = 0;
+        self.goal_head.clear();
+        self.goal_head.resize(count, f64::NAN);
         if node_level {
             self.closed.resize(count, NONE);
         }
@@ -607,7 +674,7 @@ impl Engine {
                 let block = self.block[j as usize];
                 let next = slot + 1;
                 if next < block + self.b_count[j as usize] {
-                    let f = g + self.b_lb[next as usize];
+                    let f = g + self.b_lb[next as usize] + self.turn_bound(j, head);
                     self.heap.push(Entry {
                         f,
                         g,
@@ -694,7 +761,7 @@ impl Engine {
         self.push_range(b, e, parent, g, head);
         let block = self.block[j as usize];
         if self.b_count[j as usize] > 0 {
-            let f = g + self.b_lb[block as usize];
+            let f = g + self.b_lb[block as usize] + self.turn_bound(j, head);
             self.heap.push(Entry {
                 f,
                 g,
@@ -703,6 +770,33 @@ impl Engine {
                 slot: block,
             });
         }
+    }
+
+    /// A lower bound on the turning cost still to come for a state at node
+    /// `t` heading `head`: any polyline from `t` to the goal turns at least
+    /// as far as the direction to the goal (its headings span a cone that
+    /// contains it) and, with a goal heading, as far as that heading. Both
+    /// bounds are consistent (triangle inequality on the circle), so A*
+    /// stays exact.
+    fn turn_bound(&mut self, t: u32, head: f64) -> f64 {
+        let Params {
+            turn_weight: w,
+            goal_heading,
+            ..
+        } = self.params;
+        if w == 0.0 || t == GOAL {
+            return 0.0;
+        }
+        let mut a = self.goal_head[t as usize];
+        if a.is_nan() {
+            a = segment_heading(self.pos[t as usize], self.pos[GOAL as usize]);
+            self.goal_head[t as usize] = a;
+        }
+        let mut turn = wrap_angle(a - head).abs();
+        if let Some(tg) = goal_heading {
+            turn = turn.max(wrap_angle(tg - head).abs());
+        }
+        w * turn
     }
 
     /// Pushes edges `b..e` leaving the head of state `parent`.
@@ -730,7 +824,7 @@ impl Engine {
                     g2 += w * wrap_angle(tg - self.e_head[nx]).abs();
                 }
             }
-            let h = (goal - self.pos[t as usize]).norm();
+            let h = (goal - self.pos[t as usize]).norm() + self.turn_bound(t, self.e_head[nx]);
             self.heap.push(Entry {
                 f: g2 + h,
                 g: g2,
