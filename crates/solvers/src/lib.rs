@@ -29,6 +29,7 @@
 #![deny(missing_docs)]
 
 mod clarabel_qp;
+mod dense_qp;
 #[cfg(feature = "osqp")]
 mod osqp_qp;
 mod panoc;
@@ -36,6 +37,7 @@ mod sqp;
 
 pub use clarabel::algebra::CscMatrix;
 pub use clarabel_qp::ClarabelQp;
+pub use dense_qp::DenseQp;
 #[cfg(feature = "osqp")]
 pub use osqp_qp::OsqpQp;
 pub use panoc::Panoc;

@@ -3,8 +3,9 @@
 
 #![allow(clippy::unwrap_used)]
 
+use proptest::prelude::*;
 use sidestep_solvers::{
-    ClarabelQp, CscMatrix, QpProblem, QpSettings, QpSolver, SolveStatus, SolverError,
+    ClarabelQp, CscMatrix, DenseQp, QpProblem, QpSettings, QpSolver, SolveStatus, SolverError,
 };
 
 /// min ½(x² + y²) − x − y  s.t.  x + y ≤ 1, 0 ≤ x ≤ 0.3 → (0.3, 0.7).
@@ -77,7 +78,7 @@ fn check_two_var<S: QpSolver>(tol: f64) {
         matches!(
             s.update_bounds(&[0.0, 0.0], &[1.0, 0.3]),
             Err(SolverError::Structure(_))
-        ) || s.name() == "osqp"
+        ) || matches!(s.name(), "osqp" | "dense")
     );
     assert!(matches!(
         s.update_q(&[1.0]),
@@ -128,6 +129,125 @@ fn clarabel_two_variable_qp() {
 fn osqp_two_variable_qp() {
     check_two_var::<sidestep_solvers::OsqpQp>(1e-6);
     check_statuses::<sidestep_solvers::OsqpQp>();
+}
+
+#[test]
+fn dense_two_variable_qp() {
+    check_two_var::<DenseQp>(1e-9);
+    // Infeasible: x ≥ 1 and x ≤ 0.
+    let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+    let a = CscMatrix::new(2, 1, vec![0, 2], vec![0, 1], vec![1.0, 1.0]);
+    let qp = QpProblem::new(
+        p,
+        vec![0.0],
+        a,
+        vec![1.0, f64::NEG_INFINITY],
+        vec![f64::INFINITY, 0.0],
+    )
+    .unwrap();
+    let mut s = DenseQp::setup(&qp, &QpSettings::default()).unwrap();
+    assert_eq!(s.solve().unwrap().status, SolveStatus::PrimalInfeasible);
+    // P must be positive definite: a singular P is a numerical error.
+    let p = CscMatrix::new(1, 1, vec![0, 0], vec![], vec![]);
+    let a = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
+    let qp = QpProblem::new(p, vec![-1.0], a, vec![0.0], vec![f64::INFINITY]).unwrap();
+    let mut s = DenseQp::setup(&qp, &QpSettings::default()).unwrap();
+    assert_eq!(s.solve().unwrap().status, SolveStatus::NumericalError);
+    let settings = QpSettings {
+        max_iter: 1,
+        ..QpSettings::default()
+    };
+    let mut s = DenseQp::setup(&two_var(), &settings).unwrap();
+    assert_eq!(s.solve().unwrap().status, SolveStatus::MaxIterations);
+}
+
+/// A random strictly convex QP with `n` variables, `m` two-sided rows and
+/// one equality, feasible by construction (bounds around a known point).
+fn random_qp(n: usize, m: usize, vals: &[f64]) -> QpProblem {
+    let mut it = vals.iter().copied().cycle();
+    let mut next = || it.next().unwrap();
+    // P = MᵀM + I, dense upper triangle.
+    let mmat: Vec<f64> = (0..n * n).map(|_| next()).collect();
+    let (mut colptr, mut rowval, mut nz) = (vec![0], Vec::new(), Vec::new());
+    for c in 0..n {
+        for r in 0..=c {
+            let v: f64 = (0..n)
+                .map(|k| mmat[k * n + r] * mmat[k * n + c])
+                .sum::<f64>()
+                + f64::from(u8::from(r == c));
+            rowval.push(r);
+            nz.push(v);
+        }
+        colptr.push(rowval.len());
+    }
+    let p = CscMatrix::new(n, n, colptr, rowval, nz);
+    let q: Vec<f64> = (0..n).map(|_| 3.0 * next()).collect();
+    let x0: Vec<f64> = (0..n).map(|_| next()).collect();
+    let rows = m + 1;
+    let a_dense: Vec<f64> = (0..rows * n).map(|_| next()).collect();
+    let (mut colptr, mut rowval, mut nz) = (vec![0], Vec::new(), Vec::new());
+    for c in 0..n {
+        for r in 0..rows {
+            rowval.push(r);
+            nz.push(a_dense[r * n + c]);
+        }
+        colptr.push(rowval.len());
+    }
+    let a = CscMatrix::new(rows, n, colptr, rowval, nz);
+    let ax: Vec<f64> = (0..rows)
+        .map(|r| (0..n).map(|c| a_dense[r * n + c] * x0[c]).sum())
+        .collect();
+    let mut l = Vec::new();
+    let mut u = Vec::new();
+    for (r, &v) in ax.iter().enumerate() {
+        if r == m {
+            l.push(v);
+            u.push(v);
+        } else {
+            let w = 0.2 + next().abs();
+            l.push(if r % 3 == 0 { f64::NEG_INFINITY } else { v - w });
+            u.push(if r % 3 == 1 {
+                f64::INFINITY
+            } else {
+                v + 0.5 * w
+            });
+        }
+    }
+    QpProblem::new(p, q, a, l, u).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// The dual active set and the interior point agree on random QPs, and
+    /// the active-set solution satisfies the KKT conditions by itself.
+    #[test]
+    fn dense_agrees_with_clarabel(vals in prop::collection::vec(-1.0f64..1.0, 97), n in 2usize..9, m in 1usize..14) {
+        let qp = random_qp(n, m, &vals);
+        let mut d = DenseQp::setup(&qp, &QpSettings::default()).unwrap();
+        let ds = d.solve().unwrap().clone();
+        let mut c = ClarabelQp::setup(&qp, &QpSettings::default()).unwrap();
+        let cs = c.solve().unwrap().clone();
+        prop_assert_eq!(ds.status, SolveStatus::Solved);
+        prop_assert!(cs.status.is_success());
+        for i in 0..n {
+            prop_assert!((ds.x[i] - cs.x[i]).abs() < 1e-6, "x {:?} vs {:?}", ds.x, cs.x);
+        }
+        prop_assert!((ds.objective - cs.objective).abs() < 1e-6 * (1.0 + cs.objective.abs()));
+        prop_assert!(stationarity(&qp, &ds.x, &ds.y) < 1e-8);
+        // Complementarity and dual signs: y < 0 only at the lower bound, > 0 at the upper.
+        let ax: Vec<f64> = (0..qp.m()).map(|r| {
+            (0..n).map(|col| {
+                (qp.a.colptr[col]..qp.a.colptr[col + 1])
+                    .find(|&k| qp.a.rowval[k] == r)
+                    .map_or(0.0, |k| qp.a.nzval[k] * ds.x[col])
+            }).sum::<f64>()
+        }).collect();
+        for r in 0..qp.m() {
+            prop_assert!(ax[r] >= qp.l[r] - 1e-8 && ax[r] <= qp.u[r] + 1e-8);
+            if ds.y[r] < -1e-9 { prop_assert!((ax[r] - qp.l[r]).abs() < 1e-8); }
+            if ds.y[r] > 1e-9 { prop_assert!((ax[r] - qp.u[r]).abs() < 1e-8); }
+        }
+    }
 }
 
 #[test]

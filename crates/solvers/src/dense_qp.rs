@@ -1,0 +1,469 @@
+//! A dense dual active-set QP solver (Goldfarb–Idnani), for small, dense
+//! problems such as a condensed MPC (inputs and slacks only, tens of
+//! variables), where the general sparse backends spend most of their time on
+//! bookkeeping.
+//!
+//! The method needs `P` positive definite: it starts from the unconstrained
+//! minimum `−P⁻¹q` and adds the most violated constraint until none is, each
+//! step keeping the active constraints satisfied and the multipliers
+//! non-negative (a dual-feasible path). The factors are kept as
+//! `J = L⁻ᵀQ` and `R` (the QR factors of `L⁻¹N`, `N` the active normals),
+//! updated by Givens rotations as constraints enter and leave, so an
+//! iteration costs O(n²). Buffers are sized at setup; a solve allocates
+//! nothing.
+
+use crate::{
+    QpProblem, QpSettings, QpSolution, QpSolver, SolveStatus, SolverError, check_bounds,
+    check_update, is_finite_bound,
+};
+use std::time::Instant;
+
+/// One inequality `s·a_rowᵀx ≥ s·bound` (or an equality when `eq`).
+#[derive(Clone, Copy)]
+struct Con {
+    row: usize,
+    sign: f64,
+    eq: bool,
+}
+
+/// Goldfarb–Idnani dual active set behind [`QpSolver`]; needs `P ≻ 0`
+/// (a Cholesky failure returns [`SolveStatus::NumericalError`]). Dense
+/// storage: meant for up to a few hundred variables. No warm start (each
+/// solve starts from the unconstrained minimum, so its cost does not depend
+/// on the previous tick).
+pub struct DenseQp {
+    n: usize,
+    m: usize,
+    settings: QpSettings,
+    /// Upper-triangle pattern of P: (row, column) per non-zero.
+    p_pattern: Vec<(usize, usize)>,
+    /// Column of each non-zero of A (row in `a_rows`), and its row.
+    a_pattern: Vec<(usize, usize)>,
+    /// P, dense column-major n × n (both triangles).
+    h: Vec<f64>,
+    q: Vec<f64>,
+    /// Rows of A, each contiguous: `a_rows[i·n..(i+1)·n]`.
+    a_rows: Vec<f64>,
+    l: Vec<f64>,
+    u: Vec<f64>,
+    setup_l: Vec<f64>,
+    setup_u: Vec<f64>,
+    /// The constraints in the order they are scanned.
+    cons: Vec<Con>,
+    /// Work: factor J (n × n, column-major), R (n × n, column-major, upper).
+    j: Vec<f64>,
+    r: Vec<f64>,
+    /// Active constraints (indices into `cons`) and their multipliers.
+    active: Vec<usize>,
+    mult: Vec<f64>,
+    is_active: Vec<bool>,
+    d: Vec<f64>,
+    z: Vec<f64>,
+    rstep: Vec<f64>,
+    normal: Vec<f64>,
+    solution: QpSolution,
+}
+
+impl DenseQp {
+    /// Fills `cons` from the bounds' structure (fixed at setup).
+    fn constraints(&mut self) {
+        self.cons.clear();
+        // Equalities first: they enter before any inequality.
+        for pass_eq in [true, false] {
+            for i in 0..self.m {
+                let (lo, hi) = (self.l[i], self.u[i]);
+                let eq = lo == hi;
+                if eq != pass_eq {
+                    continue;
+                }
+                let con = |sign| Con { row: i, sign, eq };
+                if eq || is_finite_bound(lo) {
+                    self.cons.push(con(1.0));
+                }
+                if !eq && is_finite_bound(hi) {
+                    self.cons.push(con(-1.0));
+                }
+            }
+        }
+        self.is_active.resize(self.cons.len(), false);
+    }
+
+    fn bound(&self, c: Con) -> f64 {
+        if c.sign > 0.0 {
+            self.l[c.row]
+        } else {
+            -self.u[c.row]
+        }
+    }
+
+    /// `s·a_rowᵀx − s·bound`, the constraint's value (≥ 0 when met).
+    fn slack(&self, c: Con, x: &[f64]) -> f64 {
+        let a = &self.a_rows[c.row * self.n..(c.row + 1) * self.n];
+        c.sign * dot(a, x) - self.bound(c)
+    }
+
+    /// In-place Cholesky of `h` into `j` (lower factor L), then `J = L⁻ᵀ`
+    /// (upper triangular). Returns false unless P is positive definite.
+    fn factor(&mut self) -> bool {
+        let n = self.n;
+        let (h, l) = (&self.h, &mut self.r);
+        // L in `r` (column-major, lower).
+        l.iter_mut().for_each(|v| *v = 0.0);
+        for c in 0..n {
+            let mut diag = h[c * n + c];
+            for k in 0..c {
+                diag -= l[k * n + c] * l[k * n + c];
+            }
+            if diag.is_nan() || diag <= 1e-14 * (1.0 + h[c * n + c].abs()) {
+                return false;
+            }
+            let d = diag.sqrt();
+            l[c * n + c] = d;
+            for i in c + 1..n {
+                let mut v = h[c * n + i];
+                for k in 0..c {
+                    v -= l[k * n + i] * l[k * n + c];
+                }
+                l[c * n + i] = v / d;
+            }
+        }
+        // J = L⁻ᵀ: solve Lᵀ J = I column by column (J upper triangular).
+        let j = &mut self.j;
+        j.iter_mut().for_each(|v| *v = 0.0);
+        for col in 0..n {
+            for i in (0..=col).rev() {
+                let mut v = if i == col { 1.0 } else { 0.0 };
+                for k in i + 1..=col {
+                    v -= l[i * n + k] * j[col * n + k];
+                }
+                j[col * n + i] = v / l[i * n + i];
+            }
+        }
+        true
+    }
+
+    /// `d = Jᵀ normal`, then the primal step `z = J₂ d₂` (columns q..n) and
+    /// the dual step `r = R⁻¹ d₁` (first q entries).
+    fn directions(&mut self) {
+        let (n, q) = (self.n, self.active.len());
+        for c in 0..n {
+            self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.normal);
+        }
+        self.z.iter_mut().for_each(|v| *v = 0.0);
+        for c in q..n {
+            let dc = self.d[c];
+            if dc != 0.0 {
+                axpy(dc, &self.j[c * n..(c + 1) * n], &mut self.z);
+            }
+        }
+        for i in (0..q).rev() {
+            let mut v = self.d[i];
+            for k in i + 1..q {
+                v -= self.r[k * n + i] * self.rstep[k];
+            }
+            self.rstep[i] = v / self.r[i * n + i];
+        }
+    }
+
+    /// Adds the constraint whose normal is in `normal` (with `d = Jᵀ normal`
+    /// current): rotate `d[q..]` onto `d[q]`, apply the same to J's columns,
+    /// append the column to R.
+    fn add(&mut self, con: usize, multiplier: f64) {
+        let (n, q) = (self.n, self.active.len());
+        for c in (q + 1..n).rev() {
+            let (a, b) = (self.d[c - 1], self.d[c]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (cs, sn) = (a / h, b / h);
+            self.d[c - 1] = h;
+            self.d[c] = 0.0;
+            rotate_columns(&mut self.j, n, c - 1, c, cs, sn);
+        }
+        for i in 0..=q {
+            self.r[q * n + i] = self.d[i];
+        }
+        self.active.push(con);
+        self.mult.push(multiplier);
+        self.is_active[con] = true;
+    }
+
+    /// Drops active position `k`: delete R's column, restore the triangle by
+    /// rotations applied to R's rows and J's columns.
+    fn drop(&mut self, k: usize) {
+        let (n, q) = (self.n, self.active.len());
+        for c in k..q - 1 {
+            for i in 0..=c + 1 {
+                self.r[c * n + i] = self.r[(c + 1) * n + i];
+            }
+        }
+        for c in k..q - 1 {
+            let (a, b) = (self.r[c * n + c], self.r[c * n + c + 1]);
+            if b == 0.0 {
+                continue;
+            }
+            let h = a.hypot(b);
+            let (cs, sn) = (a / h, b / h);
+            for col in c..q - 1 {
+                let (x, y) = (self.r[col * n + c], self.r[col * n + c + 1]);
+                self.r[col * n + c] = cs * x + sn * y;
+                self.r[col * n + c + 1] = -sn * x + cs * y;
+            }
+            rotate_columns(&mut self.j, n, c, c + 1, cs, sn);
+        }
+        let con = self.active.remove(k);
+        self.mult.remove(k);
+        self.is_active[con] = false;
+    }
+
+    fn run(&mut self, x: &mut [f64], t0: Instant) -> (SolveStatus, u32) {
+        let n = self.n;
+        if !self.factor() {
+            return (SolveStatus::NumericalError, 0);
+        }
+        // Unconstrained minimum x = −J Jᵀ q.
+        for c in 0..n {
+            self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.q);
+        }
+        x.iter_mut().for_each(|v| *v = 0.0);
+        for c in 0..n {
+            axpy(-self.d[c], &self.j[c * n..(c + 1) * n], x);
+        }
+        self.active.clear();
+        self.mult.clear();
+        self.is_active.iter_mut().for_each(|a| *a = false);
+        let tol = self.settings.eps_abs;
+        let mut iters = 0u32;
+        loop {
+            // Most violated constraint (relative to its size); equalities
+            // are taken in order until all are active.
+            let mut pick: Option<(usize, f64)> = None;
+            for ci in 0..self.cons.len() {
+                if self.is_active[ci] {
+                    continue;
+                }
+                let con = self.cons[ci];
+                let s = self.slack(con, x);
+                let scale = 1.0 + self.bound(con).abs();
+                if con.eq {
+                    pick = Some((ci, s));
+                    break;
+                }
+                if s < -tol * scale && pick.is_none_or(|(_, best)| s / scale < best) {
+                    pick = Some((ci, s / scale));
+                }
+            }
+            let Some((p, _)) = pick else {
+                return (SolveStatus::Solved, iters);
+            };
+            if self.cons[p].eq {
+                // Approach an equality from its violated side.
+                let c = self.cons[p];
+                if self.slack(c, x) > 0.0 {
+                    self.cons[p].sign = -c.sign;
+                }
+            }
+            let con = self.cons[p];
+            let row = con.row;
+            for (dst, &a) in self
+                .normal
+                .iter_mut()
+                .zip(&self.a_rows[row * n..(row + 1) * n])
+            {
+                *dst = con.sign * a;
+            }
+            let mut u_new = 0.0;
+            // Step until constraint p is active (possibly dropping others).
+            loop {
+                iters += 1;
+                if iters > self.settings.max_iter {
+                    return (SolveStatus::MaxIterations, iters - 1);
+                }
+                if let Some(limit) = self.settings.time_limit {
+                    if iters % 16 == 0 && t0.elapsed() >= limit {
+                        return (SolveStatus::MaxTime, iters);
+                    }
+                }
+                self.directions();
+                let q = self.active.len();
+                // Partial step: the first active inequality whose multiplier
+                // would turn negative.
+                let mut t1 = f64::INFINITY;
+                let mut k_drop = usize::MAX;
+                for k in 0..q {
+                    if self.cons[self.active[k]].eq || self.rstep[k] <= 0.0 {
+                        continue;
+                    }
+                    let t = self.mult[k] / self.rstep[k];
+                    if t < t1 {
+                        t1 = t;
+                        k_drop = k;
+                    }
+                }
+                let zn = dot(&self.z, &self.normal);
+                let s = self.slack(con, x);
+                let full = zn > 1e-14 * (1.0 + dot(&self.normal, &self.normal));
+                let t2 = if full { -s / zn } else { f64::INFINITY };
+                let t = t1.min(t2);
+                if !t.is_finite() {
+                    return (SolveStatus::PrimalInfeasible, iters);
+                }
+                for k in 0..q {
+                    self.mult[k] -= t * self.rstep[k];
+                }
+                u_new += t;
+                if full {
+                    axpy(t, &self.z, x);
+                }
+                if full && t == t2 {
+                    self.add(p, u_new);
+                    break;
+                }
+                self.drop(k_drop);
+            }
+        }
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += alpha * x;
+    }
+}
+
+/// Columns `a`, `b` of the column-major `n`-row matrix `m` become
+/// `cs·a + sn·b` and `−sn·a + cs·b`.
+fn rotate_columns(m: &mut [f64], n: usize, a: usize, b: usize, cs: f64, sn: f64) {
+    let (lo, hi) = m.split_at_mut(b * n);
+    let ca = &mut lo[a * n..(a + 1) * n];
+    let cb = &mut hi[..n];
+    for (x, y) in ca.iter_mut().zip(cb.iter_mut()) {
+        let (u, v) = (*x, *y);
+        *x = cs * u + sn * v;
+        *y = -sn * u + cs * v;
+    }
+}
+
+impl QpSolver for DenseQp {
+    fn name(&self) -> &'static str {
+        "dense"
+    }
+
+    fn setup(problem: &QpProblem, settings: &QpSettings) -> Result<Self, SolverError> {
+        settings.validate()?;
+        let (n, m) = (problem.n(), problem.m());
+        let mut p_pattern = Vec::with_capacity(problem.p.nzval.len());
+        for c in 0..problem.p.n {
+            for k in problem.p.colptr[c]..problem.p.colptr[c + 1] {
+                let r = problem.p.rowval[k];
+                if r > c {
+                    return Err(SolverError::Structure("P must be upper triangular".into()));
+                }
+                p_pattern.push((r, c));
+            }
+        }
+        let mut a_pattern = Vec::with_capacity(problem.a.nzval.len());
+        for c in 0..problem.a.n {
+            for k in problem.a.colptr[c]..problem.a.colptr[c + 1] {
+                a_pattern.push((problem.a.rowval[k], c));
+            }
+        }
+        let mut me = Self {
+            n,
+            m,
+            settings: *settings,
+            p_pattern,
+            a_pattern,
+            h: vec![0.0; n * n],
+            q: problem.q.clone(),
+            a_rows: vec![0.0; m * n],
+            l: problem.l.clone(),
+            u: problem.u.clone(),
+            setup_l: problem.l.clone(),
+            setup_u: problem.u.clone(),
+            cons: Vec::with_capacity(2 * m),
+            j: vec![0.0; n * n],
+            r: vec![0.0; n * n],
+            active: Vec::with_capacity(n),
+            mult: Vec::with_capacity(n),
+            is_active: Vec::new(),
+            d: vec![0.0; n],
+            z: vec![0.0; n],
+            rstep: vec![0.0; n],
+            normal: vec![0.0; n],
+            solution: QpSolution::unsolved(n, m),
+        };
+        me.update_p(&problem.p.nzval)?;
+        me.update_a(&problem.a.nzval)?;
+        me.constraints();
+        me.is_active = vec![false; me.cons.len()];
+        Ok(me)
+    }
+
+    fn update_q(&mut self, q: &[f64]) -> Result<(), SolverError> {
+        check_update("q", q, self.n)?;
+        self.q.copy_from_slice(q);
+        Ok(())
+    }
+
+    fn update_bounds(&mut self, l: &[f64], u: &[f64]) -> Result<(), SolverError> {
+        check_bounds(l, u, &self.setup_l, &self.setup_u)?;
+        self.l.copy_from_slice(l);
+        self.u.copy_from_slice(u);
+        // Which sides are finite may change (an obstacle row switched on).
+        self.constraints();
+        self.is_active.clear();
+        self.is_active.resize(self.cons.len(), false);
+        Ok(())
+    }
+
+    fn update_p(&mut self, values: &[f64]) -> Result<(), SolverError> {
+        check_update("P values", values, self.p_pattern.len())?;
+        let n = self.n;
+        self.h.iter_mut().for_each(|v| *v = 0.0);
+        for (&(r, c), &v) in self.p_pattern.iter().zip(values) {
+            self.h[c * n + r] = v;
+            self.h[r * n + c] = v;
+        }
+        Ok(())
+    }
+
+    fn update_a(&mut self, values: &[f64]) -> Result<(), SolverError> {
+        check_update("A values", values, self.a_pattern.len())?;
+        let n = self.n;
+        for (&(r, c), &v) in self.a_pattern.iter().zip(values) {
+            self.a_rows[r * n + c] = v;
+        }
+        Ok(())
+    }
+
+    fn solve(&mut self) -> Result<&QpSolution, SolverError> {
+        let t0 = Instant::now();
+        let mut x = std::mem::take(&mut self.solution.x);
+        x.resize(self.n, 0.0);
+        let (status, iterations) = self.run(&mut x, t0);
+        let sol = &mut self.solution;
+        sol.y.iter_mut().for_each(|v| *v = 0.0);
+        for (k, &ci) in self.active.iter().enumerate() {
+            let c = self.cons[ci];
+            sol.y[c.row] -= c.sign * self.mult[k];
+        }
+        sol.x = x;
+        sol.status = status;
+        sol.iterations = iterations;
+        sol.objective = {
+            let n = self.n;
+            let hx: f64 = (0..n)
+                .map(|c| sol.x[c] * dot(&self.h[c * n..(c + 1) * n], &sol.x))
+                .sum();
+            0.5 * hx + dot(&self.q, &sol.x)
+        };
+        sol.solve_time = t0.elapsed();
+        Ok(&self.solution)
+    }
+}
