@@ -19,11 +19,13 @@ fn main() {
         .expect("available");
     let mut times = Vec::new();
     let mut j = 0.0;
+    let mut iters = 0u64;
     for round in 0..10 {
         for (x, r) in &ticks {
             let t0 = Instant::now();
             if let Ok(sol) = t.solve(x, r, &obstacles) {
                 j += sol.objective;
+                iters += u64::from(sol.iterations);
             }
             if round > 0 {
                 times.push(t0.elapsed().as_secs_f64() * 1e6);
@@ -32,8 +34,9 @@ fn main() {
     }
     times.sort_by(f64::total_cmp);
     println!(
-        "{backend} N={n}: median {:.1} µs, p99 {:.1} µs (J sum {j:.6})",
+        "{backend} N={n}: median {:.1} µs, p99 {:.1} µs (J sum {j:.6}, {:.1} iterations a tick)",
         times[times.len() / 2],
-        times[times.len() * 99 / 100]
+        times[times.len() * 99 / 100],
+        iters as f64 / (10 * ticks.len()) as f64
     );
 }

@@ -31,12 +31,15 @@
 //! ```
 #![deny(missing_docs)]
 
+mod condense;
+mod condensed;
 mod fallback;
 mod linear;
 mod nonlinear;
 mod reference;
 mod tracker;
 
+pub use condensed::CondensedLinearMpc;
 pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;

@@ -1,10 +1,14 @@
 //! One object-safe interface over both forms and every backend, chosen by
 //! name at run time (files, command lines, the simulator).
 
-use crate::{LinearMpc, MpcError, MpcSettings, MpcSolution, NonlinearMpc, Reference};
+use crate::{
+    CondensedLinearMpc, LinearMpc, MpcError, MpcSettings, MpcSolution, NonlinearMpc, Reference,
+};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
-use sidestep_solvers::{ClarabelQp, NlpSettings, NlpSolver, Panoc, QpSolver, Sqp, SqpMode};
+use sidestep_solvers::{
+    ClarabelQp, DenseQp, NlpSettings, NlpSolver, Panoc, QpSolver, Sqp, SqpMode,
+};
 use std::fmt;
 use std::str::FromStr;
 
@@ -56,6 +60,9 @@ pub enum Backend {
     Clarabel,
     /// QP: OSQP (cargo feature `osqp`).
     Osqp,
+    /// QP: the condensed LMPC on the dense dual active-set solver
+    /// ([`CondensedLinearMpc`] on [`DenseQp`]; always built).
+    Dense,
     /// NLP: SQP to convergence on Clarabel.
     Sqp,
     /// NLP: SQP, one real-time iteration per tick, on Clarabel.
@@ -68,9 +75,10 @@ pub enum Backend {
 
 impl Backend {
     /// All backends.
-    pub const ALL: [Self; 6] = [
+    pub const ALL: [Self; 7] = [
         Self::Clarabel,
         Self::Osqp,
+        Self::Dense,
         Self::Sqp,
         Self::SqpRti,
         Self::Panoc,
@@ -83,6 +91,7 @@ impl Backend {
         match self {
             Self::Clarabel => "clarabel",
             Self::Osqp => "osqp",
+            Self::Dense => "dense",
             Self::Sqp => "sqp",
             Self::SqpRti => "sqp-rti",
             Self::Panoc => "panoc",
@@ -94,7 +103,7 @@ impl Backend {
     #[must_use]
     pub fn form(self) -> Form {
         match self {
-            Self::Clarabel | Self::Osqp => Form::Linear,
+            Self::Clarabel | Self::Osqp | Self::Dense => Form::Linear,
             _ => Form::Nonlinear,
         }
     }
@@ -123,6 +132,7 @@ impl Backend {
         let nlp = NlpSettings::default();
         Ok(match self {
             Self::Clarabel => Box::new(LinearMpc::<ClarabelQp>::new(model, settings)?),
+            Self::Dense => Box::new(CondensedLinearMpc::<DenseQp>::new(model, settings)?),
             #[cfg(feature = "osqp")]
             Self::Osqp => Box::new(LinearMpc::<sidestep_solvers::OsqpQp>::with_qp_settings(
                 model, settings, OSQP_MPC,
@@ -176,7 +186,7 @@ impl fmt::Display for Backend {
 
 /// An unknown backend name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown solver {0:?} (expected clarabel, osqp, sqp, sqp-rti, panoc or ipopt)")]
+#[error("unknown solver {0:?} (expected clarabel, osqp, dense, sqp, sqp-rti, panoc or ipopt)")]
 pub struct UnknownBackend(pub String);
 
 impl FromStr for Backend {
@@ -231,6 +241,29 @@ impl<S: QpSolver> Tracker for LinearMpc<S> {
         obstacles: &[Obstacle],
     ) -> Result<&MpcSolution, MpcError> {
         LinearMpc::solve(self, x0, reference, obstacles)
+    }
+}
+
+impl<S: QpSolver> Tracker for CondensedLinearMpc<S> {
+    fn form(&self) -> Form {
+        Form::Linear
+    }
+    fn backend_name(&self) -> &'static str {
+        self.backend().name()
+    }
+    fn settings(&self) -> &MpcSettings {
+        CondensedLinearMpc::settings(self)
+    }
+    fn forget_warm_start(&mut self) {
+        CondensedLinearMpc::forget_warm_start(self);
+    }
+    fn solve(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        CondensedLinearMpc::solve(self, x0, reference, obstacles)
     }
 }
 

@@ -6,9 +6,9 @@
 
 use serde_json::Value;
 use sidestep_geometry::{Obstacle, Point2, Vector2};
-use sidestep_mpc::{LinearMpc, MpcSettings, Reference};
-use sidestep_robot::{Bounds, model_by_name};
-use sidestep_solvers::{ClarabelQp, QpSolver};
+use sidestep_mpc::{CondensedLinearMpc, LinearMpc, MpcSettings, Reference, Tracker};
+use sidestep_robot::{Bounds, RobotModel, model_by_name};
+use sidestep_solvers::{ClarabelQp, DenseQp, QpSolver};
 
 struct Case {
     name: String,
@@ -108,11 +108,15 @@ fn cases() -> Vec<Case> {
         .collect()
 }
 
-fn check_linear<S: QpSolver>() {
+fn check_linear<S: QpSolver + 'static>() {
+    check_linear_with(|robot, settings| Box::new(LinearMpc::<S>::new(robot, settings).unwrap()));
+}
+
+fn check_linear_with(build: impl Fn(Box<dyn RobotModel>, MpcSettings) -> Box<dyn Tracker>) {
     let mut failures = vec![];
     for c in cases().into_iter().filter(|c| c.form == "linear") {
         let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
-        let mut mpc = LinearMpc::<S>::new(robot, c.settings.clone()).unwrap();
+        let mut mpc = build(robot, c.settings.clone());
         let sol = mpc.solve(&c.x0, &c.reference, &c.obstacles).unwrap();
         let want = num(&c.expected["objective"]);
         let du = sol
@@ -142,6 +146,18 @@ fn check_linear<S: QpSolver>() {
 #[test]
 fn lmpc_clarabel_matches_reference_vectors() {
     check_linear::<ClarabelQp>();
+}
+
+/// The condensed form (states eliminated) on the dense active-set solver,
+/// and on Clarabel: a second formulation of the same QP.
+#[test]
+fn lmpc_condensed_matches_reference_vectors() {
+    check_linear_with(|robot, settings| {
+        Box::new(CondensedLinearMpc::<ClarabelQp>::new(robot, settings).unwrap())
+    });
+    check_linear_with(|robot, settings| {
+        Box::new(CondensedLinearMpc::<DenseQp>::new(robot, settings).unwrap())
+    });
 }
 
 #[cfg(feature = "osqp")]

@@ -44,6 +44,9 @@ pub struct DenseQp {
     q: Vec<f64>,
     /// Rows of A, each contiguous: `a_rows[i·n..(i+1)·n]`.
     a_rows: Vec<f64>,
+    /// Per row: its one column when the pattern has a single entry (a
+    /// bound on one variable, evaluated in O(1)), else `usize::MAX`.
+    single: Vec<usize>,
     l: Vec<f64>,
     u: Vec<f64>,
     setup_l: Vec<f64>,
@@ -59,6 +62,8 @@ pub struct DenseQp {
     is_active: Vec<bool>,
     d: Vec<f64>,
     z: Vec<f64>,
+    /// Per row of H: its first non-zero column.
+    first: Vec<usize>,
     rstep: Vec<f64>,
     normal: Vec<f64>,
     solution: QpSolution,
@@ -98,56 +103,75 @@ impl DenseQp {
 
     /// `s·a_rowᵀx − s·bound`, the constraint's value (≥ 0 when met).
     fn slack(&self, c: Con, x: &[f64]) -> f64 {
-        let a = &self.a_rows[c.row * self.n..(c.row + 1) * self.n];
-        c.sign * dot(a, x) - self.bound(c)
+        let n = self.n;
+        let col = self.single[c.row];
+        let ax = if col == usize::MAX {
+            dot(&self.a_rows[c.row * n..(c.row + 1) * n], x)
+        } else {
+            self.a_rows[c.row * n + col] * x[col]
+        };
+        c.sign * ax - self.bound(c)
     }
 
-    /// In-place Cholesky of `h` into `j` (lower factor L), then `J = L⁻ᵀ`
-    /// (upper triangular). Returns false unless P is positive definite.
+    /// Cholesky `H = LLᵀ` (L row-major in `r`), then `M = L⁻¹` by forward
+    /// substitution, row-major in `j`: read column-major, that buffer is
+    /// `J = L⁻ᵀ`. Returns false unless P is positive definite.
     fn factor(&mut self) -> bool {
         let n = self.n;
         let (h, l) = (&self.h, &mut self.r);
-        // L in `r` (column-major, lower).
-        l.iter_mut().for_each(|v| *v = 0.0);
-        for c in 0..n {
-            let mut diag = h[c * n + c];
-            for k in 0..c {
-                diag -= l[k * n + c] * l[k * n + c];
-            }
-            if diag.is_nan() || diag <= 1e-14 * (1.0 + h[c * n + c].abs()) {
-                return false;
-            }
-            let d = diag.sqrt();
-            l[c * n + c] = d;
-            for i in c + 1..n {
-                let mut v = h[c * n + i];
-                for k in 0..c {
-                    v -= l[k * n + i] * l[k * n + c];
+        // Each row of L starts where the row of H does (the envelope is
+        // kept), so a block-diagonal part costs nothing.
+        let first = &mut self.first;
+        for i in 0..n {
+            first[i] = (0..i).find(|&c| h[i * n + c] != 0.0).unwrap_or(i);
+            l[i * n..i * n + first[i]].fill(0.0);
+            for c in first[i]..=i {
+                let lo = first[i].max(first[c]);
+                let (li, lc) = (&l[i * n + lo..i * n + c], &l[c * n + lo..c * n + c]);
+                let v = h[i * n + c] - dot(li, lc);
+                if c == i {
+                    if v.is_nan() || v <= 1e-14 * (1.0 + h[i * n + i].abs()) {
+                        return false;
+                    }
+                    l[i * n + i] = v.sqrt();
+                } else {
+                    l[i * n + c] = v / l[c * n + c];
                 }
-                l[c * n + i] = v / d;
             }
         }
-        // J = L⁻ᵀ: solve Lᵀ J = I column by column (J upper triangular).
-        let j = &mut self.j;
-        j.iter_mut().for_each(|v| *v = 0.0);
-        for col in 0..n {
-            for i in (0..=col).rev() {
-                let mut v = if i == col { 1.0 } else { 0.0 };
-                for k in i + 1..=col {
-                    v -= l[i * n + k] * j[col * n + k];
+        let m = &mut self.j;
+        for i in 0..n {
+            let (done, row) = m.split_at_mut(i * n);
+            let row = &mut row[..n];
+            row.fill(0.0);
+            row[i] = 1.0;
+            for k in first[i]..i {
+                let f = l[i * n + k];
+                if f != 0.0 {
+                    axpy(-f, &done[k * n..k * n + k + 1], &mut row[..=k]);
                 }
-                j[col * n + i] = v / l[i * n + i];
             }
+            let inv = 1.0 / l[i * n + i];
+            row[..=i].iter_mut().for_each(|v| *v *= inv);
         }
         true
     }
 
     /// `d = Jᵀ normal`, then the primal step `z = J₂ d₂` (columns q..n) and
     /// the dual step `r = R⁻¹ d₁` (first q entries).
-    fn directions(&mut self) {
+    fn directions(&mut self, con: Con) {
         let (n, q) = (self.n, self.active.len());
-        for c in 0..n {
-            self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.normal);
+        let col = self.single[con.row];
+        if col == usize::MAX {
+            for c in 0..n {
+                self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.normal);
+            }
+        } else {
+            // A bound on one variable: Jᵀ(s·a·e_col) is a scaled row of J.
+            let f = con.sign * self.a_rows[con.row * n + col];
+            for c in 0..n {
+                self.d[c] = f * self.j[c * n + col];
+            }
         }
         self.z.iter_mut().for_each(|v| *v = 0.0);
         for c in q..n {
@@ -285,7 +309,7 @@ impl DenseQp {
                         return (SolveStatus::MaxTime, iters);
                     }
                 }
-                self.directions();
+                self.directions(con);
                 let q = self.active.len();
                 // Partial step: the first active inequality whose multiplier
                 // would turn negative.
@@ -326,8 +350,21 @@ impl DenseQp {
     }
 }
 
+/// Dot product in four independent lanes (vectorises; the order of the
+/// additions is fixed, so results are deterministic).
 fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let len = a.len().min(b.len());
+    let (a, b) = (&a[..len], &b[..len]);
+    let mut acc = [0.0f64; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..4 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
 fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
@@ -373,9 +410,21 @@ impl QpSolver for DenseQp {
                 a_pattern.push((problem.a.rowval[k], c));
             }
         }
+        let mut count = vec![0usize; m];
+        let mut single = vec![usize::MAX; m];
+        for &(r, c) in &a_pattern {
+            count[r] += 1;
+            single[r] = c;
+        }
+        for (s, &k) in single.iter_mut().zip(&count) {
+            if k != 1 {
+                *s = usize::MAX;
+            }
+        }
         let mut me = Self {
             n,
             m,
+            single,
             settings: *settings,
             p_pattern,
             a_pattern,
@@ -394,6 +443,7 @@ impl QpSolver for DenseQp {
             is_active: Vec::new(),
             d: vec![0.0; n],
             z: vec![0.0; n],
+            first: vec![0; n],
             rstep: vec![0.0; n],
             normal: vec![0.0; n],
             solution: QpSolution::unsolved(n, m),

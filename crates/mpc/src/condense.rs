@@ -1,0 +1,189 @@
+//! Condensing: the states eliminated through the (linearised) dynamics, so
+//! that an optimal-control problem is posed over the inputs and slacks only.
+//!
+//! Along a trajectory with Jacobians `A_k`, `B_k`, a perturbation of the
+//! inputs moves the states by `ΔX_k = S_k Δu` with `S_0 = 0` and
+//! `S_{k+1} = A_k S_k + B_k E_k` (`E_k` picks `u_k`). The Gauss–Newton
+//! Hessian of the tracking cost is then `2 Σ_k S_kᵀ Q S_k + 2R`, dense in the
+//! inputs and of size `m·N`: tens of variables, where a dense solver beats
+//! a sparse one.
+
+use nalgebra::DMatrix;
+
+/// Sensitivities `S_k`, k = 1..N, each 3 × (m·N) row-major; `S_k` is zero
+/// beyond column `m·k`.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Sensitivities {
+    n: usize,
+    m: usize,
+    s: Vec<f64>,
+}
+
+impl Sensitivities {
+    pub(crate) fn new(n: usize, m: usize) -> Self {
+        Self {
+            n,
+            m,
+            s: vec![0.0; 3 * m * n * n],
+        }
+    }
+
+    /// Inputs in the horizon, `m·N`.
+    pub(crate) fn inputs(&self) -> usize {
+        self.m * self.n
+    }
+
+    /// `S_k` (k = 1..N), 3 rows of `m·N`.
+    pub(crate) fn at(&self, k: usize) -> &[f64] {
+        let nu = self.inputs();
+        &self.s[3 * nu * (k - 1)..3 * nu * k]
+    }
+
+    /// Fills `S_1..S_N`; `jacobians(k, A, B)` writes the Jacobians of step k.
+    pub(crate) fn fill(
+        &mut self,
+        a: &mut DMatrix<f64>,
+        b: &mut DMatrix<f64>,
+        mut jacobians: impl FnMut(usize, &mut DMatrix<f64>, &mut DMatrix<f64>),
+    ) {
+        let (n, m) = (self.n, self.m);
+        let nu = m * n;
+        for k in 0..n {
+            jacobians(k, a, b);
+            let (prev, cur) = self.s.split_at_mut(3 * nu * k);
+            let cur = &mut cur[..3 * nu];
+            cur.fill(0.0);
+            if k >= 1 {
+                let sp = &prev[3 * nu * (k - 1)..];
+                let width = m * k;
+                for i in 0..3 {
+                    for c in 0..3 {
+                        let aic = a[(i, c)];
+                        if aic == 0.0 {
+                            continue;
+                        }
+                        let (dst, src) = (
+                            &mut cur[i * nu..i * nu + width],
+                            &sp[c * nu..c * nu + width],
+                        );
+                        for (d, s) in dst.iter_mut().zip(src) {
+                            *d += aic * s;
+                        }
+                    }
+                }
+            }
+            for i in 0..3 {
+                for c in 0..m {
+                    cur[i * nu + k * m + c] = b[(i, c)];
+                }
+            }
+        }
+    }
+
+    /// The upper triangle of `2 Σ_k S_kᵀ Q S_k + 2 diag(r…)`, column by column
+    /// (`(row, col)` for `col` in `0..m·N`, `row` in `0..=col`), into `out`.
+    pub(crate) fn gauss_newton(&self, q: &[f64; 3], r: &[f64], out: &mut [f64]) {
+        let (n, m) = (self.n, self.m);
+        let nu = m * n;
+        out[..nu * (nu + 1) / 2].fill(0.0);
+        for k in 1..=n {
+            let sk = self.at(k);
+            let width = m * k;
+            for (i, &qi) in q.iter().enumerate() {
+                if qi == 0.0 {
+                    continue;
+                }
+                let row = &sk[i * nu..i * nu + width];
+                for col in 0..width {
+                    let f = 2.0 * qi * row[col];
+                    if f == 0.0 {
+                        continue;
+                    }
+                    let base = col * (col + 1) / 2;
+                    for (o, s) in out[base..=base + col].iter_mut().zip(&row[..=col]) {
+                        *o += f * s;
+                    }
+                }
+            }
+        }
+        for col in 0..nu {
+            out[col * (col + 1) / 2 + col] += 2.0 * r[col % m];
+        }
+    }
+
+    /// `out += Σ_k S_kᵀ w_k` for per-step state weights `w_k` (k = 1..N).
+    pub(crate) fn transpose_apply(&self, w: impl Fn(usize) -> [f64; 3], out: &mut [f64]) {
+        let nu = self.inputs();
+        for k in 1..=self.n {
+            let (sk, wk) = (self.at(k), w(k));
+            let width = self.m * k;
+            for (i, &wi) in wk.iter().enumerate() {
+                if wi == 0.0 {
+                    continue;
+                }
+                for (o, s) in out[..width].iter_mut().zip(&sk[i * nu..i * nu + width]) {
+                    *o += wi * s;
+                }
+            }
+        }
+    }
+
+    /// `S_k v` for inputs `v` (k = 1..N).
+    pub(crate) fn apply(&self, k: usize, v: &[f64]) -> [f64; 3] {
+        let nu = self.inputs();
+        let (sk, width) = (self.at(k), self.m * k);
+        let mut out = [0.0; 3];
+        for (i, o) in out.iter_mut().enumerate() {
+            *o = sk[i * nu..i * nu + width]
+                .iter()
+                .zip(&v[..width])
+                .map(|(a, b)| a * b)
+                .sum();
+        }
+        out
+    }
+}
+
+/// The upper-triangle pattern [`Sensitivities::gauss_newton`] fills, for
+/// `nu` inputs, followed by the diagonal of `slacks` further variables.
+pub(crate) fn dense_upper_pattern(nu: usize, slacks: usize) -> Vec<(usize, usize)> {
+    let mut p: Vec<(usize, usize)> = (0..nu).flat_map(|c| (0..=c).map(move |r| (r, c))).collect();
+    p.extend((nu..nu + slacks).map(|i| (i, i)));
+    p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sensitivities_match_the_recursion_by_hand() {
+        // Scalar-like check: A = 2I, B = [1 0; 0 1; 0 0] (m = 2), N = 3:
+        // S_1 = [B 0 0], S_2 = [2B B 0], S_3 = [4B 2B B].
+        let mut s = Sensitivities::new(3, 2);
+        let (mut a, mut b) = (DMatrix::zeros(3, 3), DMatrix::zeros(3, 2));
+        s.fill(&mut a, &mut b, |_, a, b| {
+            a.fill_with_identity();
+            *a *= 2.0;
+            b.fill(0.0);
+            b[(0, 0)] = 1.0;
+            b[(1, 1)] = 1.0;
+        });
+        let s3 = s.at(3);
+        assert_eq!(&s3[0..6], &[4.0, 0.0, 2.0, 0.0, 1.0, 0.0]);
+        assert_eq!(&s3[6..12], &[0.0, 4.0, 0.0, 2.0, 0.0, 1.0]);
+        assert!(s3[12..18].iter().all(|&v| v == 0.0));
+        // H = 2 Σ SᵀQS + 2R with Q = (1, 1, 0), r = 0: entry (0, 0) is
+        // 2·(1 + 4 + 16) = 42, entry (0, 2) (u_0x with u_1x) 2·(2 + 8) = 20.
+        let mut h = vec![0.0; 21];
+        s.gauss_newton(&[1.0, 1.0, 0.0], &[0.0, 0.0], &mut h);
+        assert_eq!(h[0], 42.0);
+        assert_eq!(h[3], 20.0);
+        assert_eq!(h[1], 0.0);
+        let mut g = vec![0.0; 6];
+        s.transpose_apply(|k| [k as f64, 0.0, 0.0], &mut g);
+        // Σ_k k·S_k[0,·] = 1·[1 0 0 0 0 0] + 2·[2 0 1 0 0 0] + 3·[4 0 2 0 1 0].
+        assert_eq!(g, vec![17.0, 0.0, 8.0, 0.0, 3.0, 0.0]);
+        assert_eq!(s.apply(2, &[1.0, 0.0, 1.0, 0.0, 5.0, 5.0]), [3.0, 0.0, 0.0]);
+    }
+}

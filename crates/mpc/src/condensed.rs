@@ -1,0 +1,293 @@
+//! LMPC in condensed form: the QP of SPEC §5 with the states eliminated.
+
+use crate::condense::{Sensitivities, dense_upper_pattern};
+use crate::{
+    MpcError, MpcSettings, MpcSolution, Reference, check_inputs, half_plane_normal, objective,
+    select_obstacles,
+};
+use nalgebra::DMatrix;
+use sidestep_geometry::Obstacle;
+use sidestep_robot::RobotModel;
+use sidestep_solvers::{QpProblem, QpSettings, QpSolver, csc_from_pattern};
+use std::time::Instant;
+
+/// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
+const ABSENT: f64 = 1e30;
+
+/// Linear cf-MPC with the states condensed out (SPEC §5 "LMPC").
+///
+/// The same problem as [`LinearMpc`](crate::LinearMpc): the linearised
+/// dynamics give `X_k = X̄_k + S_k u` exactly, so substituting them leaves a
+/// QP over the `m·N` inputs and the `K` slacks, with a dense Hessian
+/// `2 Σ S_kᵀQS_k + 2R ⊕ 2ρI`, the input bounds, `δ ≥ 0` and the obstacle
+/// half-planes `n·(X̄_k + S_k u)_{xy} + δ_j ≥ R_j + n·c_j(k)`. Small and dense,
+/// it suits [`DenseQp`](sidestep_solvers::DenseQp) (the `dense` backend); any
+/// other [`QpSolver`] works too, which the tests use to check both forms
+/// against each other. The dense Hessian must be positive definite for
+/// `DenseQp`: true whenever `r > 0` (or `q > 0` and the input Jacobians have
+/// full column rank, as for both shipped models).
+pub struct CondensedLinearMpc<S: QpSolver> {
+    model: Box<dyn RobotModel>,
+    settings: MpcSettings,
+    /// Horizon, inputs per step, reserved obstacle slots.
+    n: usize,
+    m: usize,
+    k: usize,
+    solver: S,
+    sens: Sensitivities,
+    /// Free response X̄_0..N of the linearised dynamics (X̄_0 = x0).
+    xbar: Vec<[f64; 3]>,
+    p_values: Vec<f64>,
+    /// A's values in emission order, and their place in CSC order.
+    emitted: Vec<f64>,
+    perm: Vec<usize>,
+    a_values: Vec<f64>,
+    q: Vec<f64>,
+    l: Vec<f64>,
+    u: Vec<f64>,
+    a_k: DMatrix<f64>,
+    b_k: DMatrix<f64>,
+    selected: Vec<(f64, usize)>,
+    warm: bool,
+    warm_x: Vec<f64>,
+    warm_y: Vec<f64>,
+    active: Vec<f64>,
+    reference: Reference,
+    solution: MpcSolution,
+}
+
+impl<S: QpSolver> CondensedLinearMpc<S> {
+    /// Builds the condensed QP's structure with the default QP settings.
+    ///
+    /// # Errors
+    /// Invalid settings or a backend setup failure.
+    pub fn new(model: Box<dyn RobotModel>, settings: MpcSettings) -> Result<Self, MpcError> {
+        Self::with_qp_settings(model, settings, QpSettings::default())
+    }
+
+    /// As [`CondensedLinearMpc::new`] with explicit QP settings.
+    ///
+    /// # Errors
+    /// Invalid settings or a backend setup failure.
+    pub fn with_qp_settings(
+        model: Box<dyn RobotModel>,
+        settings: MpcSettings,
+        qp: QpSettings,
+    ) -> Result<Self, MpcError> {
+        settings.validate(model.as_ref())?;
+        let (n, m, k) = (settings.horizon, model.input_dim(), settings.max_obstacles);
+        let nu = n * m;
+        let vars = nu + k;
+        let rows = nu + k + n * k;
+        // P: the dense input block and the slack diagonal.
+        let hp = dense_upper_pattern(nu, k);
+        let (mut p, p_perm) = csc_from_pattern(vars, vars, &hp);
+        // With the pattern in column order, emission order is CSC order.
+        debug_assert!(p_perm.iter().enumerate().all(|(i, &j)| i == j));
+        p.nzval.iter_mut().for_each(|v| *v = 1.0);
+        // A: input bounds, slack rows, then obstacle rows (step-major).
+        let mut pattern: Vec<(usize, usize)> = (0..nu + k).map(|i| (i, i)).collect();
+        for step in 1..=n {
+            for slot in 0..k {
+                let row = nu + k + (step - 1) * k + slot;
+                pattern.extend((0..m * step).map(|c| (row, c)));
+                pattern.push((row, nu + slot));
+            }
+        }
+        let (mut a, perm) = csc_from_pattern(rows, vars, &pattern);
+        for t in 0..nu + k {
+            a.nzval[perm[t]] = 1.0;
+        }
+        let mut l = vec![0.0; rows];
+        let mut u = vec![f64::INFINITY; rows];
+        for (i, (lo, hi)) in l.iter_mut().zip(u.iter_mut()).take(nu).enumerate() {
+            *lo = settings.bounds.min()[i % m];
+            *hi = settings.bounds.max()[i % m];
+        }
+        let mut emitted = vec![0.0; pattern.len()];
+        emitted[..nu + k].fill(1.0);
+        let problem = QpProblem::new(p.clone(), vec![0.0; vars], a.clone(), l.clone(), u.clone())?;
+        let solver = S::setup(&problem, &qp)?;
+        Ok(Self {
+            model,
+            settings,
+            n,
+            m,
+            k,
+            solver,
+            sens: Sensitivities::new(n, m),
+            xbar: vec![[0.0; 3]; n + 1],
+            p_values: p.nzval,
+            emitted,
+            perm,
+            a_values: a.nzval,
+            q: vec![0.0; vars],
+            l,
+            u,
+            a_k: DMatrix::zeros(3, 3),
+            b_k: DMatrix::zeros(3, m),
+            selected: Vec::new(),
+            warm: false,
+            warm_x: Vec::new(),
+            warm_y: Vec::new(),
+            active: Vec::new(),
+            reference: Reference::default(),
+            solution: MpcSolution::empty(),
+        })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// Drops the warm start.
+    pub fn forget_warm_start(&mut self) {
+        self.warm = false;
+    }
+
+    /// The QP backend.
+    #[must_use]
+    pub fn backend(&self) -> &S {
+        &self.solver
+    }
+
+    /// Solves one tick, as [`LinearMpc::solve`](crate::LinearMpc::solve).
+    ///
+    /// # Errors
+    /// Wrong dimensions or non-finite input; solver statuses are data.
+    pub fn solve(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        let t0 = Instant::now();
+        let (n, m, kk) = (self.n, self.m, self.k);
+        let nu = n * m;
+        check_inputs(&self.settings, m, x0, reference)?;
+        let mut refbuf = std::mem::take(&mut self.reference);
+        refbuf.copy_from(reference);
+        refbuf.unwrap_headings(x0[2]);
+        let reference = &refbuf;
+        let radius = self.model.radius();
+        let mut selected = std::mem::take(&mut self.selected);
+        select_obstacles(&self.settings, radius, reference, obstacles, &mut selected);
+        let dt = self.settings.dt;
+
+        // Free response and sensitivities of the linearised dynamics:
+        // X_{k+1} = f_d(r_k) + A_k (X_k − X_r,k) + B_k (u_k − u_r,k).
+        self.xbar[0] = [x0[0], x0[1], x0[2]];
+        let model = self.model.as_ref();
+        let xbar = &mut self.xbar;
+        self.sens.fill(&mut self.a_k, &mut self.b_k, |k, a, b| {
+            let (xr, ur) = (&reference.x[k], reference.u_at(k));
+            model.jacobians(xr, ur, dt, a, b);
+            let mut f = [0.0; 3];
+            model.step(xr, ur, dt, &mut f);
+            let mut next = f;
+            for (i, v) in next.iter_mut().enumerate() {
+                for c in 0..3 {
+                    *v += a[(i, c)] * (xbar[k][c] - xr[c]);
+                }
+                for c in 0..m {
+                    *v -= b[(i, c)] * ur[c];
+                }
+            }
+            xbar[k + 1] = next;
+        });
+
+        // Cost: Hessian and gradient 2 Σ S_kᵀ Q (X̄_k − X_r,k).
+        let qw = self.settings.q;
+        self.sens
+            .gauss_newton(&qw, &self.settings.r, &mut self.p_values);
+        let tri = nu * (nu + 1) / 2;
+        self.p_values[tri..].fill(2.0 * self.settings.rho);
+        self.q.fill(0.0);
+        let xbar = &self.xbar;
+        self.sens.transpose_apply(
+            |k| {
+                let (s, r) = (xbar[k], reference.x[k]);
+                [
+                    2.0 * qw[0] * (s[0] - r[0]),
+                    2.0 * qw[1] * (s[1] - r[1]),
+                    2.0 * qw[2] * (s[2] - r[2]),
+                ]
+            },
+            &mut self.q[..nu],
+        );
+
+        // Obstacle rows: n·(S_k u)_{xy} + δ_j ≥ R_j + n·c_j(k) − n·X̄_k,xy.
+        let mut t = nu + kk;
+        for step in 1..=n {
+            let sk = self.sens.at(step);
+            for slot in 0..kk {
+                let row = nu + kk + (step - 1) * kk + slot;
+                let width = m * step;
+                match selected.get(slot) {
+                    Some(&(_, j)) => {
+                        let o = &obstacles[j];
+                        let c = o.center_at(step as f64 * dt).coords;
+                        let nrm = half_plane_normal(reference.x[step], x0, c, o.center().coords);
+                        for col in 0..width {
+                            self.emitted[t + col] = nrm.x * sk[col] + nrm.y * sk[nu + col];
+                        }
+                        self.emitted[t + width] = 1.0;
+                        let free = nrm.x * xbar[step][0] + nrm.y * xbar[step][1];
+                        self.l[row] = o.radius() + radius + nrm.dot(&c) - free;
+                        self.u[row] = f64::INFINITY;
+                    }
+                    None => {
+                        self.emitted[t..=t + width].fill(0.0);
+                        self.l[row] = -ABSENT;
+                        self.u[row] = ABSENT;
+                    }
+                }
+                t += width + 1;
+            }
+        }
+        for (i, &v) in self.emitted.iter().enumerate() {
+            self.a_values[self.perm[i]] = v;
+        }
+        self.solver.update_p(&self.p_values)?;
+        self.solver.update_q(&self.q)?;
+        self.solver.update_a(&self.a_values)?;
+        self.solver.update_bounds(&self.l, &self.u)?;
+        if self.warm {
+            self.solver.warm_start(&self.warm_x, &self.warm_y);
+        }
+        let qp = self.solver.solve()?;
+        let sol = &mut self.solution;
+        sol.status = qp.status;
+        sol.iterations = qp.iterations;
+        sol.u.clear();
+        sol.u.extend_from_slice(&qp.x[..nu]);
+        sol.x.clear();
+        for step in 1..=n {
+            let d = self.sens.apply(step, &sol.u);
+            let b = self.xbar[step];
+            sol.x.push([b[0] + d[0], b[1] + d[1], b[2] + d[2]]);
+        }
+        sol.slack.clear();
+        sol.slack.resize(obstacles.len(), 0.0);
+        for (slot, &(_, j)) in selected.iter().enumerate() {
+            sol.slack[j] = qp.x[nu + slot].max(0.0);
+        }
+        // Warm start (for backends that take one): inputs shifted one step.
+        self.warm_x.clear();
+        self.warm_x.extend_from_slice(&qp.x);
+        self.warm_x.copy_within(m..nu, 0);
+        self.warm_y.clear();
+        self.warm_y.extend_from_slice(&qp.y);
+        self.warm = sol.status.is_success();
+        self.active.clear();
+        self.active
+            .extend(selected.iter().map(|&(_, j)| sol.slack[j]));
+        sol.objective = objective(&self.settings, reference, &sol.x, &sol.u, &self.active);
+        self.selected = selected;
+        self.reference = refbuf;
+        sol.solve_time = t0.elapsed();
+        Ok(&self.solution)
+    }
+}
