@@ -83,13 +83,19 @@ impl Sensitivities {
     /// The upper triangle of `2 Σ_k S_kᵀ Q S_k + 2 diag(r…)`, column by column
     /// (`(row, col)` for `col` in `0..m·N`, `row` in `0..=col`), into `out`.
     pub(crate) fn gauss_newton(&self, q: &[f64; 3], r: &[f64], out: &mut [f64]) {
+        self.weighted(|_| *q, r, out);
+    }
+
+    /// As [`Sensitivities::gauss_newton`] with a diagonal state weight per
+    /// step: `2 Σ_k S_kᵀ diag(q_k) S_k + 2 diag(r…)`.
+    pub(crate) fn weighted(&self, q: impl Fn(usize) -> [f64; 3], r: &[f64], out: &mut [f64]) {
         let (n, m) = (self.n, self.m);
         let nu = m * n;
         out[..nu * (nu + 1) / 2].fill(0.0);
         for k in 1..=n {
             let sk = self.at(k);
             let width = m * k;
-            for (i, &qi) in q.iter().enumerate() {
+            for (i, &qi) in q(k).iter().enumerate() {
                 if qi == 0.0 {
                     continue;
                 }

@@ -28,6 +28,12 @@ const ABSENT: f64 = 1e30;
 /// full column rank, as for both shipped models).
 pub struct CondensedLinearMpc<S: QpSolver> {
     model: Box<dyn RobotModel>,
+    core: Core<S>,
+}
+
+/// Everything but the model, so that [`NonlinearMpc`](crate::NonlinearMpc)
+/// can seed itself with an LMPC solve on its own model.
+pub(crate) struct Core<S: QpSolver> {
     settings: MpcSettings,
     /// Horizon, inputs per step, reserved obstacle slots.
     n: usize,
@@ -74,7 +80,49 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
         settings: MpcSettings,
         qp: QpSettings,
     ) -> Result<Self, MpcError> {
-        settings.validate(model.as_ref())?;
+        let core = Core::new(model.as_ref(), settings, qp)?;
+        Ok(Self { model, core })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &MpcSettings {
+        &self.core.settings
+    }
+
+    /// Drops the warm start.
+    pub fn forget_warm_start(&mut self) {
+        self.core.warm = false;
+    }
+
+    /// The QP backend.
+    #[must_use]
+    pub fn backend(&self) -> &S {
+        &self.core.solver
+    }
+
+    /// Solves one tick, as [`LinearMpc::solve`](crate::LinearMpc::solve).
+    ///
+    /// # Errors
+    /// Wrong dimensions or non-finite input; solver statuses are data.
+    pub fn solve(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        self.core
+            .solve(self.model.as_ref(), x0, reference, obstacles)
+    }
+}
+
+impl<S: QpSolver> Core<S> {
+    pub(crate) fn new(
+        model: &dyn RobotModel,
+        settings: MpcSettings,
+        qp: QpSettings,
+    ) -> Result<Self, MpcError> {
+        settings.validate(model)?;
         let (n, m, k) = (settings.horizon, model.input_dim(), settings.max_obstacles);
         let nu = n * m;
         let vars = nu + k;
@@ -109,7 +157,6 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
         let problem = QpProblem::new(p.clone(), vec![0.0; vars], a.clone(), l.clone(), u.clone())?;
         let solver = S::setup(&problem, &qp)?;
         Ok(Self {
-            model,
             settings,
             n,
             m,
@@ -136,29 +183,9 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
         })
     }
 
-    /// The settings.
-    #[must_use]
-    pub fn settings(&self) -> &MpcSettings {
-        &self.settings
-    }
-
-    /// Drops the warm start.
-    pub fn forget_warm_start(&mut self) {
-        self.warm = false;
-    }
-
-    /// The QP backend.
-    #[must_use]
-    pub fn backend(&self) -> &S {
-        &self.solver
-    }
-
-    /// Solves one tick, as [`LinearMpc::solve`](crate::LinearMpc::solve).
-    ///
-    /// # Errors
-    /// Wrong dimensions or non-finite input; solver statuses are data.
-    pub fn solve(
+    pub(crate) fn solve(
         &mut self,
+        model: &dyn RobotModel,
         x0: &[f64],
         reference: &Reference,
         obstacles: &[Obstacle],
@@ -171,7 +198,7 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
         refbuf.copy_from(reference);
         refbuf.unwrap_headings(x0[2]);
         let reference = &refbuf;
-        let radius = self.model.radius();
+        let radius = model.radius();
         let mut selected = std::mem::take(&mut self.selected);
         select_obstacles(&self.settings, radius, reference, obstacles, &mut selected);
         let dt = self.settings.dt;
@@ -179,7 +206,6 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
         // Free response and sensitivities of the linearised dynamics:
         // X_{k+1} = f_d(r_k) + A_k (X_k − X_r,k) + B_k (u_k − u_r,k).
         self.xbar[0] = [x0[0], x0[1], x0[2]];
-        let model = self.model.as_ref();
         let xbar = &mut self.xbar;
         self.sens.fill(&mut self.a_k, &mut self.b_k, |k, a, b| {
             let (xr, ur) = (&reference.x[k], reference.u_at(k));

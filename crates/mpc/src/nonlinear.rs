@@ -1,5 +1,7 @@
 //! NMPC: the NLP of SPEC §5 over any [`NlpSolver`].
 
+use crate::condense::{Sensitivities, dense_upper_pattern};
+use crate::condensed;
 use crate::{
     Layout, MpcError, MpcSettings, MpcSolution, Reference, check_inputs, objective,
     select_obstacles,
@@ -7,7 +9,7 @@ use crate::{
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
-use sidestep_solvers::{NlpProblem, NlpSolver};
+use sidestep_solvers::{DenseQp, NlpProblem, NlpSolver, QpSettings};
 use std::cell::RefCell;
 use std::time::Instant;
 
@@ -27,6 +29,9 @@ pub struct NonlinearMpc<B: NlpSolver> {
     scratch: RefCell<(DMatrix<f64>, DMatrix<f64>)>,
     z0: Vec<f64>,
     warm: Option<(Vec<f64>, Vec<usize>)>,
+    condensed: RefCell<CondensedWork>,
+    /// LMPC for the first guess of the condensed form.
+    seed: Option<condensed::Core<DenseQp>>,
     solution: MpcSolution,
 }
 
@@ -52,6 +57,8 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             table: vec![None; layout.n * layout.k],
             z0: vec![0.0; layout.vars()],
             warm: None,
+            condensed: RefCell::new(CondensedWork::default()),
+            seed: None,
             solution: MpcSolution::empty(),
             settings,
         })
@@ -124,12 +131,43 @@ impl<B: NlpSolver> NonlinearMpc<B> {
                         self.z0[lay.u(k) + i] = u[i].clamp(lo[i], hi[i]);
                     }
                 }
-                // Slacks that make the reference feasible for the discs.
+                let mut guess: Vec<[f64; 3]> = reference.x[1..].to_vec();
+                if self.backend.prefers_condensed() {
+                    // Single shooting starts from the LMPC's inputs: the
+                    // linearised problem picks the side of each obstacle
+                    // as the multiple-shooting iterates do.
+                    if self.seed.is_none() {
+                        self.seed = Some(condensed::Core::new(
+                            self.model.as_ref(),
+                            self.settings.clone(),
+                            QpSettings::default(),
+                        )?);
+                    }
+                    if let Some(seed) = self.seed.as_mut() {
+                        let sol = seed.solve(self.model.as_ref(), x0, &reference, obstacles)?;
+                        if sol.status.is_success() {
+                            self.z0[lay.u(0)..lay.u(0) + lay.m * lay.n].copy_from_slice(&sol.u);
+                            let mut state = [x0[0], x0[1], x0[2]];
+                            let mut next = [0.0; 3];
+                            for k in 0..lay.n {
+                                self.model.step(
+                                    &state,
+                                    &sol.u[k * lay.m..(k + 1) * lay.m],
+                                    self.settings.dt,
+                                    &mut next,
+                                );
+                                guess[k] = next;
+                                state = next;
+                            }
+                        }
+                    }
+                }
+                // Slacks that make the guess feasible for the discs.
                 for slot in 0..lay.k {
                     let need = (1..=lay.n)
                         .filter_map(|k| {
                             self.table[(k - 1) * lay.k + slot].map(|(cx, cy, r2)| {
-                                let s = reference.x[k];
+                                let s = guess[k - 1];
                                 r2 - (s[0] - cx).powi(2) - (s[1] - cy).powi(2)
                             })
                         })
@@ -151,9 +189,11 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         let tail = lay.u(0);
         let condensed = self.backend.prefers_condensed();
         let nlp = if condensed {
+            // A new tick: the cached rollout belongs to the last one.
+            self.condensed.borrow_mut().w.clear();
             let single = Condensed {
                 full: &problem,
-                sens: RefCell::new(vec![0.0; 3 * lay.m * lay.n * lay.n]),
+                work: &self.condensed,
             };
             self.backend.solve(&single, &self.z0[tail..])?
         } else {
@@ -473,6 +513,22 @@ fn stage_vars(lay: Layout, k: usize) -> Vec<usize> {
     v
 }
 
+/// A factor `F` with `F Fᵀ` the nearest positive semi-definite matrix to
+/// the symmetric `h` (Cholesky when `h` is definite, else eigenvalues
+/// clipped at zero).
+fn psd_factor(h: DMatrix<f64>) -> DMatrix<f64> {
+    if let Some(c) = h.clone().cholesky() {
+        return c.unpack();
+    }
+    let eig = h.symmetric_eigen();
+    let mut f = eig.eigenvectors;
+    for (j, &l) in eig.eigenvalues.iter().enumerate() {
+        let s = l.max(0.0).sqrt();
+        f.column_mut(j).iter_mut().for_each(|x| *x *= s);
+    }
+    f
+}
+
 /// The nearest positive semi-definite matrix (eigenvalues clipped at a small
 /// floor); an already PSD block is returned unchanged.
 fn project_psd(h: DMatrix<f64>) -> DMatrix<f64> {
@@ -485,21 +541,43 @@ fn project_psd(h: DMatrix<f64>) -> DMatrix<f64> {
     &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose()
 }
 
+/// Buffers of the condensed form, kept between ticks: the rollout `z` of the
+/// last condensed point `w` and its sensitivities.
+#[derive(Default)]
+struct CondensedWork {
+    w: Vec<f64>,
+    z: Vec<f64>,
+    gz: Vec<f64>,
+    all: Vec<f64>,
+    sens: Sensitivities,
+    /// Costates μ_k (3 per step) of the last Hessian.
+    mu: Vec<f64>,
+    /// `sens` belongs to the rollout in `z`.
+    sens_valid: bool,
+}
+
 /// The condensed (single-shooting) form of [`Nmpc`]: variables `u` and `δ`,
 /// states rolled out from `x0`, only the obstacle rows as constraints.
-/// Derivatives come from forward sensitivities `S_k = ∂X_k/∂u`.
+/// Derivatives come from forward sensitivities `S_k = ∂X_k/∂u`; the Hessian
+/// is Gauss–Newton, `2 Σ S_kᵀQS_k + 2R ⊕ 2ρI` (dense, positive definite).
+/// The rollout and the sensitivities are cached for the last point.
 struct Condensed<'a, 'b> {
     full: &'b Nmpc<'a>,
-    /// `S_k` for k = 1..N, each 3 × (m·N), row-major.
-    sens: RefCell<Vec<f64>>,
+    work: &'b RefCell<CondensedWork>,
 }
 
 impl Condensed<'_, '_> {
-    /// The full variable vector `(X(u), u, δ)` for condensed variables `w`.
-    fn expand(&self, w: &[f64]) -> Vec<f64> {
+    /// Rolls `w` out into the work's full vector (unless it is the last).
+    fn rollout(&self, w: &[f64]) -> std::cell::RefMut<'_, CondensedWork> {
+        let mut work = self.work.borrow_mut();
+        if work.w.as_slice() == w && !work.z.is_empty() {
+            return work;
+        }
         let lay = self.full.lay;
-        let mut z = vec![0.0; lay.vars()];
-        z[lay.u(0)..].copy_from_slice(w);
+        work.w.clear();
+        work.w.extend_from_slice(w);
+        work.z.resize(lay.vars(), 0.0);
+        work.z[lay.u(0)..].copy_from_slice(w);
         let mut state = [self.full.x0[0], self.full.x0[1], self.full.x0[2]];
         let mut next = [0.0; 3];
         for k in 0..lay.n {
@@ -507,42 +585,36 @@ impl Condensed<'_, '_> {
             self.full
                 .model
                 .step(&state, u, self.full.settings.dt, &mut next);
-            z[lay.x(k + 1)..lay.x(k + 1) + 3].copy_from_slice(&next);
+            work.z[lay.x(k + 1)..lay.x(k + 1) + 3].copy_from_slice(&next);
             state = next;
         }
-        z
+        work.sens_valid = false;
+        work
     }
 
-    /// Fills the sensitivities along the rollout `z`.
-    fn sensitivities(&self, z: &[f64]) {
-        let lay = self.full.lay;
-        let nu = lay.m * lay.n;
-        let mut s = self.sens.borrow_mut();
-        s.iter_mut().for_each(|v| *v = 0.0);
-        let mut guard = self.full.scratch.borrow_mut();
-        let (a, b) = &mut *guard;
-        for k in 0..lay.n {
-            let u = &z[lay.u(k)..lay.u(k) + lay.m];
-            self.full
-                .model
-                .jacobians(self.full.state(z, k), u, self.full.settings.dt, a, b);
-            // S_{k+1} = A_k S_k + B_k E_k (S_0 = 0).
-            let (prev, cur) = s.split_at_mut(3 * nu * k);
-            let cur = &mut cur[..3 * nu];
-            if k >= 1 {
-                let sp = &prev[3 * nu * (k - 1)..];
-                for i in 0..3 {
-                    for col in 0..nu {
-                        cur[i * nu + col] = (0..3).map(|c| a[(i, c)] * sp[c * nu + col]).sum();
-                    }
-                }
+    /// As [`Condensed::rollout`], with the sensitivities filled.
+    fn linearised(&self, w: &[f64]) -> std::cell::RefMut<'_, CondensedWork> {
+        let mut work = self.rollout(w);
+        if !work.sens_valid {
+            let lay = self.full.lay;
+            let (model, dt, x0) = (self.full.model, self.full.settings.dt, self.full.x0);
+            let mut guard = self.full.scratch.borrow_mut();
+            let (a, b) = &mut *guard;
+            let CondensedWork { z, sens, .. } = &mut *work;
+            if sens.inputs() != lay.m * lay.n {
+                *sens = Sensitivities::new(lay.n, lay.m);
             }
-            for i in 0..3 {
-                for c in 0..lay.m {
-                    cur[i * nu + k * lay.m + c] += b[(i, c)];
-                }
-            }
+            sens.fill(a, b, |k, a, b| {
+                let state = if k == 0 {
+                    x0
+                } else {
+                    &z[lay.x(k)..lay.x(k) + 3]
+                };
+                model.jacobians(state, &z[lay.u(k)..lay.u(k) + lay.m], dt, a, b);
+            });
+            work.sens_valid = true;
         }
+        work
     }
 }
 
@@ -557,50 +629,50 @@ impl NlpProblem for Condensed<'_, '_> {
 
     fn variable_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
         let lay = self.full.lay;
-        let (mut lo, mut hi) = (vec![0.0; lay.vars()], vec![0.0; lay.vars()]);
-        self.full.variable_bounds(&mut lo, &mut hi);
-        lower.copy_from_slice(&lo[lay.u(0)..]);
-        upper.copy_from_slice(&hi[lay.u(0)..]);
+        let nu = lay.m * lay.n;
+        for i in 0..nu {
+            lower[i] = self.full.settings.bounds.min()[i % lay.m];
+            upper[i] = self.full.settings.bounds.max()[i % lay.m];
+        }
+        lower[nu..].fill(0.0);
+        upper[nu..].fill(f64::INFINITY);
     }
 
     fn constraint_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
-        let lay = self.full.lay;
-        let rows = self.full.m();
-        let (mut lo, mut hi) = (vec![0.0; rows], vec![0.0; rows]);
-        self.full.constraint_bounds(&mut lo, &mut hi);
-        lower.copy_from_slice(&lo[3 * lay.n..]);
-        upper.copy_from_slice(&hi[3 * lay.n..]);
+        for (r, e) in self.full.table.iter().enumerate() {
+            lower[r] = if e.is_some() { 0.0 } else { -1.0 };
+            upper[r] = f64::INFINITY;
+        }
     }
 
     fn cost(&self, w: &[f64]) -> f64 {
-        self.full.cost(&self.expand(w))
+        let work = self.rollout(w);
+        self.full.cost(&work.z)
     }
 
     fn gradient(&self, w: &[f64], g: &mut [f64]) {
         let lay = self.full.lay;
-        let nu = lay.m * lay.n;
-        let z = self.expand(w);
-        let mut gz = vec![0.0; lay.vars()];
-        self.full.gradient(&z, &mut gz);
-        self.sensitivities(&z);
-        let s = self.sens.borrow();
+        let mut work = self.linearised(w);
+        let CondensedWork { z, gz, sens, .. } = &mut *work;
+        gz.resize(lay.vars(), 0.0);
+        self.full.gradient(z, gz);
         g.copy_from_slice(&gz[lay.u(0)..]);
-        for k in 1..=lay.n {
-            let sk = &s[3 * nu * (k - 1)..3 * nu * k];
-            for i in 0..3 {
-                let gx = gz[lay.x(k) + i];
-                for col in 0..nu {
-                    g[col] += gx * sk[i * nu + col];
-                }
-            }
-        }
+        let gz = &*gz;
+        sens.transpose_apply(
+            |k| {
+                let i = lay.x(k);
+                [gz[i], gz[i + 1], gz[i + 2]]
+            },
+            g,
+        );
     }
 
     fn constraints(&self, w: &[f64], c: &mut [f64]) {
         let lay = self.full.lay;
-        let z = self.expand(w);
-        let mut all = vec![0.0; self.full.m()];
-        self.full.constraints(&z, &mut all);
+        let mut work = self.rollout(w);
+        let CondensedWork { z, all, .. } = &mut *work;
+        all.resize(self.full.m(), 0.0);
+        self.full.constraints(z, all);
         c.copy_from_slice(&all[3 * lay.n..]);
     }
 
@@ -621,12 +693,11 @@ impl NlpProblem for Condensed<'_, '_> {
     fn jacobian_values(&self, w: &[f64], v: &mut [f64]) {
         let lay = self.full.lay;
         let nu = lay.m * lay.n;
-        let z = self.expand(w);
-        self.sensitivities(&z);
-        let s = self.sens.borrow();
+        let work = self.linearised(w);
+        let z = &work.z;
         let mut t = 0;
         for k in 1..=lay.n {
-            let sk = &s[3 * nu * (k - 1)..3 * nu * k];
+            let sk = work.sens.at(k);
             for slot in 0..lay.k {
                 let entry = self.full.table[(k - 1) * lay.k + slot];
                 let (gx, gy, gd) = match entry {
@@ -646,18 +717,135 @@ impl NlpProblem for Condensed<'_, '_> {
     }
 
     fn hessian_pattern(&self) -> Vec<(usize, usize)> {
-        (0..self.n()).map(|i| (i, i)).collect()
+        let lay = self.full.lay;
+        dense_upper_pattern(lay.m * lay.n, lay.k)
     }
 
-    fn hessian_values(&self, _w: &[f64], _y: &[f64], v: &mut [f64]) {
-        // First-order backends do not use it; a diagonal bound for the others.
+    /// The Hessian of the Lagrangian `f + yᵀc` in the condensed variables,
+    /// with each stage's block made positive semi-definite first, as in the
+    /// multiple-shooting form: per step k the block over `(X_k, u_k)` is
+    /// `2Q ⊕ 2R`, plus the disc curvature `Σ_j y_kj · 2I` on the position,
+    /// plus the dynamics curvature `Σ_i μ_{k+1,i} ∇²f_d,i` weighted by the
+    /// costates of the adjoint recursion `μ_N = ∇_X_N L`,
+    /// `μ_k = ∇_X_k L + A_kᵀ μ_{k+1}`; the projected block `F Fᵀ` enters as
+    /// `Σ (T_kᵀ f)(T_kᵀ f)ᵀ` with `T_k = [S_k; E_k]`. Without the curvature
+    /// terms (Gauss–Newton) SQP converges only linearly along an active disc.
+    fn hessian_values(&self, w: &[f64], y: &[f64], v: &mut [f64]) {
         let lay = self.full.lay;
-        for (i, x) in v.iter_mut().enumerate() {
-            *x = if i < lay.m * lay.n {
-                2.0 * self.full.settings.r[i % lay.m] + 1.0
-            } else {
-                2.0 * self.full.settings.rho
-            };
+        let (n, m) = (lay.n, lay.m);
+        let nu = m * n;
+        let settings = self.full.settings;
+        let (model, dt, x0, table) = (self.full.model, settings.dt, self.full.x0, self.full.table);
+        let mut work = self.linearised(w);
+        let CondensedWork { z, sens, mu, .. } = &mut *work;
+        // ∇_X_k of f + yᵀc and the disc curvature Σ_j 2 y_kj, k = 1..N.
+        let grad = |k: usize| -> ([f64; 3], f64) {
+            let i = lay.x(k);
+            let r = self.full.reference.x[k];
+            let mut g = [0.0; 3];
+            for d in 0..3 {
+                g[d] = 2.0 * settings.q[d] * (z[i + d] - r[d]);
+            }
+            let mut curv = 0.0;
+            for s in 0..lay.k {
+                if let Some((cx, cy, _)) = table[(k - 1) * lay.k + s] {
+                    let ys = y[(k - 1) * lay.k + s];
+                    g[0] += ys * 2.0 * (z[i] - cx);
+                    g[1] += ys * 2.0 * (z[i + 1] - cy);
+                    curv += 2.0 * ys;
+                }
+            }
+            (g, curv)
+        };
+        let mut guard = self.full.scratch.borrow_mut();
+        let (a, b) = &mut *guard;
+        mu.resize(3 * (n + 1), 0.0);
+        let (g_n, _) = grad(n);
+        mu[3 * n..3 * n + 3].copy_from_slice(&g_n);
+        for k in (1..n).rev() {
+            model.jacobians(
+                &z[lay.x(k)..lay.x(k) + 3],
+                &z[lay.u(k)..lay.u(k) + m],
+                dt,
+                a,
+                b,
+            );
+            let (g, _) = grad(k);
+            for i in 0..3 {
+                mu[3 * k + i] = g[i] + (0..3).map(|r| a[(r, i)] * mu[3 * (k + 1) + r]).sum::<f64>();
+            }
         }
+        v[..nu * (nu + 1) / 2].fill(0.0);
+        let nv = 3 + m;
+        let mut block = DMatrix::zeros(nv, nv);
+        let mut curvm = DMatrix::zeros(nv, nv);
+        let mut t = vec![0.0; nu];
+        for k in 0..=n {
+            block.fill(0.0);
+            if k >= 1 {
+                let (_, curv) = grad(k);
+                for i in 0..3 {
+                    block[(i, i)] = 2.0 * settings.q[i];
+                }
+                block[(0, 0)] += curv;
+                block[(1, 1)] += curv;
+            }
+            if k < n {
+                for i in 0..m {
+                    block[(3 + i, 3 + i)] = 2.0 * settings.r[i];
+                }
+                let state = if k == 0 {
+                    x0
+                } else {
+                    &z[lay.x(k)..lay.x(k) + 3]
+                };
+                model.weighted_hessian(
+                    state,
+                    &z[lay.u(k)..lay.u(k) + m],
+                    dt,
+                    &mu[3 * (k + 1)..3 * (k + 1) + 3],
+                    &mut curvm,
+                );
+                block += &curvm;
+            }
+            // Rows of T_k that exist: X_k for k ≥ 1, u_k for k < N.
+            let lo = if k == 0 { 3 } else { 0 };
+            let hi = if k == n { 3 } else { nv };
+            let sub = block.view((lo, lo), (hi - lo, hi - lo)).clone_owned();
+            let factor = psd_factor(sub);
+            let width = (m * (k + 1)).min(nu);
+            let sk = (k >= 1).then(|| sens.at(k));
+            for f in factor.column_iter() {
+                t[..width].fill(0.0);
+                for (r, &fr) in f.iter().enumerate() {
+                    let row = lo + r;
+                    if fr == 0.0 {
+                        continue;
+                    }
+                    if row < 3 {
+                        if let Some(sk) = sk {
+                            for (tc, s) in
+                                t[..m * k].iter_mut().zip(&sk[row * nu..row * nu + m * k])
+                            {
+                                *tc += fr * s;
+                            }
+                        }
+                    } else {
+                        t[m * k + row - 3] += fr;
+                    }
+                }
+                for col in 0..width {
+                    let tc = t[col];
+                    if tc == 0.0 {
+                        continue;
+                    }
+                    let base = col * (col + 1) / 2;
+                    for (o, tr) in v[base..=base + col].iter_mut().zip(&t[..=col]) {
+                        *o += tc * tr;
+                    }
+                }
+            }
+        }
+        v[nu * (nu + 1) / 2..].fill(2.0 * self.full.settings.rho);
     }
 }

@@ -67,6 +67,11 @@ pub enum Backend {
     Sqp,
     /// NLP: SQP, one real-time iteration per tick, on Clarabel.
     SqpRti,
+    /// NLP: SQP to convergence on the condensed form (Gauss–Newton
+    /// Hessian, [`DenseQp`]).
+    SqpDense,
+    /// NLP: SQP-RTI on the condensed form ([`DenseQp`]).
+    SqpRtiDense,
     /// NLP: PANOC with an augmented Lagrangian (optimization_engine).
     Panoc,
     /// NLP: IPOPT (not built here).
@@ -75,12 +80,14 @@ pub enum Backend {
 
 impl Backend {
     /// All backends.
-    pub const ALL: [Self; 7] = [
+    pub const ALL: [Self; 9] = [
         Self::Clarabel,
         Self::Osqp,
         Self::Dense,
         Self::Sqp,
         Self::SqpRti,
+        Self::SqpDense,
+        Self::SqpRtiDense,
         Self::Panoc,
         Self::Ipopt,
     ];
@@ -94,6 +101,8 @@ impl Backend {
             Self::Dense => "dense",
             Self::Sqp => "sqp",
             Self::SqpRti => "sqp-rti",
+            Self::SqpDense => "sqp-dense",
+            Self::SqpRtiDense => "sqp-rti-dense",
             Self::Panoc => "panoc",
             Self::Ipopt => "ipopt",
         }
@@ -153,6 +162,22 @@ impl Backend {
                     Sqp::<ClarabelQp>::new(rti)?,
                 )?)
             }
+            Self::SqpDense => Box::new(NonlinearMpc::new(
+                model,
+                settings,
+                Sqp::<DenseQp>::new(nlp)?,
+            )?),
+            Self::SqpRtiDense => {
+                let rti = NlpSettings {
+                    mode: SqpMode::RealTime,
+                    ..nlp
+                };
+                Box::new(NonlinearMpc::new(
+                    model,
+                    settings,
+                    Sqp::<DenseQp>::new(rti)?,
+                )?)
+            }
             Self::Panoc => {
                 // 1e-5 keeps a solve in tens of milliseconds; the tests that
                 // compare PANOC with SQP build it at 1e-7 themselves.
@@ -186,7 +211,9 @@ impl fmt::Display for Backend {
 
 /// An unknown backend name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown solver {0:?} (expected clarabel, osqp, dense, sqp, sqp-rti, panoc or ipopt)")]
+#[error(
+    "unknown solver {0:?} (expected clarabel, osqp, dense, sqp, sqp-rti, sqp-dense, sqp-rti-dense, panoc or ipopt)"
+)]
 pub struct UnknownBackend(pub String);
 
 impl FromStr for Backend {

@@ -305,6 +305,18 @@ impl RobotModel for Humanoid {
         b[(1, 1)] = c * dt;
         b[(2, 2)] = dt;
     }
+    /// Analytic: only θ couples, with itself and with `v_x`, `v_y`.
+    fn weighted_hessian(&self, x: &[f64], u: &[f64], dt: f64, w: &[f64], out: &mut DMatrix<f64>) {
+        let (s, c) = x[2].sin_cos();
+        out.fill(0.0);
+        out[(2, 2)] = (w[0] * (-c * u[0] + s * u[1]) + w[1] * (-s * u[0] - c * u[1])) * dt;
+        let tvx = (-w[0] * s + w[1] * c) * dt;
+        let tvy = (-w[0] * c - w[1] * s) * dt;
+        out[(2, 3)] = tvx;
+        out[(3, 2)] = tvx;
+        out[(2, 4)] = tvy;
+        out[(4, 2)] = tvy;
+    }
 }
 
 impl RobotModel for Unicycle {
@@ -338,6 +350,15 @@ impl RobotModel for Unicycle {
         b[(0, 0)] = c * dt;
         b[(1, 0)] = s * dt;
         b[(2, 1)] = dt;
+    }
+    /// Analytic: only θ couples, with itself and with `v`.
+    fn weighted_hessian(&self, x: &[f64], u: &[f64], dt: f64, w: &[f64], out: &mut DMatrix<f64>) {
+        let (s, c) = x[2].sin_cos();
+        out.fill(0.0);
+        out[(2, 2)] = (-w[0] * c - w[1] * s) * u[0] * dt;
+        let tv = (-w[0] * s + w[1] * c) * dt;
+        out[(2, 3)] = tv;
+        out[(3, 2)] = tv;
     }
 }
 
@@ -435,6 +456,62 @@ mod tests {
         assert!((h[(2, 3)] + s * dt).abs() < 1e-7 && (h[(3, 2)] + s * dt).abs() < 1e-7);
         assert!((h[(2, 4)] + c * dt).abs() < 1e-7);
         assert!(h[(0, 0)].abs() < 1e-9 && h[(3, 3)].abs() < 1e-9);
+    }
+
+    /// A model that keeps the trait's finite-difference `weighted_hessian`.
+    struct FdOnly<M: RobotModel>(M);
+    impl<M: RobotModel> RobotModel for FdOnly<M> {
+        fn name(&self) -> &str {
+            "fd"
+        }
+        fn input_dim(&self) -> usize {
+            self.0.input_dim()
+        }
+        fn radius(&self) -> f64 {
+            self.0.radius()
+        }
+        fn default_bounds(&self) -> Bounds {
+            self.0.default_bounds()
+        }
+        fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]) {
+            self.0.step(x, u, dt, out);
+        }
+        fn jacobians(
+            &self,
+            x: &[f64],
+            u: &[f64],
+            dt: f64,
+            a: &mut DMatrix<f64>,
+            b: &mut DMatrix<f64>,
+        ) {
+            self.0.jacobians(x, u, dt, a, b);
+        }
+    }
+
+    #[test]
+    fn analytic_weighted_hessians_match_finite_differences() {
+        let (x, dt, w) = ([0.4, -1.0, 2.1], 0.25, [0.7, -1.3, 0.4]);
+        type Case = (Box<dyn RobotModel>, Box<dyn RobotModel>, Vec<f64>);
+        let cases: [Case; 2] = [
+            (
+                Box::new(Humanoid::new()),
+                Box::new(FdOnly(Humanoid::new())),
+                vec![1.1, -0.2, 0.6],
+            ),
+            (
+                Box::new(Unicycle::new()),
+                Box::new(FdOnly(Unicycle::new())),
+                vec![0.9, -0.8],
+            ),
+        ];
+        for (exact, fd, u) in cases {
+            let nv = 3 + u.len();
+            let (mut h1, mut h2) = (DMatrix::zeros(nv, nv), DMatrix::zeros(nv, nv));
+            exact.weighted_hessian(&x, &u, dt, &w, &mut h1);
+            fd.weighted_hessian(&x, &u, dt, &w, &mut h2);
+            assert!((&h1 - &h2).amax() < 1e-7, "{h1} vs {h2}");
+            assert!(h1.amax() > 0.1);
+        }
     }
 
     #[test]

@@ -391,6 +391,10 @@ impl QpSolver for DenseQp {
         "dense"
     }
 
+    fn prefers_condensed() -> bool {
+        true
+    }
+
     fn setup(problem: &QpProblem, settings: &QpSettings) -> Result<Self, SolverError> {
         settings.validate()?;
         let (n, m) = (problem.n(), problem.m());

@@ -384,6 +384,16 @@ pub trait QpSolver: Send {
     /// # Errors
     /// Only for a breakdown that leaves no iterate; limits are statuses.
     fn solve(&mut self) -> Result<&QpSolution, SolverError>;
+
+    /// Whether the backend is dense, so that an optimal-control problem on
+    /// it should be condensed (states eliminated) first: see
+    /// [`NlpSolver::prefers_condensed`].
+    fn prefers_condensed() -> bool
+    where
+        Self: Sized,
+    {
+        false
+    }
 }
 
 /// Checks an update's length and finiteness.

@@ -295,10 +295,17 @@ impl<S: QpSolver> Sqp<S> {
 }
 
 impl<S: QpSolver> NlpSolver for Sqp<S> {
+    /// As its QP backend: dense backends want the condensed form.
+    fn prefers_condensed(&self) -> bool {
+        S::prefers_condensed()
+    }
+
     fn name(&self) -> &'static str {
-        match self.settings.mode {
-            SqpMode::Full => "sqp",
-            SqpMode::RealTime => "sqp-rti",
+        match (self.settings.mode, S::prefers_condensed()) {
+            (SqpMode::Full, false) => "sqp",
+            (SqpMode::RealTime, false) => "sqp-rti",
+            (SqpMode::Full, true) => "sqp-dense",
+            (SqpMode::RealTime, true) => "sqp-rti-dense",
         }
     }
 
