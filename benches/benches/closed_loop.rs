@@ -40,6 +40,7 @@ fn tick(c: &mut Criterion) {
         sides: 10,
         turn_weight: 0.3,
         robot_radius: robot.radius(),
+        hysteresis: 0.0,
     };
     for backend in [Backend::Clarabel, Backend::SqpRti] {
         let mut planner = PlannerKind::Davg.build(settings).expect("valid");

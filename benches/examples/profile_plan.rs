@@ -29,6 +29,7 @@ fn main() {
         sides,
         turn_weight: 0.3,
         robot_radius: 0.3,
+        hysteresis: 0.0,
     };
     let mut p = PlannerKind::Davg.build(settings).expect("settings");
     let mut path = Path::default();

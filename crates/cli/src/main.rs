@@ -84,7 +84,7 @@ enum Command {
         /// Tracker form: lmpc or nmpc.
         #[arg(long, default_value = "lmpc")]
         tracker: String,
-        /// Backend: clarabel, osqp (LMPC); sqp, sqp-rti, panoc (NMPC).
+        /// Backend: dense (default), clarabel, osqp (LMPC); sqp (default), sqp-rti, sqp-dense, sqp-rti-dense, panoc (NMPC).
         #[arg(long)]
         solver: Option<String>,
         /// Opponents per match (the first two are interceptors).
@@ -104,7 +104,7 @@ enum Command {
         /// Print one JSON object instead of the summary.
         #[arg(long)]
         json: bool,
-        /// Backend, overriding the file's `solver`: clarabel, osqp, sqp, sqp-rti, panoc, ipopt.
+        /// Backend, overriding the file's `solver`: dense, clarabel, osqp, sqp, sqp-rti, sqp-dense, sqp-rti-dense, panoc, ipopt.
         #[arg(long)]
         solver: Option<String>,
         /// Draw the reference, the prediction and the obstacles to this SVG file.

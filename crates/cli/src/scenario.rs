@@ -236,6 +236,7 @@ impl Scenario {
                 sides: sides as usize,
                 turn_weight,
                 robot_radius: radius,
+                hysteresis: 0.0,
             },
         })
     }

@@ -150,6 +150,16 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
                 ));
             }
         }
+        let mut plain = ours.clone();
+        plain.planner_settings.hysteresis = 0.0;
+        runs.push(("(d) no hysteresis".into(), plain));
+        runs.push((
+            "(e) no obstacle memory".into(),
+            Stack {
+                memory: 0.0,
+                ..ours.clone()
+            },
+        ));
     }
     let mut all = Vec::new();
     for (label, s) in &runs {

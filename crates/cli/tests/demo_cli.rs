@@ -69,11 +69,13 @@ fn sim_prints_a_table_and_json_records() {
     let (code, out) = run(&["sim", "--episodes", "2", "--compare"]);
     assert_eq!(code, Some(0));
     for label in [
-        "davg + clarabel",
+        "davg + dense",
         "(a) no planner",
         "(b) no MPC obstacles",
         "(c) vg",
         "(c) avg",
+        "(d) no hysteresis",
+        "(e) no obstacle memory",
     ] {
         assert!(out.contains(label), "{out}");
     }

@@ -74,12 +74,37 @@ enum Vis {
     Blocked,
 }
 
-/// What one search charges: turn weight, goal heading, node or edge states.
+/// What one search charges: turn weight, goal heading, node or edge states,
+/// and the hysteresis penalty on first legs.
 #[derive(Clone, Copy, Default)]
 struct Params {
     turn_weight: f64,
     goal_heading: Option<f64>,
     node_level: bool,
+    hysteresis: Option<Side>,
+}
+
+/// The side on which a path's first leg passes an obstacle: the obstacle's
+/// centre and the sign of `(c − s) × (v − s)` for the first bend `v` seen
+/// from the start `s` (+1: the bend is left of the line to the centre).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Side {
+    pub(crate) center: Point2<f64>,
+    pub(crate) sign: f64,
+    /// Penalty (m) for a first leg on the other side.
+    pub(crate) penalty: f64,
+}
+
+impl Side {
+    /// The side of `v` seen from `s` relative to the line to the centre.
+    pub(crate) fn of(center: Point2<f64>, s: Point2<f64>, v: Point2<f64>) -> f64 {
+        let x = (center - s).perp(&(v - s));
+        if x.abs() <= EPS * (center - s).norm() * (v - s).norm() {
+            0.0
+        } else {
+            x.signum()
+        }
+    }
 }
 
 /// Reusable workspace: every buffer is cleared, never freed, between calls.
@@ -122,6 +147,8 @@ pub(crate) struct Engine {
     e_skip: Vec<(u32, u32)>,
     visible_edges: usize,
     scratch: Vec<u32>,
+    /// The last path's first bend: its polygon's centre and side.
+    first_bend: Option<Side>,
     /// Per node: heading to the goal, NaN until first needed.
     goal_head: Vec<f64>,
     /// Per polygon: `|G − c| − 2R`, the polygon's part of the bundle bound,
@@ -130,6 +157,12 @@ pub(crate) struct Engine {
 }
 
 impl Engine {
+    /// The first bend of the last path: its polygon's centre and the side
+    /// it passes (with zero penalty), if the path bends at all.
+    pub(crate) fn first_bend(&self) -> Option<Side> {
+        self.first_bend
+    }
+
     /// Confirmed visible edges of the last search, as segments.
     pub(crate) fn visible_segments(&self) -> Vec<(Point2<f64>, Point2<f64>)> {
         (0..self.e_src.len())
@@ -144,13 +177,18 @@ impl Engine {
     }
 
     /// Plans over `polys` (all with the same number of sides).
+    ///
+    /// `hysteresis`: the previous plan's first side and the penalty for a
+    /// first leg on the other side of that obstacle.
     pub(crate) fn plan(
         &mut self,
         polys: impl IntoIterator<Item = RegularPolygon>,
         query: &Query,
         turn_weight: f64,
+        hysteresis: Option<Side>,
         out: &mut Path,
     ) -> Result<GraphStats, PlanError> {
+        self.params.hysteresis = hysteresis;
         self.polys.clear();
         self.polys.extend(polys);
         self.sides = self.polys.first().map_or(3, RegularPolygon::sides);
@@ -644,7 +682,9 @@ impl Engine {
             turn_weight: w,
             goal_heading: query.goal_heading,
             node_level,
+            hysteresis: self.params.hysteresis,
         };
+        self.first_bend = None;
 
         self.expand(START);
         self.leave(START, NONE, 0.0, theta_s);
@@ -743,6 +783,19 @@ impl Engine {
                 break;
             }
         }
+        // nodes = [G, …, first bend, S]: remember the first bend's polygon.
+        if nodes.len() >= 3 {
+            let id = nodes[nodes.len() - 2];
+            if id >= 2 {
+                let poly = &self.polys[(id as usize - 2) / self.sides];
+                let (s, v) = (self.pos[START as usize], self.pos[id as usize]);
+                self.first_bend = Some(Side {
+                    center: poly.center(),
+                    sign: Side::of(poly.center(), s, v),
+                    penalty: 0.0,
+                });
+            }
+        }
         let pos = &self.pos;
         out.set_points(
             nodes.iter().rev().map(|&id| pos[id as usize]),
@@ -805,7 +858,10 @@ impl Engine {
             turn_weight: w,
             goal_heading,
             node_level,
+            hysteresis,
         } = self.params;
+        // First legs on the other side of the previous first obstacle.
+        let flip = if parent == NONE { hysteresis } else { None };
         let src = if parent == NONE {
             NONE
         } else {
@@ -819,6 +875,13 @@ impl Engine {
                 continue;
             }
             let mut g2 = g + self.e_len[nx] + w * wrap_angle(self.e_head[nx] - head).abs();
+            if let Some(side) = flip {
+                let (s, v) = (self.pos[START as usize], self.pos[t as usize]);
+                let now = Side::of(side.center, s, v);
+                if now != 0.0 && now != side.sign {
+                    g2 += side.penalty;
+                }
+            }
             if t == GOAL {
                 if let Some(tg) = goal_heading {
                     g2 += w * wrap_angle(tg - self.e_head[nx]).abs();

@@ -95,15 +95,24 @@ pub struct PlannerSettings {
     pub turn_weight: f64,
     /// Robot radius added to every obstacle radius (m).
     pub robot_radius: f64,
+    /// Hysteresis (m), ≥ 0: the extra cost of a path whose first leg passes
+    /// the previous plan's first obstacle on the other side than that plan
+    /// did. Re-planning at 100+ Hz on noisy obstacles otherwise flips the
+    /// path between two near-equal ways round an opponent. With a positive
+    /// value the planner remembers its last plan (see
+    /// [`Planner::forget_previous`]); the reported cost never includes it.
+    /// 0 (the default) keeps planning stateless.
+    pub hysteresis: f64,
 }
 
 impl Default for PlannerSettings {
-    /// 10 sides, no turning cost, the ARTEMIS radius 0.3 m.
+    /// 10 sides, no turning cost, the ARTEMIS radius 0.3 m, no hysteresis.
     fn default() -> Self {
         Self {
             sides: 10,
             turn_weight: 0.0,
             robot_radius: 0.3,
+            hysteresis: 0.0,
         }
     }
 }
@@ -133,6 +142,13 @@ impl PlannerSettings {
                 field: "robot_radius",
                 requirement: "finite and >= 0",
                 value: self.robot_radius,
+            });
+        }
+        if !(self.hysteresis.is_finite() && self.hysteresis >= 0.0) {
+            return Err(PlanError::BadSetting {
+                field: "hysteresis",
+                requirement: "finite and >= 0",
+                value: self.hysteresis,
             });
         }
         Ok(())
@@ -254,6 +270,11 @@ pub trait Planner {
         out: &mut Path,
     ) -> Result<GraphStats, PlanError>;
 
+    /// Forgets the previous plan, so that the next one owes nothing to it
+    /// (see [`PlannerSettings::hysteresis`]). Planners without memory need
+    /// not override it.
+    fn forget_previous(&mut self) {}
+
     /// As [`Planner::plan_into`], returning a new path.
     ///
     /// # Errors
@@ -288,6 +309,8 @@ struct Core {
     polys: Vec<RegularPolygon>,
     engine: Engine,
     straight: bool,
+    /// The last plan's first bend (hysteresis only).
+    previous: Option<engine::Side>,
 }
 
 impl Core {
@@ -329,9 +352,33 @@ impl Core {
         self.load(obstacles)?;
         self.straight = false;
         if let Some(stats) = Self::trivial(query, w, out) {
+            self.previous = None;
             return Ok(stats);
         }
-        self.engine.plan(self.polys.iter().copied(), query, w, out)
+        let h = self.hysteresis();
+        let result = self
+            .engine
+            .plan(self.polys.iter().copied(), query, w, h, out);
+        self.remember(result.is_ok());
+        result
+    }
+
+    /// The penalty to pass to the engine: the previous side, when enabled.
+    fn hysteresis(&self) -> Option<engine::Side> {
+        let penalty = self.settings.hysteresis;
+        (penalty > 0.0)
+            .then_some(self.previous)
+            .flatten()
+            .map(|side| engine::Side { penalty, ..side })
+    }
+
+    /// After a search: keep its first bend for the next call (hysteresis).
+    fn remember(&mut self, planned: bool) {
+        self.previous = if planned && self.settings.hysteresis > 0.0 {
+            self.engine.first_bend()
+        } else {
+            None
+        };
     }
 
     fn visible_edges(&self) -> Vec<(Point2<f64>, Point2<f64>)> {
@@ -347,6 +394,9 @@ macro_rules! planner_common {
     () => {
         fn settings(&self) -> &PlannerSettings {
             &self.core.settings
+        }
+        fn forget_previous(&mut self) {
+            self.core.previous = None;
         }
         fn polygons(&self) -> &[RegularPolygon] {
             &self.core.polys
@@ -513,19 +563,25 @@ impl Planner for Davg {
         self.active.clear();
         self.region = None;
         if let Some(stats) = Core::trivial(query, w, out) {
+            self.core.previous = None;
             return Ok(stats);
         }
         let (s, g) = (query.start.position, query.goal);
         self.grow_active(s, g);
         if self.active.is_empty() {
             self.core.straight = true;
+            self.core.previous = None;
             out.set_points([s, g], query.start.theta, query.goal_heading, w);
             return Ok(GraphStats { nodes: 2, edges: 1 });
         }
+        let h = self.core.hysteresis();
         let polys = &self.core.polys;
-        self.core
+        let result = self
+            .core
             .engine
-            .plan(self.active.iter().map(|&i| polys[i]), query, w, out)
+            .plan(self.active.iter().map(|&i| polys[i]), query, w, h, out);
+        self.core.remember(result.is_ok());
+        result
     }
     fn active_obstacles(&self) -> Option<&[usize]> {
         Some(&self.active)

@@ -15,6 +15,7 @@ fn settings(sides: usize, w: f64) -> PlannerSettings {
         sides,
         turn_weight: w,
         robot_radius: 0.3,
+        hysteresis: 0.0,
     }
 }
 

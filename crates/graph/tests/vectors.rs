@@ -64,6 +64,7 @@ fn cases() -> Vec<Case> {
                 sides: input["planner"]["sides"].as_u64().expect("sides") as usize,
                 turn_weight: num(&input["planner"]["turn_weight"]),
                 robot_radius: num(&input["robot"]["radius"]),
+                hysteresis: 0.0,
             };
             Case {
                 name,

@@ -14,6 +14,9 @@ use std::time::Instant;
 /// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
 const ABSENT: f64 = 1e30;
 
+/// Ridge added to the inputs' Hessian diagonal (see [`CondensedLinearMpc`]).
+pub const RIDGE: f64 = 1e-9;
+
 /// Linear cf-MPC with the states condensed out (SPEC §5 "LMPC").
 ///
 /// The same problem as [`LinearMpc`](crate::LinearMpc): the linearised
@@ -23,9 +26,11 @@ const ABSENT: f64 = 1e30;
 /// half-planes `n·(X̄_k + S_k u)_{xy} + δ_j ≥ R_j + n·c_j(k)`. Small and dense,
 /// it suits [`DenseQp`](sidestep_solvers::DenseQp) (the `dense` backend); any
 /// other [`QpSolver`] works too, which the tests use to check both forms
-/// against each other. The dense Hessian must be positive definite for
-/// `DenseQp`: true whenever `r > 0` (or `q > 0` and the input Jacobians have
-/// full column rank, as for both shipped models).
+/// against each other. `DenseQp` needs the dense Hessian positive definite:
+/// true whenever `r > 0`, or `q > 0` and the input Jacobians have full
+/// column rank (both shipped models); a ridge of [`RIDGE`] on the input
+/// diagonal keeps it so in the remaining cases (`r = 0` with a zero state
+/// weight), moving `J` by at most `RIDGE·|u|²`.
 pub struct CondensedLinearMpc<S: QpSolver> {
     model: Box<dyn RobotModel>,
     core: Core<S>,
@@ -228,6 +233,9 @@ impl<S: QpSolver> Core<S> {
         let qw = self.settings.q;
         self.sens
             .gauss_newton(&qw, &self.settings.r, &mut self.p_values);
+        for col in 0..nu {
+            self.p_values[col * (col + 1) / 2 + col] += RIDGE;
+        }
         let tri = nu * (nu + 1) / 2;
         self.p_values[tri..].fill(2.0 * self.settings.rho);
         self.q.fill(0.0);

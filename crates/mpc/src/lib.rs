@@ -39,7 +39,7 @@ mod nonlinear;
 mod reference;
 mod tracker;
 
-pub use condensed::CondensedLinearMpc;
+pub use condensed::{CondensedLinearMpc, RIDGE};
 pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;

@@ -47,7 +47,7 @@ impl Form {
     #[must_use]
     pub fn default_backend(self) -> Backend {
         match self {
-            Self::Linear => Backend::Clarabel,
+            Self::Linear => Backend::Dense,
             Self::Nonlinear => Backend::Sqp,
         }
     }

@@ -108,11 +108,21 @@ pub struct Stack {
     /// touches inflated discs and the MPC checks them only at its samples,
     /// so without a margin the robot grazes opponents.
     pub margin: f64,
+    /// How long (s) an opponent that leaves the field of view (or drops out,
+    /// or vanishes) is still handed to the planner and the MPC, predicted
+    /// at its last seen velocity with its radius grown by
+    /// [`Stack::memory_growth`] per second unseen; 0 hands over only what
+    /// is seen this tick. Opponents never seen are never handed over.
+    pub memory: f64,
+    /// Radius growth (m/s) of a remembered, unseen opponent: its position
+    /// grows uncertain.
+    pub memory_growth: f64,
 }
 
 impl Default for Stack {
-    /// DAVG (10 sides, turn weight 0.3) + LMPC on Clarabel, paper defaults,
-    /// a 0.1 m safety margin.
+    /// DAVG (10 sides, turn weight 0.3) + condensed LMPC on the dense
+    /// solver (the LMPC default backend), paper defaults,
+    /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s.
     fn default() -> Self {
         let robot = Humanoid::new();
         Self {
@@ -121,12 +131,15 @@ impl Default for Stack {
                 sides: 10,
                 turn_weight: 0.3,
                 robot_radius: robot.radius(),
+                hysteresis: 0.3,
             },
-            tracker: Backend::Clarabel,
+            tracker: Backend::Dense,
             mpc: MpcSettings::defaults_for(&robot),
             constraints: true,
             v_nom: 1.0,
             margin: 0.1,
+            memory: 3.0,
+            memory_growth: 0.1,
         }
     }
 }
@@ -206,7 +219,8 @@ pub struct EpisodeReport {
     pub solver_failures: u32,
     /// Ticks that applied the fallback input.
     pub fallbacks: u32,
-    /// Times the first obstacle was passed on the other side than the tick before.
+    /// Flips: ticks whose plan's first leg passes the previous plan's first
+    /// obstacle on the other side.
     pub flips: u32,
     /// Plan compute time per tick.
     pub plan_time: Timing,
@@ -214,6 +228,20 @@ pub struct EpisodeReport {
     pub solve_time: Timing,
     /// The robot's true final state.
     pub final_state: [f64; 3],
+}
+
+/// When and where an opponent was last seen: time, position, velocity.
+type Sighting = (f64, Point2<f64>, Vector2<f64>);
+
+/// The side of `v` seen from `s` relative to the line towards `c`: ±1, or
+/// 0 on the line.
+fn side_of(c: Point2<f64>, s: Point2<f64>, v: Point2<f64>) -> f64 {
+    let x = (c - s).perp(&(v - s));
+    if x.abs() <= 1e-9 * (c - s).norm() * (v - s).norm() {
+        0.0
+    } else {
+        x.signum()
+    }
 }
 
 /// Runs one episode of `scenario` with `stack` and `perception` from `seed`.
@@ -294,7 +322,10 @@ pub fn run_with_tracker(
         final_state: x,
     };
     let mut in_contact = vec![false; opponents.len()];
-    let mut last_side: Option<f64> = None;
+    // Per opponent: its last sighting. Identities are known (perfect data
+    // association).
+    let mut tracks: Vec<Option<Sighting>> = vec![None; opponents.len()];
+    let mut last_first: Option<(Point2<f64>, f64)> = None;
     let steps = (scenario.max_time / scenario.tick).ceil() as usize;
     let mut u = vec![0.0; m];
     for step in 0..steps {
@@ -311,13 +342,22 @@ pub fn run_with_tracker(
             x[2] + perception.heading_sigma * rng.gaussian(),
         ];
         seen.clear();
-        for o in &opponents {
+        for (o, track) in opponents.iter().zip(tracks.iter_mut()) {
             let noise = Vector2::new(rng.gaussian(), rng.gaussian()) * perception.obstacle_sigma;
             let dropped = rng.uniform(0.0, 1.0) < perception.dropout;
             if o.present(t) && !dropped && perception.in_view(&x, o.position) {
+                *track = Some((t, o.position + noise, o.velocity));
+            }
+            // Seen now, or remembered: predicted from the last sighting.
+            if let Some((t_seen, p, v)) = *track {
+                let age = t - t_seen;
+                if age > stack.memory.max(0.0) + 1e-9 {
+                    *track = None;
+                    continue;
+                }
                 let mut grown = *o;
-                grown.radius += stack.margin.max(0.0);
-                if let Some(obs) = grown.as_obstacle(o.position + noise, o.velocity) {
+                grown.radius += stack.margin.max(0.0) + stack.memory_growth.max(0.0) * age;
+                if let Some(obs) = grown.as_obstacle(p + v * age, v) {
                     seen.push(obs);
                 }
             }
@@ -336,14 +376,25 @@ pub fn run_with_tracker(
             path.set_points([start.position, scenario.goal], start.theta, None, 0.0);
         }
         plan_times.push(t0.elapsed());
-        // Which side of the first bend the plan passes (for flip counting).
-        if path.points.len() >= 3 {
-            let (a, b, g) = (path.points[0], path.points[1], scenario.goal);
-            let side = (g - a).perp(&(b - a)).signum();
-            if last_side.is_some_and(|s| s != side) {
-                report.flips += 1;
+        // A flip: the first leg passes the previous plan's first obstacle
+        // on the other side (the rule the planner's hysteresis penalises).
+        if path.points.len() >= 2 {
+            let (a, b) = (path.points[0], path.points[1]);
+            if let Some((c, sign)) = last_first {
+                let now = side_of(c, a, b);
+                if now != 0.0 && now != sign {
+                    report.flips += 1;
+                }
             }
-            last_side = Some(side);
+            // The first bend's obstacle: the perceived disc it lies on.
+            last_first = (path.points.len() >= 3)
+                .then(|| {
+                    seen.iter()
+                        .map(|o| (((b - o.center()).norm() - o.radius()).abs(), o.center()))
+                        .min_by(|x, y| x.0.total_cmp(&y.0))
+                })
+                .flatten()
+                .map(|(_, c)| (c, side_of(c, a, b)));
         }
         // Track.
         reference.fill_along_path(

@@ -182,3 +182,91 @@ fn busy_field_with_noise_is_crossed() {
     assert!(r.reached, "{r:?}");
     assert!(r.plan_time.p50 > std::time::Duration::ZERO && r.solve_time.max >= r.solve_time.p99);
 }
+
+/// An interceptor cutting in ahead of the robot: the plan alone (re-planned
+/// every tick, ablation (b): MPC without obstacle constraints) lets it run
+/// into the robot; with the constraints the MPC keeps clear.
+#[test]
+fn interceptor_hits_the_ablation_without_constraints_but_not_ours() {
+    for (x, y) in [(1.0, 1.5), (2.0, 2.0)] {
+        let scenario = Scenario::crossing(vec![Opponent::new(
+            x,
+            y,
+            0.3,
+            Behaviour::Interceptor { max_speed: 0.35 },
+        )]);
+        let ours = run_episode(
+            &scenario,
+            &Stack::default(),
+            &Perception::perfect(),
+            1,
+            &mut (),
+        )
+        .unwrap();
+        let ablation = Stack {
+            constraints: false,
+            ..Stack::default()
+        };
+        let theirs = run_episode(&scenario, &ablation, &Perception::perfect(), 1, &mut ()).unwrap();
+        assert!(ours.reached && ours.collisions == 0, "{ours:?}");
+        assert!(ours.min_clearance > 0.0);
+        assert!(
+            theirs.collisions > 0 && theirs.min_clearance < 0.0,
+            "{theirs:?}"
+        );
+    }
+}
+
+/// An opponent square on the start–goal line leaves two equally good ways
+/// round it; with noisy perception, a plain planner flips between them from
+/// tick to tick, the hysteresis holds on to one.
+#[test]
+fn hysteresis_holds_the_side() {
+    let scenario = Scenario::crossing(vec![Opponent::fixed(0.0, 0.0, 0.3)]);
+    let noisy = Perception {
+        fov: 2.0 * std::f64::consts::PI,
+        ..Perception::default()
+    };
+    let flips = |hysteresis: f64| {
+        let mut stack = Stack::default();
+        stack.planner_settings.hysteresis = hysteresis;
+        let r = run_episode(&scenario, &stack, &noisy, 3, &mut ()).unwrap();
+        assert!(r.reached && r.collisions == 0, "{r:?}");
+        r.flips
+    };
+    let (plain, held) = (flips(0.0), flips(0.3));
+    println!("flips: {plain} without hysteresis, {held} with");
+    assert!(
+        plain >= 3 && held * 3 <= plain,
+        "{held} with vs {plain} without"
+    );
+}
+
+/// With a 120° field of view the interceptors beside the robot go unseen;
+/// remembering opponents for a few seconds after they leave the view keeps
+/// the robot clear of them.
+#[test]
+fn memory_of_unseen_opponents_avoids_collisions() {
+    let hits = |stack: &Stack| -> u32 {
+        (0..16)
+            .map(|seed| {
+                let r = run_episode(
+                    &sidestep_sim::random_match(seed, 4),
+                    stack,
+                    &Perception::default(),
+                    seed,
+                    &mut (),
+                )
+                .unwrap();
+                r.collisions.min(1)
+            })
+            .sum()
+    };
+    let ours = hits(&Stack::default());
+    let forgetful = hits(&Stack {
+        memory: 0.0,
+        ..Stack::default()
+    });
+    println!("episodes with a collision: {ours} with memory, {forgetful} without");
+    assert!(ours + 2 <= forgetful, "{ours} with vs {forgetful} without");
+}
