@@ -65,7 +65,8 @@ pub fn run(out: &FsPath) -> Result<(), CliError> {
 fn print_summary(r: &EpisodeReport) {
     let us = |d: std::time::Duration| d.as_secs_f64() * 1e6;
     println!(
-        "ARTEMIS vs four opponents (two interceptors), DAVG + LMPC (Clarabel), σ = 5 cm, FOV 120°"
+        "ARTEMIS vs four opponents (two interceptors), DAVG + LMPC ({}), σ = 5 cm, FOV 120°",
+        Stack::default().tracker
     );
     println!(
         "{:<22} {}",
@@ -157,10 +158,11 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
     let every = ((0.5 / s.tick).round() as usize).max(1);
     for x in rec.states.iter().step_by(every) {
         let p = Point2::new(x[0], x[1]);
+        svg.circle(p, 0.05, "fill=\"#0d47a1\"");
         svg.line(
             p,
-            p + Vector2::new(x[2].cos(), x[2].sin()) * 0.25,
-            "stroke=\"#0d47a1\" stroke-width=\"1.5\"",
+            p + Vector2::new(x[2].cos(), x[2].sin()) * 0.4,
+            "stroke=\"#000\" stroke-width=\"1.2\"",
         );
     }
     svg.circle(
@@ -177,7 +179,8 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
         10.0,
         20.0,
         &format!(
-            "DAVG + LMPC: {} in {:.1} s, {} collisions, min clearance {:.2} m",
+            "DAVG + LMPC ({}): {} in {:.1} s, {} collisions, min clearance {:.2} m",
+            Stack::default().tracker,
             if report.reached {
                 "reached the ball"
             } else {
@@ -189,6 +192,42 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
         ),
         "",
     );
+    // Legend, top right of the field.
+    let (lx, ly) = (svg.width_px() - 250.0, 46.0);
+    let mut entries: Vec<(String, String)> = vec![
+        ("robot trace".into(), "#1565c0".into()),
+        ("heading every 0.5 s".into(), "#000".into()),
+        ("plans at a few moments".into(), "#7e57c2".into()),
+    ];
+    for (j, o) in s.opponents.iter().enumerate() {
+        let kind = match o.behaviour {
+            Behaviour::Static => "static",
+            Behaviour::ConstantVelocity => "constant velocity",
+            Behaviour::Interceptor { .. } => "interceptor",
+            Behaviour::RandomWalk { .. } => "random walker",
+            Behaviour::Flasher { .. } => "flasher",
+        };
+        entries.push((
+            format!("opponent {}: {kind}", j + 1),
+            colors[j % colors.len()].into(),
+        ));
+    }
+    svg.raw(&format!(
+        "<rect x=\"{:.1}\" y=\"{:.1}\" width=\"236\" height=\"{:.1}\" fill=\"#fff\" fill-opacity=\"0.85\" stroke=\"#999\"/>",
+        lx - 8.0,
+        ly - 14.0,
+        entries.len() as f64 * 16.0 + 8.0
+    ));
+    for (i, (label, color)) in entries.iter().enumerate() {
+        let y = ly + i as f64 * 16.0;
+        svg.raw(&format!(
+            "<line x1=\"{lx:.1}\" y1=\"{:.1}\" x2=\"{:.1}\" y2=\"{:.1}\" stroke=\"{color}\" stroke-width=\"3\"/>",
+            y - 4.0,
+            lx + 22.0,
+            y - 4.0
+        ));
+        svg.text_px(lx + 30.0, y, label, "");
+    }
     // Time series panel.
     let top = field_px + 10.0;
     let w = svg.width_px() - 80.0;

@@ -20,7 +20,8 @@ pub struct Recorder {
     pub opponents: Vec<Vec<OpponentFrame>>,
     /// Kept plans with their tick time.
     pub plans: Vec<(f64, Vec<Point2<f64>>)>,
-    /// Distance from the reference's current point (m).
+    /// Cross-track error: distance of the true position from the plan the
+    /// robot was following (the previous tick's; m).
     pub tracking_error: Vec<f64>,
     /// Largest slack per tick.
     pub slack: Vec<f64>,
@@ -28,6 +29,8 @@ pub struct Recorder {
     pub compute_us: Vec<f64>,
     /// Whether the fallback was used per tick.
     pub fallback: Vec<bool>,
+    /// The last tick's plan.
+    previous_plan: Vec<Point2<f64>>,
 }
 
 impl Recorder {
@@ -55,12 +58,53 @@ impl Observer for Recorder {
         if self.plan_every > 0 && n % self.plan_every == 0 {
             self.plans.push((r.t, r.plan.points.clone()));
         }
-        let p = r.reference.x.first().copied().unwrap_or(*r.state);
+        let p = Point2::new(r.state[0], r.state[1]);
         self.tracking_error
-            .push(((r.state[0] - p[0]).powi(2) + (r.state[1] - p[1]).powi(2)).sqrt());
+            .push(distance_to_polyline(p, &self.previous_plan));
+        self.previous_plan.clear();
+        self.previous_plan.extend_from_slice(&r.plan.points);
         self.slack.push(r.slack);
         self.compute_us
             .push((r.plan_time + r.solve_time).as_secs_f64() * 1e6);
         self.fallback.push(r.fallback);
+    }
+}
+
+/// Distance from `p` to the polyline `points` (0 for an empty one).
+fn distance_to_polyline(p: Point2<f64>, points: &[Point2<f64>]) -> f64 {
+    match points {
+        [] => 0.0,
+        [a] => (p - a).norm(),
+        _ => points
+            .windows(2)
+            .map(|w| {
+                let (a, b) = (w[0], w[1]);
+                let ab = b - a;
+                let t = if ab.norm_squared() > 0.0 {
+                    ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                (p - (a + ab * t)).norm()
+            })
+            .fold(f64::INFINITY, f64::min),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn distance_to_a_polyline_by_hand() {
+        let l = [
+            Point2::new(0.0, 0.0),
+            Point2::new(2.0, 0.0),
+            Point2::new(2.0, 2.0),
+        ];
+        assert_eq!(distance_to_polyline(Point2::new(1.0, 0.5), &l), 0.5);
+        assert_eq!(distance_to_polyline(Point2::new(3.0, 1.0), &l), 1.0);
+        assert_eq!(distance_to_polyline(Point2::new(-3.0, 4.0), &l), 5.0);
+        assert_eq!(distance_to_polyline(Point2::new(1.0, 1.0), &[]), 0.0);
     }
 }
