@@ -83,6 +83,20 @@ pub fn finite(field: &'static str, value: f64) -> Result<f64, GeometryError> {
 /// Wraps an angle to (-π, π].
 #[must_use]
 pub fn wrap_angle(a: f64) -> f64 {
+    // Fast paths for the common case, a difference of two wrapped angles;
+    // within (−3π, 3π) one exact subtraction (Sterbenz) gives the same value
+    // as the remainder below (up to the sign of a zero).
+    if a > -PI && a <= PI {
+        return a;
+    }
+    if a > PI && a < 3.0 * PI {
+        let w = a - 2.0 * PI;
+        return if w > -PI { w } else { w + 2.0 * PI };
+    }
+    if a <= -PI && a > -3.0 * PI {
+        let w = a + 2.0 * PI;
+        return if w <= PI { w } else { w - 2.0 * PI };
+    }
     let mut w = a % (2.0 * PI);
     if w > PI {
         w -= 2.0 * PI;
@@ -241,6 +255,35 @@ mod tests {
         assert!((wrap_angle(3.0 * PI / 2.0) + PI / 2.0).abs() < 1e-15);
         assert!((wrap_angle(7.0) - (7.0 - 2.0 * PI)).abs() < 1e-15);
         assert_eq!(wrap_angle(0.0), 0.0);
+    }
+
+    /// The remainder formula the fast paths of `wrap_angle` must match.
+    fn wrap_by_remainder(a: f64) -> f64 {
+        let mut w = a % (2.0 * PI);
+        if w > PI {
+            w -= 2.0 * PI;
+        } else if w <= -PI {
+            w += 2.0 * PI;
+        }
+        w
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn wrap_fast_paths_match_the_remainder(a in -40.0f64..40.0) {
+            proptest::prop_assert_eq!(wrap_angle(a), wrap_by_remainder(a));
+        }
+    }
+
+    #[test]
+    fn wrap_edges_match_the_remainder() {
+        for k in -6..=6 {
+            for d in [-1e-12, 0.0, 1e-12] {
+                let a = f64::from(k) * PI + d;
+                // `==`: −2π gives +0 here and −0 by the remainder.
+                assert_eq!(wrap_angle(a), wrap_by_remainder(a), "{a}");
+            }
+        }
     }
 
     #[test]

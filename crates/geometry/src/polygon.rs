@@ -316,8 +316,16 @@ impl RegularPolygon {
         let rel = p - self.center;
         let d = rel.norm();
         if d > self.circumradius * (1.0 + 1e-6) && n > 8 {
-            let phi = rel.y.atan2(rel.x);
-            let beta = (self.circumradius / d).acos();
+            // The tangent points of the circle, at ±β from the direction of
+            // p, cos β = R/d; their angles need only bracket a vertex (the
+            // outer ring below absorbs an off-by-one), so a fast arctangent
+            // does.
+            let (q, c) = (rel / d, self.circumradius / d);
+            let s = (1.0 - c * c).max(0.0).sqrt();
+            let angle = |sign: f64| {
+                let (x, y) = (q.x * c - sign * q.y * s, sign * q.x * s + q.y * c);
+                fast_atan2(y, x)
+            };
             let mut seen = [usize::MAX; 8];
             let mut count = 0;
             let mut sides_found = 0;
@@ -325,7 +333,7 @@ impl RegularPolygon {
             // near and on the far arc between the two tangent points, so the
             // tangent vertex on each side is one of the two bracketing that
             // side's tangent point; the outer two are a guard against rounding.
-            for theta in [phi + beta, phi - beta] {
+            for theta in [angle(1.0), angle(-1.0)] {
                 let k0 = (theta / self.step).floor() as i64;
                 let before = count;
                 for ring in [[k0, k0 + 1], [k0 - 1, k0 + 2]] {
@@ -352,6 +360,31 @@ impl RegularPolygon {
         }
         (0..n).filter(|&k| test(k)).for_each(found);
     }
+}
+
+/// `atan2(y, x)` to about 1e-5 rad, several times faster than the libm one:
+/// for bracketing, not for costs.
+fn fast_atan2(y: f64, x: f64) -> f64 {
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let t = lo / hi;
+    let t2 = t * t;
+    // Minimax polynomial for atan on [0, 1].
+    let mut a = t
+        * (0.999_977_26
+            + t2 * (-0.332_623_47
+                + t2 * (0.193_543_46
+                    + t2 * (-0.116_432_87 + t2 * (0.052_653_32 - 0.011_721_20 * t2)))));
+    if ay > ax {
+        a = std::f64::consts::FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y < 0.0 { -a } else { a }
 }
 
 /// Unit vertex directions and edge normals of a regular `n`-gon, computed
@@ -415,6 +448,19 @@ pub fn unit_normal(k: usize, n: usize) -> Vector2<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn fast_atan2_is_within_its_tolerance() {
+        let mut worst = 0.0f64;
+        for i in 0..20_000 {
+            let a = -PI + 2.0 * PI * f64::from(i) / 20_000.0;
+            let r = 0.1 + f64::from(i % 7);
+            let (y, x) = (r * a.sin(), r * a.cos());
+            worst = worst.max(crate::wrap_angle(fast_atan2(y, x) - y.atan2(x)).abs());
+        }
+        assert!(worst < 2e-5, "{worst}");
+        assert_eq!(fast_atan2(0.0, 0.0), 0.0);
+    }
     use proptest::prelude::*;
 
     fn square() -> RegularPolygon {

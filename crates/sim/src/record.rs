@@ -1,7 +1,7 @@
 //! A ready-made [`Observer`] that keeps what pictures need.
 
 use crate::{Observer, TickRecord};
-use sidestep_geometry::Point2;
+use sidestep_geometry::{Point2, distance_to_segment};
 
 /// An opponent seen in a frame: centre and radius, `None` while absent.
 pub type OpponentFrame = Option<(Point2<f64>, f64)>;
@@ -77,16 +77,7 @@ fn distance_to_polyline(p: Point2<f64>, points: &[Point2<f64>]) -> f64 {
         [a] => (p - a).norm(),
         _ => points
             .windows(2)
-            .map(|w| {
-                let (a, b) = (w[0], w[1]);
-                let ab = b - a;
-                let t = if ab.norm_squared() > 0.0 {
-                    ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0)
-                } else {
-                    0.0
-                };
-                (p - (a + ab * t)).norm()
-            })
+            .map(|w| distance_to_segment(p, w[0], w[1]))
             .fold(f64::INFINITY, f64::min),
     }
 }
