@@ -1,6 +1,7 @@
 //! One full tick of the stack as the simulator runs it: DAVG re-plan from the
-//! perceived obstacles, the SPEC §3 reference, and the LMPC (Clarabel) or
-//! SQP-RTI solve, at states along a recorded match.
+//! perceived obstacles, the SPEC §3 reference, and the solve (LMPC on the
+//! dense solver or Clarabel, SQP-RTI on the condensed or the sparse form), at
+//! states along a recorded match.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use sidestep_geometry::{Obstacle, Path, Point2, Pose};
@@ -42,7 +43,12 @@ fn tick(c: &mut Criterion) {
         robot_radius: robot.radius(),
         hysteresis: 0.0,
     };
-    for backend in [Backend::Clarabel, Backend::SqpRti] {
+    for backend in [
+        Backend::Dense,
+        Backend::Clarabel,
+        Backend::SqpRtiDense,
+        Backend::SqpRti,
+    ] {
         let mut planner = PlannerKind::Davg.build(settings).expect("valid");
         let mut tracker = backend
             .build(Box::new(Humanoid::new()), MpcSettings::defaults_for(&robot))
