@@ -47,6 +47,10 @@ pub struct DenseQp {
     /// Per row: its one column when the pattern has a single entry (a
     /// bound on one variable, evaluated in O(1)), else `usize::MAX`.
     single: Vec<usize>,
+    /// Per row: all its coefficients are zero (a reserved, absent row).
+    zero: Vec<bool>,
+    /// `cons` must be rebuilt before the next solve.
+    dirty: bool,
     l: Vec<f64>,
     u: Vec<f64>,
     setup_l: Vec<f64>,
@@ -79,6 +83,11 @@ impl DenseQp {
                 let (lo, hi) = (self.l[i], self.u[i]);
                 let eq = lo == hi;
                 if eq != pass_eq {
+                    continue;
+                }
+                // An all-zero row holds or fails whatever x is: skip it
+                // when it holds (its value 0 is within the bounds).
+                if self.zero[i] && lo <= 0.0 && hi >= 0.0 {
                     continue;
                 }
                 let con = |sign| Con { row: i, sign, eq };
@@ -429,6 +438,8 @@ impl QpSolver for DenseQp {
             n,
             m,
             single,
+            zero: vec![false; m],
+            dirty: true,
             settings: *settings,
             p_pattern,
             a_pattern,
@@ -454,8 +465,6 @@ impl QpSolver for DenseQp {
         };
         me.update_p(&problem.p.nzval)?;
         me.update_a(&problem.a.nzval)?;
-        me.constraints();
-        me.is_active = vec![false; me.cons.len()];
         Ok(me)
     }
 
@@ -470,9 +479,7 @@ impl QpSolver for DenseQp {
         self.l.copy_from_slice(l);
         self.u.copy_from_slice(u);
         // Which sides are finite may change (an obstacle row switched on).
-        self.constraints();
-        self.is_active.clear();
-        self.is_active.resize(self.cons.len(), false);
+        self.dirty = true;
         Ok(())
     }
 
@@ -490,14 +497,25 @@ impl QpSolver for DenseQp {
     fn update_a(&mut self, values: &[f64]) -> Result<(), SolverError> {
         check_update("A values", values, self.a_pattern.len())?;
         let n = self.n;
+        self.zero.fill(true);
         for (&(r, c), &v) in self.a_pattern.iter().zip(values) {
             self.a_rows[r * n + c] = v;
+            if v != 0.0 {
+                self.zero[r] = false;
+            }
         }
+        self.dirty = true;
         Ok(())
     }
 
     fn solve(&mut self) -> Result<&QpSolution, SolverError> {
         let t0 = Instant::now();
+        if self.dirty {
+            self.constraints();
+            self.is_active.clear();
+            self.is_active.resize(self.cons.len(), false);
+            self.dirty = false;
+        }
         let mut x = std::mem::take(&mut self.solution.x);
         x.resize(self.n, 0.0);
         let (status, iterations) = self.run(&mut x, t0);
