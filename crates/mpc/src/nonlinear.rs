@@ -147,18 +147,14 @@ impl<B: NlpSolver> NonlinearMpc<B> {
                         let sol = seed.solve(self.model.as_ref(), x0, &reference, obstacles)?;
                         if sol.status.is_success() {
                             self.z0[lay.u(0)..lay.u(0) + lay.m * lay.n].copy_from_slice(&sol.u);
-                            let mut state = [x0[0], x0[1], x0[2]];
-                            let mut next = [0.0; 3];
-                            for k in 0..lay.n {
-                                self.model.step(
-                                    &state,
-                                    &sol.u[k * lay.m..(k + 1) * lay.m],
-                                    self.settings.dt,
-                                    &mut next,
-                                );
-                                guess[k] = next;
-                                state = next;
-                            }
+                            guess.clear();
+                            rollout(
+                                self.model.as_ref(),
+                                x0,
+                                &sol.u,
+                                self.settings.dt,
+                                &mut guess,
+                            );
                         }
                     }
                 }
@@ -209,18 +205,13 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         let slacks = &nlp.z[offset + lay.m * lay.n..];
         // Roll the inputs out through the model: exact dynamics.
         sol.x.clear();
-        let mut state = [x0[0], x0[1], x0[2]];
-        let mut next = [0.0; 3];
-        for k in 0..lay.n {
-            self.model.step(
-                &state,
-                &sol.u[k * lay.m..(k + 1) * lay.m],
-                self.settings.dt,
-                &mut next,
-            );
-            sol.x.push(next);
-            state = next;
-        }
+        rollout(
+            self.model.as_ref(),
+            x0,
+            &sol.u,
+            self.settings.dt,
+            &mut sol.x,
+        );
         sol.slack.clear();
         sol.slack.resize(obstacles.len(), 0.0);
         for (slot, &(_, j)) in self.selected.iter().enumerate() {
@@ -239,6 +230,19 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         self.warm = sol.status.is_success().then_some((w, ids));
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
+    }
+}
+
+/// Appends the states `X_1..N` reached from `x0` under the inputs `u`
+/// (`m` per step, `N = u.len() / m`) through the model.
+fn rollout(model: &dyn RobotModel, x0: &[f64], u: &[f64], dt: f64, out: &mut Vec<[f64; 3]>) {
+    let m = model.input_dim();
+    let mut state = [x0[0], x0[1], x0[2]];
+    let mut next = [0.0; 3];
+    for uk in u.chunks_exact(m) {
+        model.step(&state, uk, dt, &mut next);
+        out.push(next);
+        state = next;
     }
 }
 

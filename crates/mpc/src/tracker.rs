@@ -248,71 +248,35 @@ pub trait Tracker: Send {
     ) -> Result<&MpcSolution, MpcError>;
 }
 
-impl<S: QpSolver> Tracker for LinearMpc<S> {
-    fn form(&self) -> Form {
-        Form::Linear
-    }
-    fn backend_name(&self) -> &'static str {
-        self.backend().name()
-    }
-    fn settings(&self) -> &MpcSettings {
-        LinearMpc::settings(self)
-    }
-    fn forget_warm_start(&mut self) {
-        LinearMpc::forget_warm_start(self);
-    }
-    fn solve(
-        &mut self,
-        x0: &[f64],
-        reference: &Reference,
-        obstacles: &[Obstacle],
-    ) -> Result<&MpcSolution, MpcError> {
-        LinearMpc::solve(self, x0, reference, obstacles)
-    }
+/// `Tracker` for an MPC type with inherent `backend`, `settings`,
+/// `forget_warm_start` and `solve`.
+macro_rules! tracker_impl {
+    ($ty:ident<$p:ident: $bound:ident>, $form:expr) => {
+        impl<$p: $bound> Tracker for $ty<$p> {
+            fn form(&self) -> Form {
+                $form
+            }
+            fn backend_name(&self) -> &'static str {
+                self.backend().name()
+            }
+            fn settings(&self) -> &MpcSettings {
+                $ty::settings(self)
+            }
+            fn forget_warm_start(&mut self) {
+                $ty::forget_warm_start(self);
+            }
+            fn solve(
+                &mut self,
+                x0: &[f64],
+                reference: &Reference,
+                obstacles: &[Obstacle],
+            ) -> Result<&MpcSolution, MpcError> {
+                $ty::solve(self, x0, reference, obstacles)
+            }
+        }
+    };
 }
 
-impl<S: QpSolver> Tracker for CondensedLinearMpc<S> {
-    fn form(&self) -> Form {
-        Form::Linear
-    }
-    fn backend_name(&self) -> &'static str {
-        self.backend().name()
-    }
-    fn settings(&self) -> &MpcSettings {
-        CondensedLinearMpc::settings(self)
-    }
-    fn forget_warm_start(&mut self) {
-        CondensedLinearMpc::forget_warm_start(self);
-    }
-    fn solve(
-        &mut self,
-        x0: &[f64],
-        reference: &Reference,
-        obstacles: &[Obstacle],
-    ) -> Result<&MpcSolution, MpcError> {
-        CondensedLinearMpc::solve(self, x0, reference, obstacles)
-    }
-}
-
-impl<B: NlpSolver> Tracker for NonlinearMpc<B> {
-    fn form(&self) -> Form {
-        Form::Nonlinear
-    }
-    fn backend_name(&self) -> &'static str {
-        self.backend().name()
-    }
-    fn settings(&self) -> &MpcSettings {
-        NonlinearMpc::settings(self)
-    }
-    fn forget_warm_start(&mut self) {
-        NonlinearMpc::forget_warm_start(self);
-    }
-    fn solve(
-        &mut self,
-        x0: &[f64],
-        reference: &Reference,
-        obstacles: &[Obstacle],
-    ) -> Result<&MpcSolution, MpcError> {
-        NonlinearMpc::solve(self, x0, reference, obstacles)
-    }
-}
+tracker_impl!(LinearMpc<S: QpSolver>, Form::Linear);
+tracker_impl!(CondensedLinearMpc<S: QpSolver>, Form::Linear);
+tracker_impl!(NonlinearMpc<B: NlpSolver>, Form::Nonlinear);
