@@ -5,8 +5,12 @@
 //!   discs replaced by tangent half-planes: a QP solved by any
 //!   [`QpSolver`](sidestep_solvers::QpSolver) backend, with its sparsity fixed
 //!   at construction and only values refreshed per tick;
+//! * [`CondensedLinearMpc`] — the same QP with the states eliminated, dense
+//!   over inputs and slacks: the fastest LMPC on
+//!   [`DenseQp`](sidestep_solvers::DenseQp) (the `dense` backend);
 //! * [`NonlinearMpc`] — the nonlinear dynamics and disc constraints: an NLP
-//!   solved by SQP on any QP backend (full or real-time iteration).
+//!   solved by SQP on any QP backend (full or real-time iteration; condensed
+//!   when the QP backend is dense) or by PANOC.
 //!
 //! Both minimise `J = Σ (X_i − X_r,i)ᵀQ(X_i − X_r,i) + Σ u_iᵀ R u_i + ρ Σ δ_j²`
 //! with one slack `δ_j ≥ 0` per obstacle shared by the horizon, and report
@@ -14,19 +18,23 @@
 //!
 //! ```
 //! use sidestep_geometry::{Obstacle, Path, Point2};
-//! use sidestep_mpc::{LinearMpc, MpcSettings, Reference};
+//! use sidestep_mpc::{CondensedLinearMpc, LinearMpc, MpcSettings, Reference};
 //! use sidestep_robot::{Humanoid, RobotModel};
-//! use sidestep_solvers::ClarabelQp;
+//! use sidestep_solvers::{ClarabelQp, DenseQp};
 //!
 //! let robot = Humanoid::new();
 //! let settings = MpcSettings::defaults_for(&robot);
 //! let path = Path::from_points([Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)], 0.0, None, 0.0);
 //! let reference = Reference::along_path(&path, None, 0.0, 1.0, settings.dt, settings.horizon, 3);
 //! let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3)?];
-//! let mut mpc = LinearMpc::<ClarabelQp>::new(Box::new(robot), settings)?;
+//! let mut mpc = LinearMpc::<ClarabelQp>::new(Box::new(robot), settings.clone())?;
 //! let sol = mpc.solve(&[0.0, 0.0, 0.0], &reference, &obstacles)?;
 //! assert!(sol.status.is_success());
 //! assert_eq!(sol.x.len(), 10);
+//! // The condensed form on the dense solver: the same optimum, faster.
+//! let mut fast = CondensedLinearMpc::<DenseQp>::new(Box::new(Humanoid::new()), settings)?;
+//! let same = fast.solve(&[0.0, 0.0, 0.0], &reference, &obstacles)?;
+//! assert!((same.objective - sol.objective).abs() < 1e-5 * sol.objective.max(1.0));
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![deny(missing_docs)]

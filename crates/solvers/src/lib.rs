@@ -3,6 +3,8 @@
 //! * [`QpSolver`]: the sparse convex QP `min ½xᵀPx + qᵀx  s.t.  l ≤ Ax ≤ u`,
 //!   set up once with a fixed sparsity pattern, then values updated and
 //!   re-solved every tick. Backends: [`ClarabelQp`] (interior point, always
+//!   built), [`DenseQp`] (Goldfarb–Idnani dual active set for small dense
+//!   problems with a positive definite `P`, such as a condensed MPC; always
 //!   built) and `OsqpQp` (ADMM, warm-started; cargo feature `osqp`).
 //! * [`NlpSolver`]: a smooth NLP given by an [`NlpProblem`]; backend [`Sqp`],
 //!   sequential quadratic programming on top of any [`QpSolver`] with a
