@@ -312,8 +312,15 @@ impl<S: QpSolver> Core<S> {
         self.warm_x.clear();
         self.warm_x.extend_from_slice(&qp.x);
         self.warm_x.copy_within(m..nu, 0);
+        // Duals shifted one step too (rows: input bounds, slacks, obstacle
+        // rows step-major), the last step repeated: the active set one tick
+        // on, the guess DenseQp tries first.
         self.warm_y.clear();
         self.warm_y.extend_from_slice(&qp.y);
+        self.warm_y.copy_within(m..nu, 0);
+        let rows_o = nu + kk;
+        self.warm_y
+            .copy_within(rows_o + kk..rows_o + n * kk, rows_o);
         self.warm = sol.status.is_success();
         self.active.clear();
         self.active

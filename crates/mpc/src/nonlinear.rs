@@ -119,7 +119,17 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         // First guess.
         let ids: Vec<usize> = self.selected.iter().map(|e| e.1).collect();
         match &self.warm {
-            Some((z, prev)) if *prev == ids => self.z0.copy_from_slice(z),
+            // Single shooting converged faster and to lower J from the
+            // LMPC's inputs than from the shifted previous solution (N = 20
+            // bench ticks: 1.9 against 2.9 ms, J summed 1802 against 3702),
+            // so a full condensed solve is always seeded; a real-time
+            // iteration keeps the warm start (its one QP is the point).
+            Some((z, prev))
+                if *prev == ids
+                    && (!self.backend.prefers_condensed() || self.backend.is_real_time()) =>
+            {
+                self.z0.copy_from_slice(z);
+            }
             _ => {
                 for k in 1..=lay.n {
                     self.z0[lay.x(k)..lay.x(k) + 3].copy_from_slice(&reference.x[k]);

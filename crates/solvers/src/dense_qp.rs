@@ -51,6 +51,14 @@ pub struct DenseQp {
     zero: Vec<bool>,
     /// `cons` must be rebuilt before the next solve.
     dirty: bool,
+    /// Active rows guessed by `warm_start`: (row, sign), sign +1 for the
+    /// lower bound or an equality, −1 for the upper.
+    guess: Vec<(usize, f64)>,
+    /// Scratch of the guessed solve: `M = Jᵀ N` (n × q, column-major),
+    /// `S = MᵀM` (q × q) and its factor, right-hand side and multipliers.
+    g_m: Vec<f64>,
+    g_s: Vec<f64>,
+    g_rhs: Vec<f64>,
     l: Vec<f64>,
     u: Vec<f64>,
     setup_l: Vec<f64>,
@@ -250,6 +258,123 @@ impl DenseQp {
         self.is_active[con] = false;
     }
 
+    /// One direct solve with the guessed active set as equalities: with
+    /// `x₀ = −H⁻¹q` and `M = JᵀN`, `(MᵀM) λ = b − Nᵀx₀`, `x = x₀ + JMλ`.
+    /// Accepted, and left as the active set with its multipliers, when every
+    /// inequality multiplier is non-negative and every other constraint
+    /// holds: then it is the optimum (KKT). `x` holds `x₀` on entry.
+    fn solve_guess(&mut self, x: &mut [f64], tol: f64) -> bool {
+        let n = self.n;
+        // Map the guessed rows onto constraints.
+        self.active.clear();
+        for gi in 0..self.guess.len() {
+            let (row, sign) = self.guess[gi];
+            let Some(ci) = self
+                .cons
+                .iter()
+                .position(|c| c.row == row && (c.eq || c.sign == sign))
+            else {
+                return false;
+            };
+            if self.is_active[ci] {
+                continue;
+            }
+            self.is_active[ci] = true;
+            self.active.push(ci);
+        }
+        let q = self.active.len();
+        if q == 0 || q > n {
+            return false;
+        }
+        // M = Jᵀ N, column by column (J upper triangular, column-major).
+        self.g_m.clear();
+        self.g_m.resize(n * q, 0.0);
+        for (a, &ci) in self.active.iter().enumerate() {
+            let con = self.cons[ci];
+            for (dst, &v) in self
+                .normal
+                .iter_mut()
+                .zip(&self.a_rows[con.row * n..(con.row + 1) * n])
+            {
+                *dst = con.sign * v;
+            }
+            for c in 0..n {
+                self.g_m[a * n + c] = dot(&self.j[c * n..c * n + c + 1], &self.normal[..=c]);
+            }
+        }
+        // S = MᵀM (lower triangle, row-major q × q), factor in place.
+        self.g_s.clear();
+        self.g_s.resize(q * q, 0.0);
+        for a in 0..q {
+            for b in 0..=a {
+                self.g_s[a * q + b] =
+                    dot(&self.g_m[a * n..(a + 1) * n], &self.g_m[b * n..(b + 1) * n]);
+            }
+        }
+        for i in 0..q {
+            for c in 0..=i {
+                let v = self.g_s[i * q + c]
+                    - dot(&self.g_s[i * q..i * q + c], &self.g_s[c * q..c * q + c]);
+                if c == i {
+                    if v.is_nan() || v <= 1e-12 * (1.0 + self.g_s[i * q + i].abs()) {
+                        return false;
+                    }
+                    self.g_s[i * q + i] = v.sqrt();
+                } else {
+                    self.g_s[i * q + c] = v / self.g_s[c * q + c];
+                }
+            }
+        }
+        // rhs = b − Nᵀx₀ (the negated slacks at x₀), then λ by two solves.
+        self.g_rhs.clear();
+        for &ci in &self.active {
+            let con = self.cons[ci];
+            self.g_rhs.push(-self.slack(con, x));
+        }
+        for i in 0..q {
+            let v = self.g_rhs[i] - dot(&self.g_s[i * q..i * q + i], &self.g_rhs[..i]);
+            self.g_rhs[i] = v / self.g_s[i * q + i];
+        }
+        for i in (0..q).rev() {
+            let mut v = self.g_rhs[i];
+            for k in i + 1..q {
+                v -= self.g_s[k * q + i] * self.g_rhs[k];
+            }
+            self.g_rhs[i] = v / self.g_s[i * q + i];
+        }
+        // x = x₀ + J (M λ).
+        self.z.fill(0.0);
+        for (a, &lambda) in self.g_rhs.iter().enumerate() {
+            axpy(lambda, &self.g_m[a * n..(a + 1) * n], &mut self.z);
+        }
+        for c in 0..n {
+            let zc = self.z[c];
+            if zc != 0.0 {
+                axpy(zc, &self.j[c * n..(c + 1) * n], x);
+            }
+        }
+        // KKT: dual feasibility of the inequalities, primal feasibility of
+        // the rest.
+        let lmax = self.g_rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+        for (a, &ci) in self.active.iter().enumerate() {
+            if !self.cons[ci].eq && self.g_rhs[a] < -1e-10 * (1.0 + lmax) {
+                return false;
+            }
+        }
+        for ci in 0..self.cons.len() {
+            if self.is_active[ci] {
+                continue;
+            }
+            let con = self.cons[ci];
+            if self.slack(con, x) < -tol * (1.0 + self.bound(con).abs()) {
+                return false;
+            }
+        }
+        self.mult.clear();
+        self.mult.extend_from_slice(&self.g_rhs);
+        true
+    }
+
     fn run(&mut self, x: &mut [f64], t0: Instant) -> (SolveStatus, u32) {
         let n = self.n;
         if !self.factor() {
@@ -267,6 +392,24 @@ impl DenseQp {
         self.mult.clear();
         self.is_active.iter_mut().for_each(|a| *a = false);
         let tol = self.settings.eps_abs;
+        let guessed = !self.guess.is_empty() && self.solve_guess(x, tol);
+        self.guess.clear();
+        if guessed {
+            return (SolveStatus::Solved, 1);
+        }
+        // The guess failed: start over from the unconstrained minimum.
+        if !self.active.is_empty() {
+            self.active.clear();
+            self.mult.clear();
+            self.is_active.iter_mut().for_each(|a| *a = false);
+            for c in 0..n {
+                self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.q);
+            }
+            x.iter_mut().for_each(|v| *v = 0.0);
+            for c in 0..n {
+                axpy(-self.d[c], &self.j[c * n..(c + 1) * n], x);
+            }
+        }
         let mut iters = 0u32;
         loop {
             // Most violated constraint (relative to its size); equalities
@@ -440,6 +583,10 @@ impl QpSolver for DenseQp {
             single,
             zero: vec![false; m],
             dirty: true,
+            guess: Vec::with_capacity(n),
+            g_m: Vec::with_capacity(n * n),
+            g_s: Vec::with_capacity(n * n),
+            g_rhs: Vec::with_capacity(n),
             settings: *settings,
             p_pattern,
             a_pattern,
@@ -506,6 +653,22 @@ impl QpSolver for DenseQp {
         }
         self.dirty = true;
         Ok(())
+    }
+
+    /// Takes the rows with non-zero duals in `y` as a guess of the active
+    /// set: the next solve first tries them directly (one factorisation of
+    /// their q × q Schur complement) and keeps the result if it satisfies
+    /// the KKT conditions, else runs the dual active-set method from
+    /// scratch. `x` is not needed.
+    fn warm_start(&mut self, _x: &[f64], y: &[f64]) {
+        self.guess.clear();
+        for (row, &v) in y.iter().enumerate().take(self.m) {
+            if v != 0.0 {
+                let eq = self.l[row] == self.u[row];
+                self.guess
+                    .push((row, if eq || v < 0.0 { 1.0 } else { -1.0 }));
+            }
+        }
     }
 
     fn solve(&mut self) -> Result<&QpSolution, SolverError> {

@@ -153,6 +153,12 @@ pub trait NlpSolver: Send {
     fn prefers_condensed(&self) -> bool {
         false
     }
+
+    /// Whether a solve is a single real-time iteration (which relies on
+    /// the caller's warm start).
+    fn is_real_time(&self) -> bool {
+        false
+    }
 }
 
 /// SQP over the QP backend `S`.
@@ -176,8 +182,9 @@ pub struct Sqp<S: QpSolver> {
     qu: Vec<f64>,
     trial: Vec<f64>,
     dir: Vec<f64>,
-    /// Constraint multipliers of the last QP.
+    /// Constraint multipliers of the last QP, and all its duals (bounds too).
     y: Vec<f64>,
+    qp_y: Vec<f64>,
     solution: NlpSolution,
 }
 
@@ -209,6 +216,7 @@ impl<S: QpSolver> Sqp<S> {
             trial: Vec::new(),
             dir: Vec::new(),
             y: Vec::new(),
+            qp_y: Vec::new(),
             solution: NlpSolution::unsolved(),
         })
     }
@@ -300,6 +308,10 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
         S::prefers_condensed()
     }
 
+    fn is_real_time(&self) -> bool {
+        self.settings.mode == SqpMode::RealTime
+    }
+
     fn name(&self) -> &'static str {
         match (self.settings.mode, S::prefers_condensed()) {
             (SqpMode::Full, false) => "sqp",
@@ -376,6 +388,11 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
             qp.update_q(&self.grad)?;
             qp.update_a(&self.a_vals)?;
             qp.update_bounds(&self.ql, &self.qu)?;
+            if iters > 1 {
+                // The last QP's step and duals: its active set is the best
+                // guess of this one's.
+                qp.warm_start(&self.dir, &self.qp_y);
+            }
             let sol = qp.solve()?;
             qp_iters += sol.iterations;
             if !sol.status.is_success() {
@@ -385,6 +402,8 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
             let ymax = sol.y.iter().fold(0.0f64, |a, v| a.max(v.abs()));
             self.y.clear();
             self.y.extend_from_slice(&sol.y[..m]);
+            self.qp_y.clear();
+            self.qp_y.extend_from_slice(&sol.y);
             self.dir.clear();
             self.dir.extend_from_slice(&sol.x);
             let d = std::mem::take(&mut self.dir);

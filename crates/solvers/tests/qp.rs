@@ -253,6 +253,36 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// A right guess of the active set (the last solve's duals) is taken in
+    /// one direct solve; a wrong one falls back to the full method; both
+    /// give the cold answer.
+    #[test]
+    fn dense_active_set_guess_is_exact_or_ignored(vals in prop::collection::vec(-1.0f64..1.0, 97), n in 2usize..9, m in 1usize..14) {
+        let qp = random_qp(n, m, &vals);
+        let mut d = DenseQp::setup(&qp, &QpSettings::default()).unwrap();
+        let cold = d.solve().unwrap().clone();
+        prop_assert_eq!(cold.status, SolveStatus::Solved);
+        d.warm_start(&cold.x, &cold.y);
+        let hot = d.solve().unwrap().clone();
+        prop_assert_eq!(hot.status, SolveStatus::Solved);
+        prop_assert!(hot.iterations <= 1);
+        for i in 0..n {
+            prop_assert!((hot.x[i] - cold.x[i]).abs() < 1e-9, "{:?} vs {:?}", hot.x, cold.x);
+        }
+        // A wrong guess: every row at its lower bound.
+        let wrong: Vec<f64> = (0..qp.m()).map(|_| -1.0).collect();
+        d.warm_start(&cold.x, &wrong);
+        let again = d.solve().unwrap().clone();
+        prop_assert_eq!(again.status, SolveStatus::Solved);
+        for i in 0..n {
+            prop_assert!((again.x[i] - cold.x[i]).abs() < 1e-9);
+        }
+        prop_assert!(stationarity(&qp, &again.x, &again.y) < 1e-8);
+    }
+}
+
 #[test]
 fn bad_problems_are_typed_errors() {
     let p = CscMatrix::new(2, 2, vec![0, 1, 2], vec![0, 1], vec![1.0, 1.0]);
