@@ -130,9 +130,8 @@ impl DenseQp {
         c.sign * ax - self.bound(c)
     }
 
-    /// Cholesky `H = LLᵀ` (L row-major in `r`), then `M = L⁻¹` by forward
-    /// substitution, row-major in `j`: read column-major, that buffer is
-    /// `J = L⁻ᵀ`. Returns false unless P is positive definite.
+    /// Cholesky `H = LLᵀ` (L row-major in `r`). Returns false unless P is
+    /// positive definite.
     fn factor(&mut self) -> bool {
         let n = self.n;
         let (h, l) = (&self.h, &mut self.r);
@@ -156,6 +155,14 @@ impl DenseQp {
                 }
             }
         }
+        true
+    }
+
+    /// `J = L⁻ᵀ` from the factor of [`DenseQp::factor`] (row-major `M = L⁻¹`
+    /// in `j`, which read column-major is `J`).
+    fn invert(&mut self) {
+        let n = self.n;
+        let (l, first) = (&self.r, &self.first);
         let m = &mut self.j;
         for i in 0..n {
             let (done, row) = m.split_at_mut(i * n);
@@ -171,7 +178,27 @@ impl DenseQp {
             let inv = 1.0 / l[i * n + i];
             row[..=i].iter_mut().for_each(|v| *v *= inv);
         }
-        true
+    }
+
+    /// `v ← L⁻¹ v` (forward substitution with the row-major factor).
+    fn forward(&self, v: &mut [f64]) {
+        let (n, l) = (self.n, &self.r);
+        for i in 0..n {
+            let lo = self.first[i];
+            let s = v[i] - dot(&l[i * n + lo..i * n + i], &v[lo..i]);
+            v[i] = s / l[i * n + i];
+        }
+    }
+
+    /// `v ← L⁻ᵀ v` (back substitution, row by row of L).
+    fn backward(&self, v: &mut [f64]) {
+        let (n, l) = (self.n, &self.r);
+        for i in (0..n).rev() {
+            let xi = v[i] / l[i * n + i];
+            v[i] = xi;
+            let lo = self.first[i];
+            axpy(-xi, &l[i * n + lo..i * n + i], &mut v[lo..i]);
+        }
     }
 
     /// `d = Jᵀ normal`, then the primal step `z = J₂ d₂` (columns q..n) and
@@ -258,11 +285,12 @@ impl DenseQp {
         self.is_active[con] = false;
     }
 
-    /// One direct solve with the guessed active set as equalities: with
-    /// `x₀ = −H⁻¹q` and `M = JᵀN`, `(MᵀM) λ = b − Nᵀx₀`, `x = x₀ + JMλ`.
-    /// Accepted, and left as the active set with its multipliers, when every
-    /// inequality multiplier is non-negative and every other constraint
-    /// holds: then it is the optimum (KKT). `x` holds `x₀` on entry.
+    /// One direct solve with the guessed active set as equalities, from the
+    /// Cholesky factor alone: `x₀ = −H⁻¹q`, `M = L⁻¹N`,
+    /// `(MᵀM) λ = b − Nᵀx₀`, `x = x₀ + L⁻ᵀMλ`. Accepted, and left as the
+    /// active set with its multipliers, when every inequality multiplier is
+    /// non-negative and every other constraint holds: then it is the
+    /// optimum (KKT).
     fn solve_guess(&mut self, x: &mut [f64], tol: f64) -> bool {
         let n = self.n;
         // Map the guessed rows onto constraints.
@@ -286,22 +314,28 @@ impl DenseQp {
         if q == 0 || q > n {
             return false;
         }
-        // M = Jᵀ N, column by column (J upper triangular, column-major).
-        self.g_m.clear();
-        self.g_m.resize(n * q, 0.0);
+        // x₀ = −H⁻¹q = −L⁻ᵀL⁻¹q.
+        for (xi, &qi) in x.iter_mut().zip(&self.q) {
+            *xi = -qi;
+        }
+        self.forward(x);
+        self.backward(x);
+        // M = L⁻¹ N (= JᵀN), column by column.
+        let mut m_buf = std::mem::take(&mut self.g_m);
+        m_buf.clear();
+        m_buf.resize(n * q, 0.0);
         for (a, &ci) in self.active.iter().enumerate() {
             let con = self.cons[ci];
-            for (dst, &v) in self
-                .normal
+            let col = &mut m_buf[a * n..(a + 1) * n];
+            for (dst, &v) in col
                 .iter_mut()
                 .zip(&self.a_rows[con.row * n..(con.row + 1) * n])
             {
                 *dst = con.sign * v;
             }
-            for c in 0..n {
-                self.g_m[a * n + c] = dot(&self.j[c * n..c * n + c + 1], &self.normal[..=c]);
-            }
+            self.forward(col);
         }
+        self.g_m = m_buf;
         // S = MᵀM (lower triangle, row-major q × q), factor in place.
         self.g_s.clear();
         self.g_s.resize(q * q, 0.0);
@@ -342,17 +376,17 @@ impl DenseQp {
             }
             self.g_rhs[i] = v / self.g_s[i * q + i];
         }
-        // x = x₀ + J (M λ).
-        self.z.fill(0.0);
+        // x = x₀ + L⁻ᵀ (M λ).
+        let mut w = std::mem::take(&mut self.z);
+        w.fill(0.0);
         for (a, &lambda) in self.g_rhs.iter().enumerate() {
-            axpy(lambda, &self.g_m[a * n..(a + 1) * n], &mut self.z);
+            axpy(lambda, &self.g_m[a * n..(a + 1) * n], &mut w);
         }
-        for c in 0..n {
-            let zc = self.z[c];
-            if zc != 0.0 {
-                axpy(zc, &self.j[c * n..(c + 1) * n], x);
-            }
+        self.backward(&mut w);
+        for (xi, wi) in x.iter_mut().zip(&w) {
+            *xi += wi;
         }
+        self.z = w;
         // KKT: dual feasibility of the inequalities, primal feasibility of
         // the rest.
         let lmax = self.g_rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
@@ -380,14 +414,6 @@ impl DenseQp {
         if !self.factor() {
             return (SolveStatus::NumericalError, 0);
         }
-        // Unconstrained minimum x = −J Jᵀ q.
-        for c in 0..n {
-            self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.q);
-        }
-        x.iter_mut().for_each(|v| *v = 0.0);
-        for c in 0..n {
-            axpy(-self.d[c], &self.j[c * n..(c + 1) * n], x);
-        }
         self.active.clear();
         self.mult.clear();
         self.is_active.iter_mut().for_each(|a| *a = false);
@@ -397,18 +423,17 @@ impl DenseQp {
         if guessed {
             return (SolveStatus::Solved, 1);
         }
-        // The guess failed: start over from the unconstrained minimum.
-        if !self.active.is_empty() {
-            self.active.clear();
-            self.mult.clear();
-            self.is_active.iter_mut().for_each(|a| *a = false);
-            for c in 0..n {
-                self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.q);
-            }
-            x.iter_mut().for_each(|v| *v = 0.0);
-            for c in 0..n {
-                axpy(-self.d[c], &self.j[c * n..(c + 1) * n], x);
-            }
+        self.active.clear();
+        self.mult.clear();
+        self.is_active.iter_mut().for_each(|a| *a = false);
+        self.invert();
+        // Unconstrained minimum x = −J Jᵀ q.
+        for c in 0..n {
+            self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.q);
+        }
+        x.iter_mut().for_each(|v| *v = 0.0);
+        for c in 0..n {
+            axpy(-self.d[c], &self.j[c * n..(c + 1) * n], x);
         }
         let mut iters = 0u32;
         loop {
