@@ -1,0 +1,74 @@
+//! A warmed-up LMPC tick on the dense backend allocates nothing: counted by
+//! a global allocator over a closed loop of ticks.
+
+#![allow(clippy::unwrap_used)]
+
+use sidestep_geometry::{Obstacle, Path, Point2};
+use sidestep_mpc::{CondensedLinearMpc, MpcSettings, Reference};
+use sidestep_robot::{Humanoid, RobotModel};
+use sidestep_solvers::DenseQp;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+// SAFETY: forwards to the system allocator, only counting calls.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn warm_dense_lmpc_ticks_do_not_allocate() {
+    // The counter counts.
+    let before = ALLOCS.load(Ordering::Relaxed);
+    let probe = std::hint::black_box(vec![1u8; 16]);
+    assert!(ALLOCS.load(Ordering::Relaxed) > before && probe.len() == 16);
+    let robot = Humanoid::new();
+    let settings = MpcSettings::defaults_for(&robot);
+    let obstacles = [
+        Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap(),
+        Obstacle::new(Point2::new(4.0, -0.15), 0.3).unwrap(),
+    ];
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)],
+        0.0,
+        None,
+        0.0,
+    );
+    let mut mpc = CondensedLinearMpc::<DenseQp>::new(Box::new(robot), settings.clone()).unwrap();
+    let mut reference = Reference::default();
+    let mut x = [0.0, 0.0, 0.0];
+    let mut next = [0.0; 3];
+    let mut tick = |x: &mut [f64; 3], counted: bool| {
+        reference.fill_along_path(&path, None, x[2], 1.0, settings.dt, settings.horizon, 3);
+        let before = ALLOCS.load(Ordering::Relaxed);
+        let sol = mpc.solve(x, &reference, &obstacles).unwrap();
+        assert!(sol.status.is_success());
+        let u = [sol.u[0], sol.u[1], sol.u[2]];
+        let allocated = ALLOCS.load(Ordering::Relaxed) - before;
+        if counted {
+            assert_eq!(allocated, 0, "a warm tick allocated {allocated} times");
+        }
+        Humanoid::new().step(x, &u, 0.05, &mut next);
+        *x = next;
+    };
+    for _ in 0..10 {
+        tick(&mut x, false);
+    }
+    for _ in 0..30 {
+        tick(&mut x, true);
+    }
+}
