@@ -52,7 +52,7 @@ pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;
 pub use reference::{Reference, nearest_branch};
-pub use tracker::{Backend, Form, Tracker, UnknownBackend};
+pub use tracker::{Backend, Form, SQP_DENSE, Tracker, UnknownBackend};
 
 use sidestep_geometry::{EPS, Obstacle, Vector2};
 use sidestep_robot::{Bounds, RobotModel};

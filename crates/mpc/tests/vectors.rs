@@ -182,10 +182,14 @@ fn check_nonlinear_on<Q: QpSolver + 'static>(
     let mut worst = 0.0f64;
     for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
         let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
-        let settings = NlpSettings {
-            mode,
-            ..NlpSettings::default()
+        // The settings the backends ship with (`sqp-dense` keeps its
+        // Hessian after three iterations).
+        let base = if Q::prefers_condensed() {
+            sidestep_mpc::SQP_DENSE
+        } else {
+            NlpSettings::default()
         };
+        let settings = NlpSettings { mode, ..base };
         let sqp = Sqp::<Q>::new(settings).unwrap();
         let mut mpc = NonlinearMpc::new(robot, c.settings.clone(), sqp).unwrap();
         let sol = mpc

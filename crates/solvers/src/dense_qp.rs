@@ -51,6 +51,9 @@ pub struct DenseQp {
     zero: Vec<bool>,
     /// `cons` must be rebuilt before the next solve.
     dirty: bool,
+    /// The Cholesky factor in `r` belongs to the current P (no update_p
+    /// since, and the dual method has not overwritten `r`).
+    factored: bool,
     /// Active rows guessed by `warm_start`: (row, sign), sign +1 for the
     /// lower bound or an equality, −1 for the upper.
     guess: Vec<(usize, f64)>,
@@ -411,8 +414,11 @@ impl DenseQp {
 
     fn run(&mut self, x: &mut [f64], t0: Instant) -> (SolveStatus, u32) {
         let n = self.n;
-        if !self.factor() {
-            return (SolveStatus::NumericalError, 0);
+        if !self.factored {
+            if !self.factor() {
+                return (SolveStatus::NumericalError, 0);
+            }
+            self.factored = true;
         }
         self.active.clear();
         self.mult.clear();
@@ -427,6 +433,8 @@ impl DenseQp {
         self.mult.clear();
         self.is_active.iter_mut().for_each(|a| *a = false);
         self.invert();
+        // The dual method keeps R in `r`, over the factor.
+        self.factored = false;
         // Unconstrained minimum x = −J Jᵀ q.
         for c in 0..n {
             self.d[c] = dot(&self.j[c * n..(c + 1) * n], &self.q);
@@ -608,6 +616,7 @@ impl QpSolver for DenseQp {
             single,
             zero: vec![false; m],
             dirty: true,
+            factored: false,
             guess: Vec::with_capacity(n),
             g_m: Vec::with_capacity(n * n),
             g_s: Vec::with_capacity(n * n),
@@ -657,8 +666,13 @@ impl QpSolver for DenseQp {
 
     fn update_p(&mut self, values: &[f64]) -> Result<(), SolverError> {
         check_update("P values", values, self.p_pattern.len())?;
+        self.factored = false;
         let n = self.n;
-        self.h.iter_mut().for_each(|v| *v = 0.0);
+        // A complete upper triangle overwrites every entry; otherwise the
+        // entries outside the pattern are zero.
+        if self.p_pattern.len() != n * (n + 1) / 2 {
+            self.h.fill(0.0);
+        }
         for (&(r, c), &v) in self.p_pattern.iter().zip(values) {
             self.h[c * n + r] = v;
             self.h[r * n + c] = v;

@@ -66,18 +66,27 @@ pub struct NlpSettings {
     pub time_limit: Option<Duration>,
     /// Full SQP or real-time iteration.
     pub mode: SqpMode,
+    /// Evaluate the Hessian only in the first this many iterations of a
+    /// solve, then keep it, refreshing it whenever a step is more than half
+    /// the one before (`None`: every iteration). The converged point does
+    /// not depend on the QP's Hessian, only the path there does; a kept
+    /// Hessian saves its evaluation and, on a backend that factors `P`
+    /// (`DenseQp`), the factorisation.
+    pub hessian_updates: Option<u32>,
     /// Settings of each QP.
     pub qp: QpSettings,
 }
 
 impl Default for NlpSettings {
-    /// Tolerance 1e-6, 300 iterations, no time limit, full SQP.
+    /// Tolerance 1e-6, 300 iterations, no time limit, full SQP, a fresh
+    /// Hessian every iteration.
     fn default() -> Self {
         Self {
             tolerance: 1e-6,
             max_iter: 300,
             time_limit: None,
             mode: SqpMode::Full,
+            hessian_updates: None,
             qp: QpSettings::default(),
         }
     }
@@ -95,6 +104,9 @@ impl NlpSettings {
         }
         if self.max_iter == 0 {
             return Err(SolverError::Setting("max_iter"));
+        }
+        if self.hessian_updates == Some(0) {
+            return Err(SolverError::Setting("hessian_updates"));
         }
         Ok(())
     }
@@ -350,6 +362,7 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
         let (mut iters, mut qp_iters) = (0, 0);
         let mut viol = self.violation(problem, &z);
         let mut cost = problem.cost(&z);
+        let (mut refresh, mut last_step) = (false, f64::INFINITY);
         for _ in 0..max_iter {
             if let Some(limit) = self.settings.time_limit {
                 if t0.elapsed() >= limit {
@@ -362,7 +375,10 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
             problem.gradient(&z, &mut self.grad);
             problem.constraints(&z, &mut self.c);
             problem.jacobian_values(&z, &mut self.jac);
-            problem.hessian_values(&z, &self.y, &mut self.hes);
+            let fresh_hessian = refresh || self.settings.hessian_updates.is_none_or(|k| iters <= k);
+            if fresh_hessian {
+                problem.hessian_values(&z, &self.y, &mut self.hes);
+            }
             for (t, &v) in self.jac.iter().enumerate() {
                 self.a_vals[self.jac_perm[t]] = v;
             }
@@ -384,7 +400,9 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
             let Some(qp) = self.qp.as_mut() else {
                 return Err(SolverError::Structure("QP not set up".into()));
             };
-            qp.update_p(&self.p_vals)?;
+            if fresh_hessian {
+                qp.update_p(&self.p_vals)?;
+            }
             qp.update_q(&self.grad)?;
             qp.update_a(&self.a_vals)?;
             qp.update_bounds(&self.ql, &self.qu)?;
@@ -408,6 +426,9 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
             self.dir.extend_from_slice(&sol.x);
             let d = std::mem::take(&mut self.dir);
             let step = d.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            // A kept Hessian is refreshed when the steps stop shrinking.
+            refresh = step > 0.5 * last_step;
+            last_step = step;
             if rti || (step < tol && viol < tol) {
                 if rti {
                     for i in 0..n {

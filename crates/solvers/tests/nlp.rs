@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)]
 
 use sidestep_solvers::{
-    ClarabelQp, NlpProblem, NlpSettings, NlpSolver, Panoc, SolveStatus, Sqp, SqpMode,
+    ClarabelQp, DenseQp, NlpProblem, NlpSettings, NlpSolver, Panoc, SolveStatus, Sqp, SqpMode,
 };
 
 /// min (x − 2)² + (y − 1)²  s.t.  x² + y² ≤ 1 (a disc), x ≥ 0.
@@ -85,6 +85,22 @@ fn panoc_solves_the_disc_problem() {
     );
 }
 
+/// The same answer on the dense backend, with a fresh Hessian each
+/// iteration and with one kept after the first (the converged point does not
+/// depend on the QP's Hessian).
+#[test]
+fn dense_sqp_solves_the_disc_problem_with_a_kept_hessian() {
+    for hessian_updates in [None, Some(1)] {
+        let settings = NlpSettings {
+            hessian_updates,
+            ..NlpSettings::default()
+        };
+        let mut sqp = Sqp::<DenseQp>::new(settings).unwrap();
+        assert_eq!(sqp.name(), "sqp-dense");
+        check(&mut sqp, 1e-6);
+    }
+}
+
 #[test]
 fn rti_takes_one_qp() {
     let settings = NlpSettings {
@@ -115,5 +131,13 @@ fn bad_nlp_settings_are_named() {
     assert_eq!(
         Sqp::<ClarabelQp>::new(bad).err(),
         Some(SolverError::Setting("max_iter"))
+    );
+    let bad = NlpSettings {
+        hessian_updates: Some(0),
+        ..NlpSettings::default()
+    };
+    assert_eq!(
+        Sqp::<DenseQp>::new(bad).err(),
+        Some(SolverError::Setting("hessian_updates"))
     );
 }
