@@ -327,3 +327,41 @@ fn nmpc_panoc_agrees_with_sqp() {
         report.join("\n")
     );
 }
+
+/// The two single-shooting NLP methods, SQP on the condensed form and PANOC,
+/// both started from the LMPC, reach the same J within 1e-4 on 14 of the 16
+/// vectors. On the two unicycle vectors below they end in different local
+/// optima (PANOC's lower: 57.33 against 61.26, 22.06 against 45.21); there
+/// both must be solved and feasible.
+#[test]
+fn nmpc_condensed_sqp_and_panoc_agree() {
+    const OTHER_OPTIMA: [&str; 2] = [
+        "mpc_unicycle_non_N10_dt025_01.json",
+        "mpc_unicycle_non_N20_dt025_01.json",
+    ];
+    use sidestep_mpc::{NonlinearMpc, SQP_DENSE};
+    use sidestep_solvers::{NlpSettings, Panoc, Sqp};
+    let mut bad = vec![];
+    for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
+        let robot = || model_by_name(&c.model, Some(c.radius)).unwrap();
+        let sqp = Sqp::<DenseQp>::new(SQP_DENSE).unwrap();
+        let mut a = NonlinearMpc::new(robot(), c.settings.clone(), sqp).unwrap();
+        let sa = a.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
+        let panoc = Panoc::new(NlpSettings {
+            tolerance: 1e-7,
+            ..NlpSettings::default()
+        })
+        .unwrap();
+        let mut b = NonlinearMpc::new(robot(), c.settings.clone(), panoc).unwrap();
+        let sb = b.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
+        let rel = (sb.objective - sa.objective).abs() / sa.objective.max(1e-9);
+        let other = OTHER_OPTIMA.contains(&c.name.as_str());
+        if !sa.status.is_success() || !sb.status.is_success() || (!other && rel > 1e-4) {
+            bad.push(format!(
+                "{}: sqp-dense {} ({:?}) panoc {} ({:?}) rel {rel:e}",
+                c.name, sa.objective, sa.status, sb.objective, sb.status
+            ));
+        }
+    }
+    assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
