@@ -156,6 +156,10 @@ impl Backend {
         settings: MpcSettings,
     ) -> Result<Box<dyn Tracker>, MpcError> {
         let nlp = NlpSettings::default();
+        let rti = NlpSettings {
+            mode: SqpMode::RealTime,
+            ..nlp
+        };
         Ok(match self {
             Self::Clarabel => Box::new(LinearMpc::<ClarabelQp>::new(model, settings)?),
             Self::Dense => Box::new(CondensedLinearMpc::<DenseQp>::new(model, settings)?),
@@ -163,38 +167,10 @@ impl Backend {
             Self::Osqp => Box::new(LinearMpc::<sidestep_solvers::OsqpQp>::with_qp_settings(
                 model, settings, OSQP_MPC,
             )?),
-            Self::Sqp => Box::new(NonlinearMpc::new(
-                model,
-                settings,
-                Sqp::<ClarabelQp>::new(nlp)?,
-            )?),
-            Self::SqpRti => {
-                let rti = NlpSettings {
-                    mode: SqpMode::RealTime,
-                    ..nlp
-                };
-                Box::new(NonlinearMpc::new(
-                    model,
-                    settings,
-                    Sqp::<ClarabelQp>::new(rti)?,
-                )?)
-            }
-            Self::SqpDense => Box::new(NonlinearMpc::new(
-                model,
-                settings,
-                Sqp::<DenseQp>::new(SQP_DENSE)?,
-            )?),
-            Self::SqpRtiDense => {
-                let rti = NlpSettings {
-                    mode: SqpMode::RealTime,
-                    ..nlp
-                };
-                Box::new(NonlinearMpc::new(
-                    model,
-                    settings,
-                    Sqp::<DenseQp>::new(rti)?,
-                )?)
-            }
+            Self::Sqp => sqp::<ClarabelQp>(model, settings, nlp)?,
+            Self::SqpRti => sqp::<ClarabelQp>(model, settings, rti)?,
+            Self::SqpDense => sqp::<DenseQp>(model, settings, SQP_DENSE)?,
+            Self::SqpRtiDense => sqp::<DenseQp>(model, settings, rti)?,
             Self::Panoc => {
                 // 1e-5 keeps a solve in tens of milliseconds; the tests that
                 // compare PANOC with SQP build it at 1e-7 themselves.
@@ -218,6 +194,19 @@ impl Backend {
             }
         })
     }
+}
+
+/// An NMPC on SQP over the QP backend `Q`.
+fn sqp<Q: QpSolver + 'static>(
+    model: Box<dyn RobotModel>,
+    settings: MpcSettings,
+    nlp: NlpSettings,
+) -> Result<Box<dyn Tracker>, MpcError> {
+    Ok(Box::new(NonlinearMpc::new(
+        model,
+        settings,
+        Sqp::<Q>::new(nlp)?,
+    )?))
 }
 
 impl fmt::Display for Backend {

@@ -86,18 +86,23 @@ fn check_two_var<S: QpSolver>(tol: f64) {
     ));
 }
 
-fn check_statuses<S: QpSolver>() {
-    // Infeasible: x ≥ 1 and x ≤ 0 as two rows.
+/// x ≥ 1 and x ≤ 0 as two rows.
+fn infeasible() -> QpProblem {
     let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
     let a = CscMatrix::new(2, 1, vec![0, 2], vec![0, 1], vec![1.0, 1.0]);
-    let qp = QpProblem::new(
+    QpProblem::new(
         p,
         vec![0.0],
         a,
         vec![1.0, f64::NEG_INFINITY],
         vec![f64::INFINITY, 0.0],
     )
-    .unwrap();
+    .unwrap()
+}
+
+fn check_statuses<S: QpSolver>() {
+    // Infeasible: x ≥ 1 and x ≤ 0 as two rows.
+    let qp = infeasible();
     let mut s = S::setup(&qp, &QpSettings::default()).unwrap();
     let st = s.solve().unwrap().status;
     assert_eq!(st, SolveStatus::PrimalInfeasible, "{}", s.name());
@@ -135,16 +140,7 @@ fn osqp_two_variable_qp() {
 fn dense_two_variable_qp() {
     check_two_var::<DenseQp>(1e-9);
     // Infeasible: x ≥ 1 and x ≤ 0.
-    let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
-    let a = CscMatrix::new(2, 1, vec![0, 2], vec![0, 1], vec![1.0, 1.0]);
-    let qp = QpProblem::new(
-        p,
-        vec![0.0],
-        a,
-        vec![1.0, f64::NEG_INFINITY],
-        vec![f64::INFINITY, 0.0],
-    )
-    .unwrap();
+    let qp = infeasible();
     let mut s = DenseQp::setup(&qp, &QpSettings::default()).unwrap();
     assert_eq!(s.solve().unwrap().status, SolveStatus::PrimalInfeasible);
     // P must be positive definite: a singular P is a numerical error.
