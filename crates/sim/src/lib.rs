@@ -308,6 +308,11 @@ pub fn run_with_tracker(
     let mut path = Path::default();
     let mut reference = Reference::default();
     let mut seen: Vec<Obstacle> = Vec::new();
+    // The margin (and memory growth) added to each perceived opponent, and
+    // the obstacles handed to the planner.
+    let mut margins: Vec<f64> = Vec::new();
+    let mut planned_obstacles: Vec<Obstacle> = Vec::new();
+    let radius = model.radius();
     let mut report = EpisodeReport {
         reached: false,
         time: scenario.max_time,
@@ -342,6 +347,7 @@ pub fn run_with_tracker(
             x[2] + perception.heading_sigma * rng.gaussian(),
         ];
         seen.clear();
+        margins.clear();
         for (o, track) in opponents.iter().zip(tracks.iter_mut()) {
             let noise = Vector2::new(rng.gaussian(), rng.gaussian()) * perception.obstacle_sigma;
             let dropped = rng.uniform(0.0, 1.0) < perception.dropout;
@@ -355,10 +361,12 @@ pub fn run_with_tracker(
                     *track = None;
                     continue;
                 }
+                let extra = stack.margin.max(0.0) + stack.memory_growth.max(0.0) * age;
                 let mut grown = *o;
-                grown.radius += stack.margin.max(0.0) + stack.memory_growth.max(0.0) * age;
+                grown.radius += extra;
                 if let Some(obs) = grown.as_obstacle(p + v * age, v) {
                     seen.push(obs);
+                    margins.push(extra);
                 }
             }
         }
@@ -369,7 +377,27 @@ pub fn run_with_tracker(
         };
         let t0 = Instant::now();
         let planned = match (&mut planner, Query::new(start, scenario.goal, None)) {
-            (Some(p), Ok(q)) => p.plan_into(&seen, &q, &mut path).is_ok(),
+            (Some(p), Ok(q)) => {
+                // The margin is the MPC's to enforce: an opponent whose
+                // margin already holds the estimate is planned around
+                // without that part of it (so the SPEC §2.4 escape is kept
+                // for true overlaps, and the plan does not run along the
+                // opponent to an escape vertex ahead).
+                let inside =
+                    |o: &Obstacle| (o.center() - start.position).norm() < o.radius() + radius;
+                planned_obstacles.clear();
+                planned_obstacles.extend(seen.iter().zip(&margins).map(|(o, &extra)| {
+                    if !inside(o) {
+                        return *o;
+                    }
+                    let d = (o.center() - start.position).norm();
+                    let r = (d - radius - 0.01).clamp(o.radius() - extra, o.radius());
+                    Obstacle::new(o.center(), r)
+                        .and_then(|x| x.with_velocity(o.velocity()))
+                        .unwrap_or(*o)
+                }));
+                p.plan_into(&planned_obstacles, &q, &mut path).is_ok()
+            }
             _ => false,
         };
         if !planned {

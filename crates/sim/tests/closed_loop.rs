@@ -270,3 +270,31 @@ fn memory_of_unseen_opponents_avoids_collisions() {
     println!("episodes with a collision: {ours} with memory, {forgetful} without");
     assert!(ours + 2 <= forgetful, "{ours} with vs {forgetful} without");
 }
+
+/// The MPC's obstacle constraints carry the safety margin: without them
+/// (ablation (b)) the same random matches collide far more often.
+#[test]
+fn mpc_constraints_keep_the_margin() {
+    let hits = |stack: &Stack| -> u32 {
+        (100..140)
+            .map(|seed| {
+                let r = run_episode(
+                    &sidestep_sim::random_match(seed, 4),
+                    stack,
+                    &Perception::default(),
+                    seed,
+                    &mut (),
+                )
+                .unwrap();
+                r.collisions.min(1)
+            })
+            .sum()
+    };
+    let ours = hits(&Stack::default());
+    let unconstrained = hits(&Stack {
+        constraints: false,
+        ..Stack::default()
+    });
+    println!("episodes with a collision: {ours} with MPC obstacles, {unconstrained} without");
+    assert!(ours + 2 <= unconstrained, "{ours} vs {unconstrained}");
+}
