@@ -25,6 +25,7 @@ fn linear_json_matches_the_vector() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v["status"], "Solved");
     assert!((v["objective"].as_f64().unwrap() - 49.751978974802476).abs() < 1e-4);
+    assert_eq!(v["solver"], "dense", "the LMPC's default backend");
     for key in ["u", "x", "slack", "iterations", "solve_time_us"] {
         assert!(v.get(key).is_some(), "{key}");
     }
@@ -35,7 +36,7 @@ fn linear_json_matches_the_vector() {
 #[test]
 fn nonlinear_with_each_backend_and_svg() {
     let f = vector("mpc_humanoid_non_N5_dt025_00.json");
-    for solver in ["sqp", "sqp-rti", "panoc"] {
+    for solver in ["sqp", "sqp-rti", "sqp-dense", "sqp-rti-dense", "panoc"] {
         let (code, out, err) = run(&["mpc", &f, "--json", "--solver", solver]);
         assert_eq!(code, 0, "{solver}: {err}");
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
