@@ -225,11 +225,12 @@ proptest! {
         let cs = c.solve().unwrap().clone();
         prop_assert_eq!(ds.status, SolveStatus::Solved);
         prop_assert!(cs.status.is_success());
-        // Clarabel stops at 1e-8 on residuals and gap, which leaves x about
-        // 1e-6 off on the worse-conditioned draws; the KKT checks below hold
-        // the active-set answer to 1e-8 by themselves.
+        // Clarabel stops at 1e-8 on residuals and gap, which leaves x up to
+        // about 1e-5 off on the worse-conditioned draws (a saved regression
+        // case: 1.1e-5); the KKT checks below hold the active-set answer to
+        // 1e-8 by themselves.
         for i in 0..n {
-            prop_assert!((ds.x[i] - cs.x[i]).abs() < 1e-5, "x {:?} vs {:?}", ds.x, cs.x);
+            prop_assert!((ds.x[i] - cs.x[i]).abs() < 1e-4, "x {:?} vs {:?}", ds.x, cs.x);
         }
         prop_assert!((ds.objective - cs.objective).abs() < 1e-6 * (1.0 + cs.objective.abs()));
         prop_assert!(stationarity(&qp, &ds.x, &ds.y) < 1e-8);
