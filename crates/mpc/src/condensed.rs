@@ -2,8 +2,7 @@
 
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::{
-    MpcError, MpcSettings, MpcSolution, Reference, check_inputs, half_plane_normal, objective,
-    select_obstacles,
+    MpcError, MpcSettings, MpcSolution, Reference, begin_tick, finish_tick, half_plane_normal,
 };
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
@@ -198,14 +197,20 @@ impl<S: QpSolver> Core<S> {
         let t0 = Instant::now();
         let (n, m, kk) = (self.n, self.m, self.k);
         let nu = n * m;
-        check_inputs(&self.settings, m, x0, reference)?;
-        let mut refbuf = std::mem::take(&mut self.reference);
-        refbuf.copy_from(reference);
-        refbuf.unwrap_headings(x0[2]);
-        let reference = &refbuf;
         let radius = model.radius();
-        let mut selected = std::mem::take(&mut self.selected);
-        select_obstacles(&self.settings, radius, reference, obstacles, &mut selected);
+        begin_tick(
+            &self.settings,
+            m,
+            radius,
+            x0,
+            reference,
+            obstacles,
+            &mut self.reference,
+            &mut self.selected,
+        )?;
+        let refbuf = std::mem::take(&mut self.reference);
+        let selected = std::mem::take(&mut self.selected);
+        let reference = &refbuf;
         let dt = self.settings.dt;
 
         // Free response and sensitivities of the linearised dynamics:
@@ -303,11 +308,15 @@ impl<S: QpSolver> Core<S> {
             let b = self.xbar[step];
             sol.x.push([b[0] + d[0], b[1] + d[1], b[2] + d[2]]);
         }
-        sol.slack.clear();
-        sol.slack.resize(obstacles.len(), 0.0);
-        for (slot, &(_, j)) in selected.iter().enumerate() {
-            sol.slack[j] = qp.x[nu + slot].max(0.0);
-        }
+        finish_tick(
+            &self.settings,
+            reference,
+            &selected,
+            obstacles.len(),
+            |slot| qp.x[nu + slot],
+            &mut self.active,
+            sol,
+        );
         // Warm start (for backends that take one): inputs shifted one step.
         self.warm_x.clear();
         self.warm_x.extend_from_slice(&qp.x);
@@ -322,10 +331,6 @@ impl<S: QpSolver> Core<S> {
         self.warm_y
             .copy_within(rows_o + kk..rows_o + n * kk, rows_o);
         self.warm = sol.status.is_success();
-        self.active.clear();
-        self.active
-            .extend(selected.iter().map(|&(_, j)| sol.slack[j]));
-        sol.objective = objective(&self.settings, reference, &sol.x, &sol.u, &self.active);
         self.selected = selected;
         self.reference = refbuf;
         sol.solve_time = t0.elapsed();

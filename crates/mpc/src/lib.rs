@@ -326,6 +326,50 @@ fn check_inputs(
     Ok(())
 }
 
+/// The start of every tick: checks the inputs, copies `reference` into
+/// `buf` with its headings unwrapped from `x0[2]`, and selects the obstacles
+/// that enter the problem.
+#[allow(clippy::too_many_arguments)]
+fn begin_tick(
+    settings: &MpcSettings,
+    m: usize,
+    radius: f64,
+    x0: &[f64],
+    reference: &Reference,
+    obstacles: &[Obstacle],
+    buf: &mut Reference,
+    selected: &mut Vec<(f64, usize)>,
+) -> Result<(), MpcError> {
+    check_inputs(settings, m, x0, reference)?;
+    buf.copy_from(reference);
+    buf.unwrap_headings(x0[2]);
+    select_obstacles(settings, radius, buf, obstacles, selected);
+    Ok(())
+}
+
+/// The end of every tick: `sol.slack` gets one entry per input obstacle
+/// (`slack_of(slot)`, clipped at 0, for the selected ones; 0 for the rest)
+/// and `sol.objective` J at `sol.x`, `sol.u` with those slacks (`active`
+/// is scratch).
+fn finish_tick(
+    settings: &MpcSettings,
+    reference: &Reference,
+    selected: &[(f64, usize)],
+    obstacles: usize,
+    slack_of: impl Fn(usize) -> f64,
+    active: &mut Vec<f64>,
+    sol: &mut MpcSolution,
+) {
+    sol.slack.clear();
+    sol.slack.resize(obstacles, 0.0);
+    active.clear();
+    for (slot, &(_, j)) in selected.iter().enumerate() {
+        sol.slack[j] = slack_of(slot).max(0.0);
+        active.push(sol.slack[j]);
+    }
+    sol.objective = objective(settings, reference, &sol.x, &sol.u, active);
+}
+
 /// Obstacles that enter the problem (SPEC §5): clearance from the reference
 /// at most `obstacle_range` at some step `k = 0..N`. Beyond `max_obstacles`
 /// the closest are kept. Writes input indices, ascending.

@@ -1,8 +1,8 @@
 //! LMPC: the QP of SPEC §5 with a sparsity pattern fixed at construction.
 
 use crate::{
-    Layout, MpcError, MpcSettings, MpcSolution, Reference, check_inputs, half_plane_normal,
-    objective, select_obstacles,
+    Layout, MpcError, MpcSettings, MpcSolution, Reference, begin_tick, finish_tick,
+    half_plane_normal,
 };
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
@@ -262,14 +262,20 @@ impl<S: QpSolver> LinearMpc<S> {
     ) -> Result<&MpcSolution, MpcError> {
         let t0 = Instant::now();
         let l = self.layout;
-        check_inputs(&self.settings, l.m, x0, reference)?;
-        let mut reference_buf = std::mem::take(&mut self.reference);
-        reference_buf.copy_from(reference);
-        reference_buf.unwrap_headings(x0[2]);
-        let reference = &reference_buf;
         let radius = self.model.radius();
-        let mut selected = std::mem::take(&mut self.selected);
-        select_obstacles(&self.settings, radius, reference, obstacles, &mut selected);
+        begin_tick(
+            &self.settings,
+            l.m,
+            radius,
+            x0,
+            reference,
+            obstacles,
+            &mut self.reference,
+            &mut self.selected,
+        )?;
+        let reference_buf = std::mem::take(&mut self.reference);
+        let selected = std::mem::take(&mut self.selected);
+        let reference = &reference_buf;
         let mut emitted = std::mem::take(&mut self.emitted);
         let mut t = 0;
         self.assemble(x0, reference, obstacles, &selected, &mut |_, _, v| {
@@ -297,11 +303,15 @@ impl<S: QpSolver> LinearMpc<S> {
         }));
         sol.u.clear();
         sol.u.extend_from_slice(&qp.x[l.u(0)..l.u(0) + l.m * l.n]);
-        sol.slack.clear();
-        sol.slack.resize(obstacles.len(), 0.0);
-        for (slot, &(_, j)) in selected.iter().enumerate() {
-            sol.slack[j] = qp.x[l.d(slot)].max(0.0);
-        }
+        finish_tick(
+            &self.settings,
+            reference,
+            &selected,
+            obstacles.len(),
+            |slot| qp.x[l.d(slot)],
+            &mut self.active,
+            sol,
+        );
         // Warm start for the next tick: shifted by one step.
         let wx = &mut self.warm_x;
         wx.clear();
@@ -310,10 +320,6 @@ impl<S: QpSolver> LinearMpc<S> {
         self.warm_y.clear();
         self.warm_y.extend_from_slice(&qp.y);
         self.warm = sol.status.is_success();
-        self.active.clear();
-        self.active
-            .extend(selected.iter().map(|&(_, j)| sol.slack[j]));
-        sol.objective = objective(&self.settings, reference, &sol.x, &sol.u, &self.active);
         self.selected = selected;
         self.reference = reference_buf;
         sol.solve_time = t0.elapsed();

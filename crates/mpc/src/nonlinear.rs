@@ -2,10 +2,7 @@
 
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::condensed;
-use crate::{
-    Layout, MpcError, MpcSettings, MpcSolution, Reference, check_inputs, objective,
-    select_obstacles,
-};
+use crate::{Layout, MpcError, MpcSettings, MpcSolution, Reference, begin_tick, finish_tick};
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
@@ -30,6 +27,9 @@ pub struct NonlinearMpc<B: NlpSolver> {
     z0: Vec<f64>,
     warm: Option<(Vec<f64>, Vec<usize>)>,
     condensed: RefCell<CondensedWork>,
+    /// The tick's unwrapped reference and the selected obstacles' slacks.
+    reference: Reference,
+    active: Vec<f64>,
     /// LMPC for the first guess of the condensed form.
     seed: Option<condensed::Core<DenseQp>>,
     solution: MpcSolution,
@@ -58,6 +58,8 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             z0: vec![0.0; layout.vars()],
             warm: None,
             condensed: RefCell::new(CondensedWork::default()),
+            reference: Reference::default(),
+            active: Vec::new(),
             seed: None,
             solution: MpcSolution::empty(),
             settings,
@@ -95,17 +97,18 @@ impl<B: NlpSolver> NonlinearMpc<B> {
     ) -> Result<&MpcSolution, MpcError> {
         let t0 = Instant::now();
         let lay = self.layout;
-        check_inputs(&self.settings, lay.m, x0, reference)?;
-        let mut reference = reference.clone();
-        reference.unwrap_headings(x0[2]);
         let radius = self.model.radius();
-        select_obstacles(
+        begin_tick(
             &self.settings,
+            lay.m,
             radius,
-            &reference,
+            x0,
+            reference,
             obstacles,
+            &mut self.reference,
             &mut self.selected,
-        );
+        )?;
+        let reference = std::mem::take(&mut self.reference);
         for k in 1..=lay.n {
             for slot in 0..lay.k {
                 self.table[(k - 1) * lay.k + slot] = self.selected.get(slot).map(|&(_, j)| {
@@ -222,13 +225,15 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             self.settings.dt,
             &mut sol.x,
         );
-        sol.slack.clear();
-        sol.slack.resize(obstacles.len(), 0.0);
-        for (slot, &(_, j)) in self.selected.iter().enumerate() {
-            sol.slack[j] = slacks[slot].max(0.0);
-        }
-        let active: Vec<f64> = self.selected.iter().map(|&(_, j)| sol.slack[j]).collect();
-        sol.objective = objective(&self.settings, &reference, &sol.x, &sol.u, &active);
+        finish_tick(
+            &self.settings,
+            &reference,
+            &self.selected,
+            obstacles.len(),
+            |slot| slacks[slot],
+            &mut self.active,
+            sol,
+        );
         // Warm start: shifted by one step.
         let mut w = self.z0.clone();
         for k in 1..=lay.n {
@@ -238,6 +243,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         w[tail + lay.m * lay.n..].copy_from_slice(slacks);
         lay.shift(&mut w);
         self.warm = sol.status.is_success().then_some((w, ids));
+        self.reference = reference;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
     }

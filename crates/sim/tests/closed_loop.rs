@@ -242,26 +242,30 @@ fn hysteresis_holds_the_side() {
     );
 }
 
+/// Of the random matches `seeds` (four opponents, default perception), how
+/// many have at least one collision.
+fn episodes_with_a_collision(stack: &Stack, seeds: std::ops::Range<u64>) -> u32 {
+    seeds
+        .map(|seed| {
+            let r = run_episode(
+                &sidestep_sim::random_match(seed, 4),
+                stack,
+                &Perception::default(),
+                seed,
+                &mut (),
+            )
+            .unwrap();
+            r.collisions.min(1)
+        })
+        .sum()
+}
+
 /// With a 120° field of view the interceptors beside the robot go unseen;
 /// remembering opponents for a few seconds after they leave the view keeps
 /// the robot clear of them.
 #[test]
 fn memory_of_unseen_opponents_avoids_collisions() {
-    let hits = |stack: &Stack| -> u32 {
-        (0..16)
-            .map(|seed| {
-                let r = run_episode(
-                    &sidestep_sim::random_match(seed, 4),
-                    stack,
-                    &Perception::default(),
-                    seed,
-                    &mut (),
-                )
-                .unwrap();
-                r.collisions.min(1)
-            })
-            .sum()
-    };
+    let hits = |stack: &Stack| episodes_with_a_collision(stack, 0..16);
     let ours = hits(&Stack::default());
     let forgetful = hits(&Stack {
         memory: 0.0,
@@ -275,21 +279,7 @@ fn memory_of_unseen_opponents_avoids_collisions() {
 /// (ablation (b)) the same random matches collide far more often.
 #[test]
 fn mpc_constraints_keep_the_margin() {
-    let hits = |stack: &Stack| -> u32 {
-        (100..140)
-            .map(|seed| {
-                let r = run_episode(
-                    &sidestep_sim::random_match(seed, 4),
-                    stack,
-                    &Perception::default(),
-                    seed,
-                    &mut (),
-                )
-                .unwrap();
-                r.collisions.min(1)
-            })
-            .sum()
-    };
+    let hits = |stack: &Stack| episodes_with_a_collision(stack, 100..140);
     let ours = hits(&Stack::default());
     let unconstrained = hits(&Stack {
         constraints: false,

@@ -49,6 +49,9 @@ pub struct DenseQp {
     single: Vec<usize>,
     /// Per row: all its coefficients are zero (a reserved, absent row).
     zero: Vec<bool>,
+    /// Per row: the indices in `cons` of its lower (or equality) and upper
+    /// side, `usize::MAX` where it has none.
+    row_cons: Vec<[usize; 2]>,
     /// `cons` must be rebuilt before the next solve.
     dirty: bool,
     /// The Cholesky factor in `r` belongs to the current P (no update_p
@@ -88,6 +91,7 @@ impl DenseQp {
     /// Fills `cons` from the bounds' structure (fixed at setup).
     fn constraints(&mut self) {
         self.cons.clear();
+        self.row_cons.fill([usize::MAX; 2]);
         // Equalities first: they enter before any inequality.
         for pass_eq in [true, false] {
             for i in 0..self.m {
@@ -103,9 +107,11 @@ impl DenseQp {
                 }
                 let con = |sign| Con { row: i, sign, eq };
                 if eq || is_finite_bound(lo) {
+                    self.row_cons[i][0] = self.cons.len();
                     self.cons.push(con(1.0));
                 }
                 if !eq && is_finite_bound(hi) {
+                    self.row_cons[i][1] = self.cons.len();
                     self.cons.push(con(-1.0));
                 }
             }
@@ -300,13 +306,16 @@ impl DenseQp {
         self.active.clear();
         for gi in 0..self.guess.len() {
             let (row, sign) = self.guess[gi];
-            let Some(ci) = self
-                .cons
-                .iter()
-                .position(|c| c.row == row && (c.eq || c.sign == sign))
-            else {
-                return false;
+            // Lower side (or the equality) first, then the upper side.
+            let [lower, upper] = self.row_cons[row];
+            let ci = if sign > 0.0 || self.cons.get(lower).is_some_and(|c| c.eq) {
+                lower
+            } else {
+                upper
             };
+            if ci == usize::MAX {
+                return false;
+            }
             if self.is_active[ci] {
                 continue;
             }
@@ -615,6 +624,7 @@ impl QpSolver for DenseQp {
             m,
             single,
             zero: vec![false; m],
+            row_cons: vec![[usize::MAX; 2]; m],
             dirty: true,
             factored: false,
             guess: Vec::with_capacity(n),
