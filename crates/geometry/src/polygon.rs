@@ -134,16 +134,38 @@ impl RegularPolygon {
     pub fn point_gap(&self, p: Point2<f64>) -> f64 {
         let v = p - self.center;
         let d = v.norm();
-        if d < self.apothem - EPS || d * (PI / self.sides as f64).cos() > self.apothem + EPS {
+        // cos(π/n) = ρ/R.
+        let cos_half = self.apothem / self.circumradius;
+        if d < self.apothem - EPS || d * cos_half > self.apothem + EPS {
             // Inside the inscribed disc, or far enough out: cheap and exact in sign.
-            return d * if d < self.apothem {
-                1.0
-            } else {
-                (PI / self.sides as f64).cos()
-            } - self.apothem;
+            return d * if d < self.apothem { 1.0 } else { cos_half } - self.apothem;
         }
         let theta = v.y.atan2(v.x);
         self.edge_gap_near(theta, |phi| d * (theta - phi).cos() - self.apothem)
+    }
+
+    /// [`RegularPolygon::covers`] with a precomputed [`SideTable`] of this
+    /// polygon's number of sides: no trigonometry (the nearest edge normals
+    /// are bracketed with a fast arctangent and the exact test runs on the
+    /// four around it, which contain the best one).
+    #[must_use]
+    pub fn covers_in(&self, p: Point2<f64>, table: &SideTable) -> bool {
+        debug_assert_eq!(table.sides(), self.sides);
+        let v = p - self.center;
+        let d2 = v.norm_squared();
+        let inner = self.apothem - EPS;
+        if d2 < inner * inner && inner > 0.0 {
+            return true;
+        }
+        if d2 >= self.circumradius * self.circumradius {
+            return false;
+        }
+        let k = (fast_atan2(v.y, v.x) / self.step - 0.5).floor() as i64;
+        let gap = (k - 1..=k + 2)
+            .map(|k| v.dot(&table.normals[self.wrap_index(k)]))
+            .fold(f64::NEG_INFINITY, f64::max)
+            - self.apothem;
+        gap < -EPS
     }
 
     /// `p` lies strictly inside, by more than [`EPS`] (SPEC §1 "covered").
@@ -545,8 +567,26 @@ mod tests {
     proptest! {
         #[test]
         fn covers_matches_brute_force(n in 3usize..40, x in -2.0..2.0f64, y in -2.0..2.0f64) {
+            let table = SideTable::new(n);
             let poly = RegularPolygon::new(Point2::new(0.1, -0.2), 1.0, n).unwrap();
             let p = Point2::new(x, y);
+            prop_assert_eq!(poly.covers(p), covers_brute(&poly, p));
+            prop_assert_eq!(poly.covers_in(p, &table), covers_brute(&poly, p));
+        }
+
+        #[test]
+        fn covers_in_matches_brute_force_in_the_ring(n in 3usize..40, a in -4.0..4.0f64, t in 0.0..1.0f64, on_vertex in 0usize..3) {
+            // Between the inscribed and the circumscribed circle, where the
+            // edge test decides; sometimes exactly on a vertex.
+            let table = SideTable::new(n);
+            let poly = RegularPolygon::new(Point2::new(0.3, -0.2), 1.1, n).unwrap();
+            let p = if on_vertex == 0 {
+                poly.vertex((a.abs() * 10.0) as usize % n)
+            } else {
+                let r = poly.apothem() + t * (poly.circumradius() - poly.apothem());
+                poly.center() + Vector2::new(a.cos(), a.sin()) * r
+            };
+            prop_assert_eq!(poly.covers_in(p, &table), covers_brute(&poly, p));
             prop_assert_eq!(poly.covers(p), covers_brute(&poly, p));
         }
 

@@ -141,6 +141,8 @@ pub(crate) struct Engine {
     /// Closing parent per edge (edge search) or per node (node search).
     closed: Vec<u32>,
     heap: BinaryHeap<Entry>,
+    /// The next entry to pop, when it is held out of `heap` (see `queue`).
+    pending: Option<Entry>,
     /// Unit vertex directions and edge normals for the current sides.
     table: SideTable,
     /// Per edge: polygons it is known not to enter (tangent at an end).
@@ -151,9 +153,9 @@ pub(crate) struct Engine {
     first_bend: Option<Side>,
     /// Per node: heading to the goal, NaN until first needed.
     goal_head: Vec<f64>,
-    /// Per polygon: `|G − c| − 2R`, the polygon's part of the bundle bound,
-    /// or `None` when all its vertices are covered (it has no edge to give).
-    to_goal: Vec<Option<f64>>,
+    /// The polygons with a free vertex (the others have no edge to give),
+    /// each with `|G − c| − 2R`, its part of the bundle bound.
+    live: Vec<(u32, f64)>,
 }
 
 impl Engine {
@@ -275,13 +277,15 @@ impl Engine {
                 self.free_dir[id] = true;
             }
         }
-        self.to_goal.clear();
+        self.live.clear();
         for (i, p) in self.polys.iter().enumerate() {
             let live = self.canon[2 + i * n..2 + (i + 1) * n]
                 .iter()
                 .any(|&c| c != NONE);
-            self.to_goal
-                .push(live.then(|| (g - p.center()).norm() - 2.0 * p.circumradius()));
+            if live {
+                let to_goal = (g - p.center()).norm() - 2.0 * p.circumradius();
+                self.live.push((i as u32, to_goal));
+            }
         }
         Ok(())
     }
@@ -294,15 +298,16 @@ impl Engine {
         for k in 0..n {
             let id = 2 + i * n + k;
             let v = self.pos[id];
-            let d = (v - pj.center()).norm();
-            if d > pj.circumradius() + EPS {
+            let d2 = (v - pj.center()).norm_squared();
+            let (outer, inner) = (pj.circumradius() + EPS, pj.circumradius() - EPS);
+            if d2 > outer * outer {
                 continue;
             }
-            if pj.covers(v) {
+            if pj.covers_in(v, &self.table) {
                 self.canon[id] = NONE;
                 continue;
             }
-            if d < pj.circumradius() - EPS {
+            if d2 < inner * inner {
                 continue;
             }
             // Near the circumcircle: may coincide with a vertex of j.
@@ -346,7 +351,7 @@ impl Engine {
             if d > poly.circumradius() + EPS {
                 continue;
             }
-            covered |= poly.covers(p);
+            covered |= poly.covers_in(p, &self.table);
             if d >= poly.circumradius() - EPS {
                 for k in 0..n {
                     let v = 2 + i * n + k;
@@ -371,7 +376,7 @@ impl Engine {
         let n = self.sides;
         let mut best: [Option<(f64, u32)>; 2] = [None, None];
         for (i, poly) in self.polys.iter().enumerate() {
-            if !poly.covers(p) {
+            if !poly.covers_in(p, &self.table) {
                 continue;
             }
             for k in 0..n {
@@ -465,13 +470,12 @@ impl Engine {
             }
             (la, lb)
         });
-        for (i, poly) in self.polys.iter().enumerate() {
-            let Some(to_goal) = self.to_goal[i] else {
-                continue;
-            };
-            if owner.is_some_and(|(oi, _)| oi == i) {
+        let own = owner.map_or(NONE, |(oi, _)| oi as u32);
+        for &(i, to_goal) in &self.live {
+            if i == own {
                 continue;
             }
+            let poly = &self.polys[i as usize];
             let c = poly.center();
             if let Some((la, lb)) = wedge {
                 let (da, db) = (la.dot(&(c - pj)), lb.dot(&(c - pj)));
@@ -479,12 +483,14 @@ impl Engine {
                 if (da >= r && db >= r) || (da <= -r && db <= -r) {
                     continue;
                 }
-                if !tangents_may_leave(pj, poly, (la, lb), pad) {
+                // Wholly inside an allowed wedge: every tangent may leave.
+                let allowed = (da >= r && db <= -r) || (da <= -r && db >= r);
+                if !allowed && !tangents_may_leave(pj, poly, (la, lb), pad) {
                     continue;
                 }
             }
             let lb = ((pj - c).norm() + to_goal).max(hj);
-            self.b_order.push(i as u32);
+            self.b_order.push(i);
             self.b_lb.push(lb);
         }
         let count = self.b_order.len() - start;
@@ -687,6 +693,7 @@ impl Engine {
         self.first_bend = None;
 
         self.expand(START);
+        self.pending = None;
         self.leave(START, NONE, 0.0, theta_s);
         let mut found = NONE;
         while let Some(Entry {
@@ -695,7 +702,7 @@ impl Engine {
             parent,
             slot,
             ..
-        }) = self.heap.pop()
+        }) = self.pop()
         {
             if slot != NONE {
                 // A bundle: open it, push its edges, queue the next bundle.
@@ -709,19 +716,28 @@ impl Engine {
                 } else {
                     self.e_head[parent as usize]
                 };
-                let (b, e) = self.open_bundle(j, slot as usize);
-                self.push_range(b, e, parent, g, head);
+                // A polygon wholly on the far side of the incoming line has
+                // no edge the tautness rule keeps.
+                let far = self.taut_side(parent).is_some_and(|(pj, d, side)| {
+                    let p = &self.polys[self.b_order[slot as usize] as usize];
+                    side * d.perp(&(p.center() - pj)) < -p.circumradius()
+                });
+                if !far {
+                    let (b, e) = self.open_bundle(j, slot as usize);
+                    self.push_range(b, e, parent, g, head);
+                }
                 let block = self.block[j as usize];
                 let next = slot + 1;
                 if next < block + self.b_count[j as usize] {
                     let f = g + self.b_lb[next as usize] + self.turn_bound(j, head);
-                    self.heap.push(Entry {
+                    let entry = Entry {
                         f,
                         g,
                         edge: NONE,
                         parent,
                         slot: next,
-                    });
+                    };
+                    self.queue(entry);
                 }
                 continue;
             }
@@ -815,7 +831,7 @@ impl Engine {
         let block = self.block[j as usize];
         if self.b_count[j as usize] > 0 {
             let f = g + self.b_lb[block as usize] + self.turn_bound(j, head);
-            self.heap.push(Entry {
+            self.queue(Entry {
                 f,
                 g,
                 edge: NONE,
@@ -823,6 +839,29 @@ impl Engine {
                 slot: block,
             });
         }
+    }
+
+    /// Queues `entry`. The largest queued entry (the next to pop) is held
+    /// out of the heap in `pending`: an entry that would be popped at once
+    /// — a state's best edge or next bundle, most of the time — never
+    /// enters the heap (−10 % instructions at 64 × 16).
+    fn queue(&mut self, entry: Entry) {
+        match &mut self.pending {
+            Some(p) if entry > *p => {
+                let old = std::mem::replace(p, entry);
+                self.heap.push(old);
+            }
+            Some(_) => self.heap.push(entry),
+            None if self.heap.peek().is_none_or(|top| entry > *top) => {
+                self.pending = Some(entry);
+            }
+            None => self.heap.push(entry),
+        }
+    }
+
+    /// Pops the largest queued entry.
+    fn pop(&mut self) -> Option<Entry> {
+        self.pending.take().or_else(|| self.heap.pop())
     }
 
     /// A lower bound on the turning cost still to come for a state at node
@@ -852,6 +891,31 @@ impl Engine {
         w * turn
     }
 
+    /// The tautness rule at the head `j` of state `parent`: when `j` is a
+    /// polygon vertex that must be tangent, a shortest path (also with
+    /// turning cost) bends there only towards the polygon — a bend away from
+    /// it can be cut by moving the bend into the free inside of the turn,
+    /// which shortens the path to first order and does not add turning. So
+    /// the edge `j → t` is kept only when `t` lies on the polygon's side of
+    /// the incoming line (or on it). Returns `j`, the unit incoming
+    /// direction and the polygon's side (±1), or `None` when there is no rule.
+    fn taut_side(&self, parent: u32) -> Option<(Point2<f64>, nalgebra::Vector2<f64>, f64)> {
+        if parent == NONE {
+            return None;
+        }
+        let (u, j) = (self.e_src[parent as usize], self.e_dst[parent as usize]);
+        let (oi, _) = self.tangent_owner(j)?;
+        let (pu, pj) = (self.pos[u as usize], self.pos[j as usize]);
+        let d = pj - pu;
+        let len = d.norm();
+        if len <= EPS {
+            return None;
+        }
+        let d = d / len;
+        let x = d.perp(&(self.polys[oi].center() - pj));
+        (x.abs() > EPS).then(|| (pj, d, x.signum()))
+    }
+
     /// Pushes edges `b..e` leaving the head of state `parent`.
     fn push_range(&mut self, b: u32, e: u32, parent: u32, g: f64, head: f64) {
         let Params {
@@ -868,11 +932,19 @@ impl Engine {
             self.e_src[parent as usize]
         };
         let goal = self.pos[GOAL as usize];
+        let taut = self.taut_side(parent);
         for next in b..e {
             let nx = next as usize;
             let t = self.e_dst[nx];
             if t == src || (node_level && self.closed[t as usize] != NONE) {
                 continue;
+            }
+            if let Some((j, d_in, side)) = taut {
+                let out = self.pos[t as usize] - j;
+                let turn = d_in.perp(&out);
+                if turn * side < -EPS * out.norm() {
+                    continue;
+                }
             }
             let mut g2 = g + self.e_len[nx] + w * wrap_angle(self.e_head[nx] - head).abs();
             if let Some(side) = flip {
@@ -888,7 +960,7 @@ impl Engine {
                 }
             }
             let h = (goal - self.pos[t as usize]).norm() + self.turn_bound(t, self.e_head[nx]);
-            self.heap.push(Entry {
+            self.queue(Entry {
                 f: g2 + h,
                 g: g2,
                 edge: next,

@@ -4,7 +4,7 @@
 
 use proptest::prelude::*;
 use sidestep_geometry::{EPS, Obstacle, Path, Point2, Pose, RegularPolygon};
-use sidestep_graph::scenes::{Layout, scene};
+use sidestep_graph::scenes::{Layout, SplitMix64, scene};
 use sidestep_graph::{
     Avg, Davg, PlanError, Planner, PlannerKind, PlannerSettings, Query, Vg, reference,
 };
@@ -218,7 +218,11 @@ fn arb_case() -> impl Strategy<Value = (Vec<Obstacle>, Query, usize)> {
         ],
     )
         .prop_map(|(seed, n, sides, layout)| {
-            let (obs, q) = scene(layout, n, seed);
+            let (obs, mut q) = scene(layout, n, seed);
+            // Any start heading, and a goal heading on every other scene.
+            let mut rng = SplitMix64::new(seed);
+            q.start.theta = rng.uniform(-PI, PI);
+            q.goal_heading = (seed % 2 == 0).then(|| rng.uniform(-PI, PI));
             (obs, q, sides)
         })
 }
@@ -265,6 +269,35 @@ proptest! {
             prop_assert!(!enters_interior(p, &ps, s_in, g_in), "{:?}", p.points);
             prop_assert!((p.points[0] - q.start.position).norm() < 1e-12);
             prop_assert!((p.points[p.points.len() - 1] - q.goal).norm() < 1e-12);
+        }
+    }
+}
+
+/// The tautness rule and the bundle filters prune the lazy search; on 1000
+/// seeded scenes (any headings, goal headings, turn weights up to 3) AVG
+/// still finds the full augmented graph's optimum.
+#[test]
+fn pruned_avg_equals_the_full_graph_on_a_seeded_sweep() {
+    let mut rng = SplitMix64::new(7);
+    for seed in 0..1000u64 {
+        let layout = [Layout::Paper, Layout::Random, Layout::Corridor][(seed % 3) as usize];
+        let n = 1 + (seed as usize * 7) % 24;
+        let sides = [3, 4, 5, 8, 10, 16][(seed as usize / 3) % 6];
+        let (obs, mut q) = scene(layout, n, seed);
+        q.start.theta = rng.uniform(-PI, PI);
+        if seed % 2 == 0 {
+            q.goal_heading = Some(rng.uniform(-PI, PI));
+        }
+        let w = [0.0, 0.3, 1.0, 3.0][(seed as usize / 5) % 4];
+        let s = settings(sides, w);
+        let full = reference::plan(&polys(&obs, &s), &q, w).map(|r| r.0.cost);
+        let ours = solve(PlannerKind::Avg, s, &obs, &q).map(|p| p.cost);
+        match (full, ours) {
+            (Ok(a), Ok(b)) => assert!((a - b).abs() < 1e-9, "seed {seed}: full {a} ours {b}"),
+            (a, b) => assert!(
+                a.is_err() && b.is_err(),
+                "seed {seed}: full {a:?} ours {b:?}"
+            ),
         }
     }
 }
