@@ -119,8 +119,10 @@ pub(crate) struct Engine {
     canon: Vec<u32>,
     /// How many polygons a canonical vertex node belongs to (merges add up).
     members: Vec<u8>,
-    /// Node needs no tangency at itself (start, goal, escape, merged).
-    free_dir: Vec<bool>,
+    /// Per node: the polygon and vertex index where the tangency rule
+    /// applies, polygon NONE for nodes free of it (start, goal, escape,
+    /// merged).
+    owner: Vec<(u32, u32)>,
     escape_start: u32,
     escape_goal: u32,
     /// Direct candidate edges per node: a range into the flat arrays below.
@@ -235,10 +237,10 @@ impl Engine {
         self.canon.extend(0..count as u32);
         self.members.clear();
         self.members.resize(count, 1);
-        self.free_dir.clear();
-        self.free_dir.resize(count, false);
-        self.free_dir[0] = true;
-        self.free_dir[1] = true;
+        self.owner.clear();
+        self.owner.extend([(NONE, 0); 2]);
+        self.owner
+            .extend((0..m as u32).flat_map(|i| (0..n as u32).map(move |k| (i, k))));
 
         // Coverage and coincidence between polygons whose circumcircles meet.
         for i in 0..m {
@@ -262,7 +264,7 @@ impl Engine {
             self.escape_start = self
                 .escape_vertex(s, |v| (v - s).dot(&dir) >= -EPS)
                 .ok_or(PlanError::NoEscape { which: "start" })?;
-            self.free_dir[self.escape_start as usize] = true;
+            self.owner[self.escape_start as usize].0 = NONE;
         }
         if goal_cover {
             let sg = s - g;
@@ -270,11 +272,11 @@ impl Engine {
             self.escape_goal = self
                 .escape_vertex(g, |v| len < EPS || (v - g).dot(&sg) / len >= -EPS)
                 .ok_or(PlanError::NoEscape { which: "goal" })?;
-            self.free_dir[self.escape_goal as usize] = true;
+            self.owner[self.escape_goal as usize].0 = NONE;
         }
         for id in 2..count {
             if self.members[id] > 1 {
-                self.free_dir[id] = true;
+                self.owner[id].0 = NONE;
             }
         }
         self.live.clear();
@@ -398,11 +400,8 @@ impl Engine {
 
     /// The polygon and vertex of a vertex node that must be tangent, if any.
     fn tangent_owner(&self, id: u32) -> Option<(usize, usize)> {
-        if self.free_dir[id as usize] || id < 2 {
-            return None;
-        }
-        let v = id as usize - 2;
-        Some((v / self.sides, v % self.sides))
+        let (i, k) = self.owner[id as usize];
+        (i != NONE).then_some((i as usize, k as usize))
     }
 
     fn vertex_pos(&self, i: usize, k: usize) -> Point2<f64> {
@@ -903,15 +902,15 @@ impl Engine {
         if parent == NONE {
             return None;
         }
-        let (u, j) = (self.e_src[parent as usize], self.e_dst[parent as usize]);
+        let p = parent as usize;
+        let (u, j) = (self.e_src[p], self.e_dst[p]);
         let (oi, _) = self.tangent_owner(j)?;
         let (pu, pj) = (self.pos[u as usize], self.pos[j as usize]);
-        let d = pj - pu;
-        let len = d.norm();
+        let len = self.e_len[p];
         if len <= EPS {
             return None;
         }
-        let d = d / len;
+        let d = (pj - pu) / len;
         let x = d.perp(&(self.polys[oi].center() - pj));
         (x.abs() > EPS).then(|| (pj, d, x.signum()))
     }
