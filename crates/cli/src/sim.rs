@@ -90,15 +90,21 @@ fn run_one(label: &str, stack: &Stack, a: &SimArgs<'_>) -> Result<Vec<EpisodeRep
     Ok(reports)
 }
 
-fn header() {
-    println!(
+fn header(compare: bool) {
+    print!(
         "{:<26} {:>8} {:>10} {:>9} {:>11} {:>10} {:>10} {:>7}",
         "stack", "success", "collision", "time (s)", "clear. (m)", "p50 (µs)", "p99 (µs)", "flips"
     );
+    if compare {
+        print!(" {:>9}", "same run");
+    }
+    println!();
 }
 
-fn row(label: &str, s: &Summary) {
-    println!(
+/// One table row; `same`: episodes that are the first stack's run bit for
+/// bit (with `--compare`).
+fn row(label: &str, s: &Summary, same: Option<usize>) {
+    print!(
         "{:<26} {:>7.1}% {:>9.1}% {:>9.2} {:>11.3} {:>10.1} {:>10.1} {:>7.1}",
         label,
         100.0 * s.success_rate,
@@ -109,6 +115,10 @@ fn row(label: &str, s: &Summary) {
         s.compute_p99_us,
         s.mean_flips
     );
+    if let Some(n) = same {
+        print!(" {n:>9}");
+    }
+    println!();
 }
 
 pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
@@ -160,6 +170,13 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
                 ..ours.clone()
             },
         ));
+        runs.push((
+            "(f) no slack feedback".into(),
+            Stack {
+                squeeze: None,
+                ..ours.clone()
+            },
+        ));
     }
     let mut all = Vec::new();
     for (label, s) in &runs {
@@ -189,9 +206,16 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
         "{} episodes from seed {}, {} opponents (two interceptors), σ = 5 cm, FOV 120°",
         a.episodes, a.seed, a.opponents
     );
-    header();
+    header(a.compare);
     for (label, reports) in &all {
-        row(label, &Summary::of(reports));
+        let same = a.compare.then(|| {
+            reports
+                .iter()
+                .zip(&all[0].1)
+                .filter(|(r, o)| r.same_run(o))
+                .count()
+        });
+        row(label, &Summary::of(reports), same);
     }
     Ok(())
 }

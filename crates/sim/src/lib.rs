@@ -117,12 +117,44 @@ pub struct Stack {
     /// Radius growth (m/s) of a remembered, unseen opponent: its position
     /// grows uncertain.
     pub memory_growth: f64,
+    /// Slack feedback from the MPC to the planner; `None` turns it off.
+    pub squeeze: Option<Squeeze>,
+}
+
+/// Slack feedback: when the MPC has to relax an opponent's constraint by
+/// more than `threshold` (its slack δ, in the form's units: m for the LMPC,
+/// m² for the NMPC), the robot is being squeezed — typically through a gap
+/// an interceptor is closing. For the next `hold` seconds the planner then
+/// sees that opponent `extra` metres larger (the MPC keeps the true
+/// margin), so the plan stops threading the closing gap and goes round.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Squeeze {
+    /// Slack above which the opponent counts as squeezing the robot.
+    pub threshold: f64,
+    /// Extra radius (m) the planner gives a squeezing opponent.
+    pub extra: f64,
+    /// How long (s) the extra radius is kept after the last squeeze.
+    pub hold: f64,
+}
+
+impl Default for Squeeze {
+    /// 5 cm of LMPC slack, 0.4 m extra, held 1 s (chosen on seeds 1–500,
+    /// 1000–1499, 2000–2499 and checked on 5000–5499, 6000–6499,
+    /// 7000–7499: README, closed loop).
+    fn default() -> Self {
+        Self {
+            threshold: 0.05,
+            extra: 0.4,
+            hold: 1.0,
+        }
+    }
 }
 
 impl Default for Stack {
     /// DAVG (10 sides, turn weight 0.3) + condensed LMPC on the dense
     /// solver (the LMPC default backend), paper defaults,
-    /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s.
+    /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s, and
+    /// the default [`Squeeze`] feedback.
     fn default() -> Self {
         let robot = Humanoid::new();
         Self {
@@ -140,6 +172,7 @@ impl Default for Stack {
             margin: 0.1,
             memory: 3.0,
             memory_growth: 0.1,
+            squeeze: Some(Squeeze::default()),
         }
     }
 }
@@ -230,11 +263,37 @@ pub struct EpisodeReport {
     pub final_state: [f64; 3],
 }
 
+impl EpisodeReport {
+    /// Whether `other` is the same closed-loop run, bit for bit: the same
+    /// outcome, path length, clearance, counts and final state (compute
+    /// times aside). Ablations that plan exactly what the stack plans show
+    /// up this way.
+    #[must_use]
+    pub fn same_run(&self, other: &Self) -> bool {
+        self.reached == other.reached
+            && self.time.to_bits() == other.time.to_bits()
+            && self.path_length.to_bits() == other.path_length.to_bits()
+            && self.min_clearance.to_bits() == other.min_clearance.to_bits()
+            && self.collisions == other.collisions
+            && self.flips == other.flips
+            && self.fallbacks == other.fallbacks
+            && self.final_state.map(f64::to_bits) == other.final_state.map(f64::to_bits)
+    }
+}
+
 /// When and where an opponent was last seen: time, position, velocity.
 type Sighting = (f64, Point2<f64>, Vector2<f64>);
 
 /// The side of `v` seen from `s` relative to the line towards `c`: ±1, or
 /// 0 on the line.
+/// `o` with its radius grown by `by` (m; negative shrinks), itself if that
+/// is not a valid disc.
+fn grow(o: &Obstacle, by: f64) -> Obstacle {
+    Obstacle::new(o.center(), o.radius() + by)
+        .and_then(|x| x.with_velocity(o.velocity()))
+        .unwrap_or(*o)
+}
+
 fn side_of(c: Point2<f64>, s: Point2<f64>, v: Point2<f64>) -> f64 {
     let x = (c - s).perp(&(v - s));
     if x.abs() <= 1e-9 * (c - s).norm() * (v - s).norm() {
@@ -327,6 +386,9 @@ pub fn run_with_tracker(
         final_state: x,
     };
     let mut in_contact = vec![false; opponents.len()];
+    let mut seen_ids: Vec<usize> = Vec::new();
+    // Per opponent: until when the planner sees it grown (slack feedback).
+    let mut squeezed = vec![f64::NEG_INFINITY; opponents.len()];
     // Per opponent: its last sighting. Identities are known (perfect data
     // association).
     let mut tracks: Vec<Option<Sighting>> = vec![None; opponents.len()];
@@ -348,7 +410,8 @@ pub fn run_with_tracker(
         ];
         seen.clear();
         margins.clear();
-        for (o, track) in opponents.iter().zip(tracks.iter_mut()) {
+        seen_ids.clear();
+        for (id, (o, track)) in opponents.iter().zip(tracks.iter_mut()).enumerate() {
             let noise = Vector2::new(rng.gaussian(), rng.gaussian()) * perception.obstacle_sigma;
             let dropped = rng.uniform(0.0, 1.0) < perception.dropout;
             if o.present(t) && !dropped && perception.in_view(&x, o.position) {
@@ -367,6 +430,7 @@ pub fn run_with_tracker(
                 if let Some(obs) = grown.as_obstacle(p + v * age, v) {
                     seen.push(obs);
                     margins.push(extra);
+                    seen_ids.push(id);
                 }
             }
         }
@@ -386,16 +450,21 @@ pub fn run_with_tracker(
                 let inside =
                     |o: &Obstacle| (o.center() - start.position).norm() < o.radius() + radius;
                 planned_obstacles.clear();
-                planned_obstacles.extend(seen.iter().zip(&margins).map(|(o, &extra)| {
-                    if !inside(o) {
-                        return *o;
-                    }
-                    let d = (o.center() - start.position).norm();
-                    let r = (d - radius - 0.01).clamp(o.radius() - extra, o.radius());
-                    Obstacle::new(o.center(), r)
-                        .and_then(|x| x.with_velocity(o.velocity()))
-                        .unwrap_or(*o)
-                }));
+                planned_obstacles.extend(seen.iter().zip(&margins).zip(&seen_ids).map(
+                    |((o, &extra), &id)| {
+                        // An opponent that squeezed the robot is planned round wider.
+                        let o = &match stack.squeeze {
+                            Some(sq) if t < squeezed[id] => grow(o, sq.extra.max(0.0)),
+                            _ => *o,
+                        };
+                        if !inside(o) {
+                            return *o;
+                        }
+                        let d = (o.center() - start.position).norm();
+                        let r = (d - radius - 0.01).clamp(o.radius() - extra, o.radius());
+                        grow(o, r - o.radius())
+                    },
+                ));
                 p.plan_into(&planned_obstacles, &q, &mut path).is_ok()
             }
             _ => false,
@@ -454,6 +523,13 @@ pub fn run_with_tracker(
         };
         match result {
             Ok(sol) if sol.status.is_success() => {
+                if let Some(sq) = stack.squeeze.filter(|_| stack.constraints) {
+                    for (&d, &id) in sol.slack.iter().zip(&seen_ids) {
+                        if d > sq.threshold {
+                            squeezed[id] = t + sq.hold;
+                        }
+                    }
+                }
                 u.copy_from_slice(&sol.u[..m]);
                 fallback.remember(&sol.u, m);
                 since_good = 0.0;

@@ -288,3 +288,25 @@ fn mpc_constraints_keep_the_margin() {
     println!("episodes with a collision: {ours} with MPC obstacles, {unconstrained} without");
     assert!(ours + 2 <= unconstrained, "{ours} vs {unconstrained}");
 }
+
+/// Slack feedback: the five random matches among seeds 1–500 where the
+/// stack without it collides (an interceptor closing the gap the plan goes
+/// through, found with `sidestep sim --episodes 500 --compare --json`);
+/// with it, the planner goes round the squeezing opponent and none collide.
+#[test]
+fn slack_feedback_stops_threading_closing_gaps() {
+    let seeds = [55, 206, 207, 242, 399];
+    let hits = |stack: &Stack| {
+        seeds
+            .iter()
+            .map(|&s| episodes_with_a_collision(stack, s..s + 1))
+            .sum::<u32>()
+    };
+    let without = hits(&Stack {
+        squeeze: None,
+        ..Stack::default()
+    });
+    let with = hits(&Stack::default());
+    println!("episodes with a collision: {with} with slack feedback, {without} without");
+    assert_eq!((with, without), (0, 5));
+}
