@@ -5,7 +5,10 @@
 //! builds the SPEC §3 reference, tracks it with a
 //! [`Tracker`], applies the first input (or the
 //! [`Fallback`] after a failed solve) to its true
-//! state, and the opponents move by their [`Behaviour`]. Everything goes
+//! state, and the opponents move by their [`Behaviour`]. The stack remembers
+//! opponents it has seen ([`Stack::memory`]) and feeds the MPC's slack back
+//! to the planner ([`Squeeze`]: an opponent that squeezes the robot is
+//! planned round wider). Everything goes
 //! through the public traits of the other crates; the simulator adds no
 //! planning or MPC logic of its own. The same seed gives the same episode,
 //! bit for bit.
