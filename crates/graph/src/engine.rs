@@ -134,7 +134,6 @@ pub(crate) struct Engine {
     b_order: Vec<u32>,
     b_lb: Vec<f64>,
     b_range: Vec<(u32, u32)>,
-    b_pairs: Vec<(f64, u32)>,
     e_src: Vec<u32>,
     e_dst: Vec<u32>,
     e_len: Vec<f64>,
@@ -155,9 +154,45 @@ pub(crate) struct Engine {
     first_bend: Option<Side>,
     /// Per node: heading to the goal, NaN until first needed.
     goal_head: Vec<f64>,
-    /// The polygons with a free vertex (the others have no edge to give),
-    /// each with `|G − c| − 2R`, its part of the bundle bound.
-    live: Vec<(u32, f64)>,
+    /// The polygons with a free vertex (the others have no edge to give).
+    live: Live,
+    /// Per polygon: the box of its circumcircle, `[min x, min y, max x, max y]`.
+    boxes: Vec<[f64; 4]>,
+    /// Per live polygon, scratch of `expand`: how it lies to the wedges.
+    wedge_code: Vec<u8>,
+}
+
+/// The polygons with a free vertex, as columns (the per-node scan of
+/// `expand` reads them all).
+#[derive(Default)]
+struct Live {
+    id: Vec<u32>,
+    cx: Vec<f64>,
+    cy: Vec<f64>,
+    /// Circumradius + EPS.
+    r: Vec<f64>,
+    /// `|G − c| − 2R`, the polygon's part of the bundle bound.
+    to_goal: Vec<f64>,
+}
+
+impl Live {
+    fn clear(&mut self) {
+        self.id.clear();
+        self.cx.clear();
+        self.cy.clear();
+        self.r.clear();
+        self.to_goal.clear();
+    }
+
+    fn push(&mut self, id: u32, p: &RegularPolygon, goal: Point2<f64>) {
+        let c = p.center();
+        self.id.push(id);
+        self.cx.push(c.x);
+        self.cy.push(c.y);
+        self.r.push(p.circumradius() + EPS);
+        self.to_goal
+            .push((goal - c).norm() - 2.0 * p.circumradius());
+    }
 }
 
 impl Engine {
@@ -195,6 +230,11 @@ impl Engine {
         self.params.hysteresis = hysteresis;
         self.polys.clear();
         self.polys.extend(polys);
+        self.boxes.clear();
+        self.boxes.extend(self.polys.iter().map(|p| {
+            let (c, r) = (p.center(), p.circumradius());
+            [c.x - r, c.y - r, c.x + r, c.y + r]
+        }));
         self.sides = self.polys.first().map_or(3, RegularPolygon::sides);
         self.setup(query)?;
         let nodes = self
@@ -285,8 +325,7 @@ impl Engine {
                 .iter()
                 .any(|&c| c != NONE);
             if live {
-                let to_goal = (g - p.center()).norm() - 2.0 * p.circumradius();
-                self.live.push((i as u32, to_goal));
+                self.live.push(i as u32, p, g);
             }
         }
         Ok(())
@@ -470,38 +509,65 @@ impl Engine {
             (la, lb)
         });
         let own = owner.map_or(NONE, |(oi, _)| oi as u32);
-        for &(i, to_goal) in &self.live {
-            if i == own {
+        // The circumcircle against the wedges, for all live polygons at once
+        // (branch-free, so it vectorises): 0 outside both allowed wedges,
+        // 1 wholly inside one, 2 in between (the finer test decides).
+        let live = &self.live;
+        self.wedge_code.clear();
+        match wedge {
+            Some((la, lb)) => {
+                self.wedge_code
+                    .extend(
+                        live.cx
+                            .iter()
+                            .zip(&live.cy)
+                            .zip(&live.r)
+                            .map(|((&cx, &cy), &r)| {
+                                let (dx, dy) = (cx - pj.x, cy - pj.y);
+                                let da = la.x * dx + la.y * dy;
+                                let db = lb.x * dx + lb.y * dy;
+                                let (a_in, a_out) = (da >= r, da <= -r);
+                                let (b_in, b_out) = (db >= r, db <= -r);
+                                let out = (a_in & b_in) | (a_out & b_out);
+                                let inside = (a_in & b_out) | (a_out & b_in);
+                                u8::from(!out) + u8::from(!out & !inside)
+                            }),
+                    )
+            }
+            None => self.wedge_code.resize(live.id.len(), 1),
+        }
+        for (q, &code) in self.wedge_code.iter().enumerate() {
+            let i = live.id[q];
+            if code == 0 || i == own {
                 continue;
             }
             let poly = &self.polys[i as usize];
-            let c = poly.center();
-            if let Some((la, lb)) = wedge {
-                let (da, db) = (la.dot(&(c - pj)), lb.dot(&(c - pj)));
-                let r = poly.circumradius() + EPS;
-                if (da >= r && db >= r) || (da <= -r && db <= -r) {
-                    continue;
-                }
-                // Wholly inside an allowed wedge: every tangent may leave.
-                let allowed = (da >= r && db <= -r) || (da <= -r && db >= r);
-                if !allowed && !tangents_may_leave(pj, poly, (la, lb), pad) {
-                    continue;
+            if code == 2 {
+                if let Some((la, lb)) = wedge {
+                    if !tangents_may_leave(pj, poly, (la, lb), pad) {
+                        continue;
+                    }
                 }
             }
-            let lb = ((pj - c).norm() + to_goal).max(hj);
+            let lb = ((pj - poly.center()).norm() + live.to_goal[q]).max(hj);
             self.b_order.push(i);
             self.b_lb.push(lb);
         }
         let count = self.b_order.len() - start;
-        // Sort the block by bound; ties keep polygon order (stable pairs).
-        self.b_pairs.clear();
-        self.b_pairs
-            .extend((start..start + count).map(|q| (self.b_lb[q], self.b_order[q])));
-        self.b_pairs
-            .sort_unstable_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
-        for (q, &(lb, i)) in self.b_pairs.iter().enumerate() {
-            self.b_lb[start + q] = lb;
-            self.b_order[start + q] = i;
+        // Sort the block by bound, ties to the lower polygon index: an
+        // insertion sort in place (blocks hold about ten bundles; the bounds
+        // are finite).
+        let (lbs, order) = (&mut self.b_lb[start..], &mut self.b_order[start..]);
+        for q in 1..count {
+            let (key, id) = (lbs[q], order[q]);
+            let mut p = q;
+            while p > 0 && (lbs[p - 1] > key || (lbs[p - 1] == key && order[p - 1] > id)) {
+                lbs[p] = lbs[p - 1];
+                order[p] = order[p - 1];
+                p -= 1;
+            }
+            lbs[p] = key;
+            order[p] = id;
         }
         self.b_range.resize(self.b_order.len(), (NONE, NONE));
         self.b_count[j as usize] = count as u32;
@@ -632,16 +698,16 @@ impl Engine {
             let (lo, hi) = (a.inf(&b), a.sup(&b));
             let skip = self.e_skip[e];
             let table = &self.table;
-            let blocked = self.polys.iter().enumerate().any(|(i, p)| {
-                let (c, r) = (p.center(), p.circumradius());
-                let i = i as u32;
-                i != skip.0
-                    && i != skip.1
-                    && c.x + r > lo.x
-                    && c.x - r < hi.x
-                    && c.y + r > lo.y
-                    && c.y - r < hi.y
-                    && p.blocks_in(a, b, table)
+            let boxes = &self.boxes;
+            // Broad phase on the circumcircles' boxes, then the exact test.
+            let blocked = boxes.iter().enumerate().any(|(i, bx)| {
+                bx[2] > lo.x
+                    && bx[0] < hi.x
+                    && bx[3] > lo.y
+                    && bx[1] < hi.y
+                    && i as u32 != skip.0
+                    && i as u32 != skip.1
+                    && self.polys[i].blocks_in(a, b, table)
             });
             self.e_vis[e] = if blocked { Vis::Blocked } else { Vis::Visible };
             if !blocked {
