@@ -31,7 +31,11 @@
 //! node are generated the first time the search leaves it, restricted to
 //! edges tangent at both ends (only those can lie on a shortest path around
 //! convex obstacles; a tangent vertex of a regular polygon is found in O(1)),
-//! and each edge's visibility is checked only when the search pops it. The
+//! and each edge's visibility is checked only when the search pops it.
+//! A state `(u, j)` also keeps only the edges that bend *towards* `j`'s
+//! polygon (the tautness rule: a bend away from it can be cut by moving the
+//! bend into the free inside of the turn, which shortens the path and adds
+//! no turning, so it is never optimal, with or without turning cost). The
 //! brute-force [`reference`](mod@reference) planner (full graph, petgraph A*) is the oracle
 //! the tests compare against, and the `planners` bench times both.
 #![deny(missing_docs)]
