@@ -6,16 +6,24 @@ use sidestep_geometry::Path;
 use sidestep_graph::scenes::{Layout, scene};
 use sidestep_graph::{PlannerKind, PlannerSettings};
 use std::alloc::{GlobalAlloc, Layout as MemLayout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread: the test harness's own threads may
+    /// allocate at any time and must not count.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 // SAFETY: forwards to the system allocator, only counting calls.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: MemLayout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(l) }
     }
@@ -46,11 +54,11 @@ fn warm_replanning_does_not_allocate() {
                 let _ = p.plan_into(o, q, &mut path);
             }
         }
-        let before = ALLOCS.load(Ordering::Relaxed);
+        let before = allocs();
         for (o, q) in &scenes {
             let _ = p.plan_into(o, q, &mut path);
         }
-        let after = ALLOCS.load(Ordering::Relaxed);
+        let after = allocs();
         assert_eq!(
             after - before,
             0,
@@ -59,6 +67,6 @@ fn warm_replanning_does_not_allocate() {
         );
         // The counter does count: a fresh path buffer is one allocation at least.
         let _ = p.plan(&scenes[0].0, &scenes[0].1);
-        assert!(ALLOCS.load(Ordering::Relaxed) > after);
+        assert!(allocs() > after);
     }
 }

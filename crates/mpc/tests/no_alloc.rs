@@ -8,16 +8,24 @@ use sidestep_mpc::{CondensedLinearMpc, MpcSettings, Reference};
 use sidestep_robot::{Humanoid, RobotModel};
 use sidestep_solvers::DenseQp;
 use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::cell::Cell;
 
 struct Counting;
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+thread_local! {
+    /// Allocations made by this thread: the test harness's own threads may
+    /// allocate at any time and must not count.
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn allocs() -> usize {
+    ALLOCS.with(Cell::get)
+}
 
 // SAFETY: forwards to the system allocator, only counting calls.
 #[allow(unsafe_code)]
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
         // SAFETY: same contract as the caller's.
         unsafe { System.alloc(l) }
     }
@@ -33,9 +41,9 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn warm_dense_lmpc_ticks_do_not_allocate() {
     // The counter counts.
-    let before = ALLOCS.load(Ordering::Relaxed);
+    let before = allocs();
     let probe = std::hint::black_box(vec![1u8; 16]);
-    assert!(ALLOCS.load(Ordering::Relaxed) > before && probe.len() == 16);
+    assert!(allocs() > before && probe.len() == 16);
     let robot = Humanoid::new();
     let settings = MpcSettings::defaults_for(&robot);
     let obstacles = [
@@ -54,11 +62,11 @@ fn warm_dense_lmpc_ticks_do_not_allocate() {
     let mut next = [0.0; 3];
     let mut tick = |x: &mut [f64; 3], counted: bool| {
         reference.fill_along_path(&path, None, x[2], 1.0, settings.dt, settings.horizon, 3);
-        let before = ALLOCS.load(Ordering::Relaxed);
+        let before = allocs();
         let sol = mpc.solve(x, &reference, &obstacles).unwrap();
         assert!(sol.status.is_success());
         let u = [sol.u[0], sol.u[1], sol.u[2]];
-        let allocated = ALLOCS.load(Ordering::Relaxed) - before;
+        let allocated = allocs() - before;
         if counted {
             assert_eq!(allocated, 0, "a warm tick allocated {allocated} times");
         }
