@@ -308,5 +308,7 @@ fn slack_feedback_stops_threading_closing_gaps() {
     });
     let with = hits(&Stack::default());
     println!("episodes with a collision: {with} with slack feedback, {without} without");
-    assert_eq!((with, without), (0, 5));
+    // On this machine 0 and 5; one episode of slack either way for other
+    // platforms' libm.
+    assert!(with <= 1 && without >= 4, "{with} with vs {without} without");
 }
