@@ -171,7 +171,8 @@ struct Live {
     cy: Vec<f64>,
     /// Circumradius + EPS.
     r: Vec<f64>,
-    /// `|G − c| − 2R`, the polygon's part of the bundle bound.
+    /// `|G − c| − R`: no vertex is nearer the goal (the bundle bound adds
+    /// [`tangent_length_bound`] for the near side).
     to_goal: Vec<f64>,
 }
 
@@ -190,8 +191,7 @@ impl Live {
         self.cx.push(c.x);
         self.cy.push(c.y);
         self.r.push(p.circumradius() + EPS);
-        self.to_goal
-            .push((goal - c).norm() - 2.0 * p.circumradius());
+        self.to_goal.push((goal - c).norm() - p.circumradius());
     }
 }
 
@@ -476,8 +476,8 @@ impl Engine {
             }
         }
         self.range[j as usize] = (begin, self.e_src.len() as u32);
-        // Bundles: one per other polygon, sorted by the lower bound
-        // |p − c| − R + |c − G| − R (and |p − G|) on |p − v| + |v − G|.
+        // Bundles: one per other polygon, sorted by a lower bound on
+        // |p − v| + |v − G| over its tangent vertices v (and |p − G|).
         let pj = self.pos[j as usize];
         let goal = self.pos[GOAL as usize];
         let hj = (goal - pj).norm();
@@ -549,7 +549,7 @@ impl Engine {
                     }
                 }
             }
-            let lb = ((pj - poly.center()).norm() + live.to_goal[q]).max(hj);
+            let lb = (tangent_length_bound(pj, poly) + live.to_goal[q]).max(hj);
             self.b_order.push(i);
             self.b_lb.push(lb);
         }
@@ -572,6 +572,24 @@ impl Engine {
         self.b_range.resize(self.b_order.len(), (NONE, NONE));
         self.b_count[j as usize] = count as u32;
     }
+}
+
+/// A lower bound on `|p − v|` over the tangent vertices `v` of `poly` seen
+/// from `p`. Outside the circumcircle (radius `R`, centre `c`, `d = |p − c|`)
+/// a tangent line stays at least the apothem `ρ` from `c`, and along such a
+/// line the points at distance `R` from `c` are at least
+/// `√(d² − ρ²) − √(R² − ρ²)` from `p` (the least at distance exactly `ρ`):
+/// tighter than `d − R` by up to the half side. 1e-7 m absorbs the tangency
+/// test's EPS.
+fn tangent_length_bound(p: Point2<f64>, poly: &RegularPolygon) -> f64 {
+    let (r_out, r_in) = (poly.circumradius(), poly.apothem());
+    let d2 = (p - poly.center()).norm_squared();
+    let d = d2.sqrt();
+    if d <= r_out {
+        return d - r_out;
+    }
+    let half_side = (r_out * r_out - r_in * r_in).max(0.0).sqrt();
+    ((d2 - r_in * r_in).sqrt() - half_side - 1e-7).max(d - r_out)
 }
 
 /// Whether a line from `p` tangent to `poly` can leave in a direction allowed
@@ -1032,6 +1050,39 @@ impl Engine {
                 parent,
                 slot: NONE,
             });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        /// The bundle bound's near side: every tangent vertex of a polygon
+        /// seen from `p` is at least `tangent_length_bound` away, and the
+        /// bound is tight to within a side on a polygon far away.
+        #[test]
+        fn tangent_length_bound_holds(
+            n in 3usize..40,
+            r in 0.1..2.0f64,
+            d in 0.0..8.0f64,
+            a in -3.2..3.2f64,
+        ) {
+            let poly = RegularPolygon::new(Point2::new(0.4, -0.3), r, n).unwrap();
+            let p = poly.center() + nalgebra::Vector2::new(a.cos(), a.sin()) * d;
+            prop_assume!(!poly.covers(p));
+            let bound = tangent_length_bound(p, &poly);
+            let mut nearest = f64::INFINITY;
+            poly.tangent_vertices_with(p, |k| poly.vertex(k), |k| {
+                nearest = nearest.min((poly.vertex(k) - p).norm());
+            });
+            prop_assert!(nearest >= bound, "nearest {nearest} < bound {bound}");
+            if d > 2.0 * poly.circumradius() {
+                let side = 2.0 * poly.circumradius() * (std::f64::consts::PI / n as f64).sin();
+                prop_assert!(nearest - bound <= side + 1e-6, "{nearest} vs {bound}");
+            }
         }
     }
 }

@@ -310,5 +310,8 @@ fn slack_feedback_stops_threading_closing_gaps() {
     println!("episodes with a collision: {with} with slack feedback, {without} without");
     // On this machine 0 and 5; one episode of slack either way for other
     // platforms' libm.
-    assert!(with <= 1 && without >= 4, "{with} with vs {without} without");
+    assert!(
+        with <= 1 && without >= 4,
+        "{with} with vs {without} without"
+    );
 }
