@@ -287,8 +287,6 @@ impl EpisodeReport {
 /// When and where an opponent was last seen: time, position, velocity.
 type Sighting = (f64, Point2<f64>, Vector2<f64>);
 
-/// The side of `v` seen from `s` relative to the line towards `c`: ±1, or
-/// 0 on the line.
 /// `o` with its radius grown by `by` (m; negative shrinks), itself if that
 /// is not a valid disc.
 fn grow(o: &Obstacle, by: f64) -> Obstacle {
@@ -297,6 +295,8 @@ fn grow(o: &Obstacle, by: f64) -> Obstacle {
         .unwrap_or(*o)
 }
 
+/// The side of `v` seen from `s` relative to the line towards `c`: ±1, or
+/// 0 on the line.
 fn side_of(c: Point2<f64>, s: Point2<f64>, v: Point2<f64>) -> f64 {
     let x = (c - s).perp(&(v - s));
     if x.abs() <= 1e-9 * (c - s).norm() * (v - s).norm() {
@@ -455,7 +455,10 @@ pub fn run_with_tracker(
                 planned_obstacles.clear();
                 planned_obstacles.extend(seen.iter().zip(&margins).zip(&seen_ids).map(
                     |((o, &extra), &id)| {
-                        // An opponent that squeezed the robot is planned round wider.
+                        // An opponent that squeezed the robot is planned round
+                        // wider, and the margin rule below keeps that extra: a
+                        // robot within it escapes by SPEC §2.4 (shrinking the
+                        // extra too measured 0.33 % against 0.2 % collisions).
                         let o = &match stack.squeeze {
                             Some(sq) if t < squeezed[id] => grow(o, sq.extra.max(0.0)),
                             _ => *o,
