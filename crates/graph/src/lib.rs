@@ -37,7 +37,11 @@
 //! bend into the free inside of the turn, which shortens the path and adds
 //! no turning, so it is never optimal, with or without turning cost). The
 //! brute-force [`reference`](mod@reference) planner (full graph, petgraph A*) is the oracle
-//! the tests compare against, and the `planners` bench times both.
+//! the tests compare against, and the `planners` bench times both: at 8
+//! obstacles × 10 sides the petgraph A* over the eagerly built augmented
+//! graph takes 0.9–1.3 ms (criterion, this project's 2-core machine, across
+//! runs) and this lazy search about 9 µs median, so the hand-rolled search
+//! (flat edge arrays and a binary heap) is the one the planners use.
 #![deny(missing_docs)]
 
 mod engine;
