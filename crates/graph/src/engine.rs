@@ -286,8 +286,8 @@ impl Engine {
         for i in 0..m {
             for j in (i + 1)..m {
                 let (pi, pj) = (self.polys[i], self.polys[j]);
-                let d = (pi.center() - pj.center()).norm();
-                if d > pi.circumradius() + pj.circumradius() + EPS {
+                let reach = pi.circumradius() + pj.circumradius() + EPS;
+                if (pi.center() - pj.center()).norm_squared() > reach * reach {
                     continue;
                 }
                 self.cover_and_merge(i, j);
@@ -297,6 +297,10 @@ impl Engine {
         // Start and goal: coverage and coincidence with vertices.
         let start_cover = self.mark_endpoint(START, s);
         let goal_cover = self.mark_endpoint(GOAL, g);
+        // Compress so that every live id points straight at its canonical node.
+        for v in 2..self.canon.len() {
+            self.canon[v] = self.find(v as u32);
+        }
         self.escape_start = NONE;
         self.escape_goal = NONE;
         if start_cover {
@@ -403,10 +407,6 @@ impl Engine {
                     }
                 }
             }
-        }
-        // Compress so that every live id points straight at its canonical node.
-        for v in 2..self.canon.len() {
-            self.canon[v] = self.find(v as u32);
         }
         covered
     }
