@@ -74,6 +74,10 @@ enum Vis {
     Blocked,
 }
 
+/// The tautness rule at a state's head: the head's position, the unit
+/// incoming direction and the side (±1) its polygon lies on.
+type Taut = (Point2<f64>, nalgebra::Vector2<f64>, f64);
+
 /// What one search charges: turn weight, goal heading, node or edge states,
 /// and the hysteresis penalty on first legs.
 #[derive(Clone, Copy, Default)]
@@ -801,13 +805,14 @@ impl Engine {
                 };
                 // A polygon wholly on the far side of the incoming line has
                 // no edge the tautness rule keeps.
-                let far = self.taut_side(parent).is_some_and(|(pj, d, side)| {
+                let taut = self.taut_side(parent);
+                let far = taut.is_some_and(|(pj, d, side)| {
                     let p = &self.polys[self.b_order[slot as usize] as usize];
                     side * d.perp(&(p.center() - pj)) < -p.circumradius()
                 });
                 if !far {
                     let (b, e) = self.open_bundle(j, slot as usize);
-                    self.push_range(b, e, parent, g, head);
+                    self.push_range(b, e, parent, g, head, taut);
                 }
                 let block = self.block[j as usize];
                 let next = slot + 1;
@@ -910,7 +915,8 @@ impl Engine {
     /// cost `g` and heading `head`: push the direct edges and the first bundle.
     fn leave(&mut self, j: u32, parent: u32, g: f64, head: f64) {
         let (b, e) = self.range[j as usize];
-        self.push_range(b, e, parent, g, head);
+        let taut = self.taut_side(parent);
+        self.push_range(b, e, parent, g, head, taut);
         let block = self.block[j as usize];
         if self.b_count[j as usize] > 0 {
             let f = g + self.b_lb[block as usize] + self.turn_bound(j, head);
@@ -982,7 +988,7 @@ impl Engine {
     /// the edge `j → t` is kept only when `t` lies on the polygon's side of
     /// the incoming line (or on it). Returns `j`, the unit incoming
     /// direction and the polygon's side (±1), or `None` when there is no rule.
-    fn taut_side(&self, parent: u32) -> Option<(Point2<f64>, nalgebra::Vector2<f64>, f64)> {
+    fn taut_side(&self, parent: u32) -> Option<Taut> {
         if parent == NONE {
             return None;
         }
@@ -999,8 +1005,9 @@ impl Engine {
         (x.abs() > EPS).then(|| (pj, d, x.signum()))
     }
 
-    /// Pushes edges `b..e` leaving the head of state `parent`.
-    fn push_range(&mut self, b: u32, e: u32, parent: u32, g: f64, head: f64) {
+    /// Pushes edges `b..e` leaving the head of state `parent`; `taut` is
+    /// [`Engine::taut_side`] of `parent`, which the caller has at hand.
+    fn push_range(&mut self, b: u32, e: u32, parent: u32, g: f64, head: f64, taut: Option<Taut>) {
         let Params {
             turn_weight: w,
             goal_heading,
@@ -1015,7 +1022,6 @@ impl Engine {
             self.e_src[parent as usize]
         };
         let goal = self.pos[GOAL as usize];
-        let taut = self.taut_side(parent);
         for next in b..e {
             let nx = next as usize;
             let t = self.e_dst[nx];

@@ -267,10 +267,19 @@ const MULTIPLE_OPTIMA: [&str; 4] = [
     "mpc_unicycle_non_N20_dt025_01.json",
 ];
 
+/// PANOC at the tolerance the agreement tests use.
+fn panoc() -> sidestep_solvers::Panoc {
+    sidestep_solvers::Panoc::new(sidestep_solvers::NlpSettings {
+        tolerance: 1e-7,
+        ..sidestep_solvers::NlpSettings::default()
+    })
+    .unwrap()
+}
+
 #[test]
 fn nmpc_panoc_agrees_with_sqp() {
     use sidestep_mpc::NonlinearMpc;
-    use sidestep_solvers::{NlpSettings, Panoc, Sqp};
+    use sidestep_solvers::{NlpSettings, Sqp};
     let mut report = vec![];
     let mut bad = vec![];
     let mut worst = 0.0f64;
@@ -282,12 +291,7 @@ fn nmpc_panoc_agrees_with_sqp() {
             .solve(&c.x0, &c.reference, &c.obstacles)
             .unwrap()
             .objective;
-        let panoc = Panoc::new(NlpSettings {
-            tolerance: 1e-7,
-            ..NlpSettings::default()
-        })
-        .unwrap();
-        let mut b = NonlinearMpc::new(robot(), c.settings.clone(), panoc).unwrap();
+        let mut b = NonlinearMpc::new(robot(), c.settings.clone(), panoc()).unwrap();
         let sb = b.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
         let rel = (sb.objective - ja).abs() / ja.max(1e-9);
         worst = worst.max(rel);
@@ -340,19 +344,14 @@ fn nmpc_condensed_sqp_and_panoc_agree() {
         "mpc_unicycle_non_N20_dt025_01.json",
     ];
     use sidestep_mpc::{NonlinearMpc, SQP_DENSE};
-    use sidestep_solvers::{NlpSettings, Panoc, Sqp};
+    use sidestep_solvers::Sqp;
     let mut bad = vec![];
     for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
         let robot = || model_by_name(&c.model, Some(c.radius)).unwrap();
         let sqp = Sqp::<DenseQp>::new(SQP_DENSE).unwrap();
         let mut a = NonlinearMpc::new(robot(), c.settings.clone(), sqp).unwrap();
         let sa = a.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
-        let panoc = Panoc::new(NlpSettings {
-            tolerance: 1e-7,
-            ..NlpSettings::default()
-        })
-        .unwrap();
-        let mut b = NonlinearMpc::new(robot(), c.settings.clone(), panoc).unwrap();
+        let mut b = NonlinearMpc::new(robot(), c.settings.clone(), panoc()).unwrap();
         let sb = b.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
         let rel = (sb.objective - sa.objective).abs() / sa.objective.max(1e-9);
         let other = OTHER_OPTIMA.contains(&c.name.as_str());

@@ -370,9 +370,9 @@ pub fn run_with_tracker(
     let mut path = Path::default();
     let mut reference = Reference::default();
     let mut seen: Vec<Obstacle> = Vec::new();
-    // The margin (and memory growth) added to each perceived opponent, and
-    // the obstacles handed to the planner.
-    let mut margins: Vec<f64> = Vec::new();
+    // Per perceived opponent: which opponent it is and the margin (and
+    // memory growth) added to it; then the obstacles handed to the planner.
+    let mut seen_of: Vec<(usize, f64)> = Vec::new();
     let mut planned_obstacles: Vec<Obstacle> = Vec::new();
     let radius = model.radius();
     let mut report = EpisodeReport {
@@ -389,7 +389,6 @@ pub fn run_with_tracker(
         final_state: x,
     };
     let mut in_contact = vec![false; opponents.len()];
-    let mut seen_ids: Vec<usize> = Vec::new();
     // Per opponent: until when the planner sees it grown (slack feedback).
     let mut squeezed = vec![f64::NEG_INFINITY; opponents.len()];
     // Per opponent: its last sighting. Identities are known (perfect data
@@ -412,8 +411,7 @@ pub fn run_with_tracker(
             x[2] + perception.heading_sigma * rng.gaussian(),
         ];
         seen.clear();
-        margins.clear();
-        seen_ids.clear();
+        seen_of.clear();
         for (id, (o, track)) in opponents.iter().zip(tracks.iter_mut()).enumerate() {
             let noise = Vector2::new(rng.gaussian(), rng.gaussian()) * perception.obstacle_sigma;
             let dropped = rng.uniform(0.0, 1.0) < perception.dropout;
@@ -432,8 +430,7 @@ pub fn run_with_tracker(
                 grown.radius += extra;
                 if let Some(obs) = grown.as_obstacle(p + v * age, v) {
                     seen.push(obs);
-                    margins.push(extra);
-                    seen_ids.push(id);
+                    seen_of.push((id, extra));
                 }
             }
         }
@@ -453,24 +450,22 @@ pub fn run_with_tracker(
                 let inside =
                     |o: &Obstacle| (o.center() - start.position).norm() < o.radius() + radius;
                 planned_obstacles.clear();
-                planned_obstacles.extend(seen.iter().zip(&margins).zip(&seen_ids).map(
-                    |((o, &extra), &id)| {
-                        // An opponent that squeezed the robot is planned round
-                        // wider, and the margin rule below keeps that extra: a
-                        // robot within it escapes by SPEC §2.4 (shrinking the
-                        // extra too measured 0.33 % against 0.2 % collisions).
-                        let o = &match stack.squeeze {
-                            Some(sq) if t < squeezed[id] => grow(o, sq.extra.max(0.0)),
-                            _ => *o,
-                        };
-                        if !inside(o) {
-                            return *o;
-                        }
-                        let d = (o.center() - start.position).norm();
-                        let r = (d - radius - 0.01).clamp(o.radius() - extra, o.radius());
-                        grow(o, r - o.radius())
-                    },
-                ));
+                planned_obstacles.extend(seen.iter().zip(&seen_of).map(|(o, &(id, extra))| {
+                    // An opponent that squeezed the robot is planned round
+                    // wider, and the margin rule below keeps that extra: a
+                    // robot within it escapes by SPEC §2.4 (shrinking the
+                    // extra too measured 0.33 % against 0.2 % collisions).
+                    let o = &match stack.squeeze {
+                        Some(sq) if t < squeezed[id] => grow(o, sq.extra.max(0.0)),
+                        _ => *o,
+                    };
+                    if !inside(o) {
+                        return *o;
+                    }
+                    let d = (o.center() - start.position).norm();
+                    let r = (d - radius - 0.01).clamp(o.radius() - extra, o.radius());
+                    grow(o, r - o.radius())
+                }));
                 p.plan_into(&planned_obstacles, &q, &mut path).is_ok()
             }
             _ => false,
@@ -530,7 +525,7 @@ pub fn run_with_tracker(
         match result {
             Ok(sol) if sol.status.is_success() => {
                 if let Some(sq) = stack.squeeze.filter(|_| stack.constraints) {
-                    for (&d, &id) in sol.slack.iter().zip(&seen_ids) {
+                    for (&d, &(id, _)) in sol.slack.iter().zip(&seen_of) {
                         if d > sq.threshold {
                             squeezed[id] = t + sq.hold;
                         }
