@@ -344,11 +344,11 @@ impl Engine {
     fn cover_and_merge(&mut self, i: usize, j: usize) {
         let n = self.sides;
         let pj = self.polys[j];
+        let (outer, inner) = (pj.circumradius() + EPS, pj.circumradius() - EPS);
         for k in 0..n {
             let id = 2 + i * n + k;
             let v = self.pos[id];
             let d2 = (v - pj.center()).norm_squared();
-            let (outer, inner) = (pj.circumradius() + EPS, pj.circumradius() - EPS);
             if d2 > outer * outer {
                 continue;
             }
