@@ -1,7 +1,10 @@
 //! Runs one planner cell in a loop, for profilers: `profile_plan N SIDES`.
+//! Prints the total cost (a checksum: a change that keeps the answers keeps
+//! it) and the median / p99 of the single calls in microseconds.
 use sidestep_geometry::Path;
 use sidestep_graph::scenes::{Layout, scene};
 use sidestep_graph::{PlannerKind, PlannerSettings};
+use std::time::Instant;
 
 fn main() {
     let args: Vec<usize> = std::env::args()
@@ -34,12 +37,18 @@ fn main() {
     let mut p = PlannerKind::Davg.build(settings).expect("settings");
     let mut path = Path::default();
     let mut total = 0.0;
+    let mut times = Vec::with_capacity(20 * sc.len());
     for _ in 0..20 {
         for (o, q) in &sc {
-            if p.plan_into(o, q, &mut path).is_ok() {
+            let t0 = Instant::now();
+            let ok = p.plan_into(o, q, &mut path).is_ok();
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
+            if ok {
                 total += path.cost;
             }
         }
     }
-    println!("{total}");
+    times.sort_by(f64::total_cmp);
+    let (p50, p99) = (times[times.len() / 2], times[times.len() * 99 / 100]);
+    println!("{total}\nmedian {p50:.1} µs, p99 {p99:.1} µs");
 }

@@ -333,7 +333,7 @@ impl RegularPolygon {
         let n = self.sides;
         let test = |k: usize| {
             let v = vertex(k);
-            (v - p).norm() > EPS && tangent_at(p, v, vertex((k + n - 1) % n), vertex((k + 1) % n))
+            ((v - p).norm() > EPS) & tangent_at(p, v, vertex((k + n - 1) % n), vertex((k + 1) % n))
         };
         let rel = p - self.center;
         let d = rel.norm();
@@ -449,7 +449,9 @@ pub fn tangent_at(p: Point2<f64>, v: Point2<f64>, prev: Point2<f64>, next: Point
     let d = v - p;
     let tol = EPS * d.norm();
     let (s1, s2) = (d.perp(&(prev - p)), d.perp(&(next - p)));
-    !((s1 > tol && s2 < -tol) || (s1 < -tol && s2 > tol))
+    // Non-short-circuit operators: the outcome is data a branch predictor
+    // cannot learn, and this runs for every candidate edge.
+    !(((s1 > tol) & (s2 < -tol)) | ((s1 < -tol) & (s2 > tol)))
 }
 
 /// Unit vector towards vertex `k` of an `n`-gon, `(cos 2πk/n, sin 2πk/n)`:

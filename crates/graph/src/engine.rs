@@ -164,6 +164,8 @@ pub(crate) struct Engine {
     boxes: Vec<[f64; 4]>,
     /// Per live polygon, scratch of `expand`: how it lies to the wedges.
     wedge_code: Vec<u8>,
+    /// Scratch of `expand`: the live polygons that meet a wedge.
+    picked: Vec<u32>,
 }
 
 /// The polygons with a free vertex, as columns (the per-node scan of
@@ -540,11 +542,18 @@ impl Engine {
             }
             None => self.wedge_code.resize(live.id.len(), 1),
         }
-        for (q, &code) in self.wedge_code.iter().enumerate() {
-            let i = live.id[q];
-            if code == 0 || i == own {
-                continue;
-            }
+        // The polygons to bundle, compacted without branches (which
+        // polygons meet a wedge is data the branch predictor cannot learn).
+        self.picked.clear();
+        self.picked.resize(live.id.len(), 0);
+        let mut picked = 0;
+        for (q, (&code, &i)) in self.wedge_code.iter().zip(&live.id).enumerate() {
+            self.picked[picked] = q as u32;
+            picked += usize::from((code != 0) & (i != own));
+        }
+        for &q in &self.picked[..picked] {
+            let q = q as usize;
+            let (code, i) = (self.wedge_code[q], live.id[q]);
             let poly = &self.polys[i as usize];
             if code == 2 {
                 if let Some((la, lb)) = wedge {
@@ -623,14 +632,15 @@ fn tangents_may_leave(
     };
     // Strictly inside the interior wedge (both normals positive) or its
     // mirror (both negative), by the angular margin `pad`.
-    let inside =
-        |u: nalgebra::Vector2<f64>, sign: f64| sign * la.dot(&u) > pad && sign * lb.dot(&u) > pad;
+    let inside = |u: nalgebra::Vector2<f64>, sign: f64| {
+        (sign * la.dot(&u) > pad) & (sign * lb.dot(&u) > pad)
+    };
     let (so, si) = (r_out / d, r_in / d);
     [1.0, -1.0].into_iter().any(|side| {
         let (e1, e2) = (rot(si, side), rot(so, side));
         !([1.0, -1.0]
             .into_iter()
-            .any(|w| inside(e1, w) && inside(e2, w)))
+            .any(|w| inside(e1, w) & inside(e2, w)))
     })
 }
 
@@ -720,17 +730,29 @@ impl Engine {
             let (lo, hi) = (a.inf(&b), a.sup(&b));
             let skip = self.e_skip[e];
             let table = &self.table;
-            let boxes = &self.boxes;
-            // Broad phase on the circumcircles' boxes, then the exact test.
-            let blocked = boxes.iter().enumerate().any(|(i, bx)| {
-                bx[2] > lo.x
-                    && bx[0] < hi.x
-                    && bx[3] > lo.y
-                    && bx[1] < hi.y
-                    && i as u32 != skip.0
-                    && i as u32 != skip.1
-                    && self.polys[i].blocks_in(a, b, table)
-            });
+            // Broad phase on the circumcircles' boxes, 64 at a time into a
+            // bit mask without branches (whether a box meets the segment's
+            // box is data a branch predictor cannot learn: the short-circuit
+            // form cost 6 % more time), then the exact test on the set bits.
+            let mut blocked = false;
+            for (chunk, boxes) in self.boxes.chunks(64).enumerate() {
+                let mut mask = 0u64;
+                for (bit, bx) in boxes.iter().enumerate() {
+                    let meets = (bx[2] > lo.x) & (bx[0] < hi.x) & (bx[3] > lo.y) & (bx[1] < hi.y);
+                    mask |= u64::from(meets) << bit;
+                }
+                while mask != 0 {
+                    let i = (chunk * 64 + mask.trailing_zeros() as usize) as u32;
+                    mask &= mask - 1;
+                    if i != skip.0 && i != skip.1 && self.polys[i as usize].blocks_in(a, b, table) {
+                        blocked = true;
+                        break;
+                    }
+                }
+                if blocked {
+                    break;
+                }
+            }
             self.e_vis[e] = if blocked { Vis::Blocked } else { Vis::Visible };
             if !blocked {
                 self.visible_edges += 1;
