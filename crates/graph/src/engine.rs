@@ -14,7 +14,7 @@
 
 use crate::{PlanError, Query};
 use sidestep_geometry::{
-    EPS, Path, Point2, RegularPolygon, SideTable, segment_heading, wrap_angle,
+    EPS, Path, Point2, RegularPolygon, SideTable, Vector2, segment_heading, wrap_angle,
 };
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
@@ -57,13 +57,19 @@ impl PartialOrd for Entry {
 impl Ord for Entry {
     /// Min-heap on `f`, ties to the larger `g` (deeper first), then to the
     /// edge found first: the documented deterministic tie rule.
+    ///
+    /// `f` and `g` are sums of lengths, turns and heuristics, so finite and
+    /// `+0.0` or more: their bit patterns order like the values, and an
+    /// integer comparison keeps the heap's sift loops free of the branches a
+    /// float comparison chain compiles to.
     fn cmp(&self, other: &Self) -> Ordering {
         other
             .f
-            .total_cmp(&self.f)
-            .then(self.g.total_cmp(&other.g))
-            .then(other.edge.cmp(&self.edge))
-            .then(other.slot.cmp(&self.slot))
+            .to_bits()
+            .cmp(&self.f.to_bits())
+            .then_with(|| self.g.to_bits().cmp(&other.g.to_bits()))
+            .then_with(|| other.edge.cmp(&self.edge))
+            .then_with(|| other.slot.cmp(&self.slot))
     }
 }
 
@@ -131,9 +137,9 @@ pub(crate) struct Engine {
     escape_goal: u32,
     /// Direct candidate edges per node: a range into the flat arrays below.
     range: Vec<(u32, u32)>,
-    /// Per node: first bundle slot and number of bundles.
-    block: Vec<u32>,
-    b_count: Vec<u32>,
+    /// Per node and wedge (`2 j + w`, see [`Engine::sides_of`]): first
+    /// bundle slot and number of bundles, NONE until built.
+    block: Vec<(u32, u32)>,
     /// Per bundle slot: polygon, lower bound, edge range once opened.
     b_order: Vec<u32>,
     b_lb: Vec<f64>,
@@ -454,17 +460,15 @@ impl Engine {
     }
 
     /// First visit of node `j`: its direct edges (goal, escape, the
-    /// neighbours on its own polygon) and the order in which its polygon
-    /// bundles will be opened, by a lower bound on the cost through them.
+    /// neighbours on its own polygon). Its polygon bundles come per side,
+    /// from [`Engine::bundles`], when a state first needs them.
     fn expand(&mut self, j: u32) {
         let begin = self.e_src.len() as u32;
         let n = self.sides;
-        let block = self.b_order.len() as u32;
-        self.block[j as usize] = block;
         if j == START && self.escape_start != NONE {
             self.push_edge(j, self.escape_start, Vis::Visible);
             self.range[j as usize] = (begin, self.e_src.len() as u32);
-            self.b_count[j as usize] = 0;
+            self.block[2 * j as usize] = (0, 0);
             return;
         }
         if j == self.escape_goal {
@@ -474,50 +478,88 @@ impl Engine {
         } else {
             self.push_direct(j, self.escape_goal, NONE);
         }
-        let owner = self.tangent_owner(j);
-        if let Some((oi, k)) = owner {
+        if let Some((oi, k)) = self.tangent_owner(j) {
             for kk in [(k + 1) % n, (k + n - 1) % n] {
                 let t = self.canon[2 + oi * n + kk];
                 self.push_direct(j, t, oi as u32);
             }
         }
         self.range[j as usize] = (begin, self.e_src.len() as u32);
-        // Bundles: one per other polygon, sorted by a lower bound on
-        // |p − v| + |v − G| over its tangent vertices v (and |p − G|).
+    }
+
+    /// The unit normals of the lines `j → a` and `j → b` (the neighbours of
+    /// vertex `j` on polygon `oi`, `j` being vertex `k`), signed so that
+    /// wedge `w` of the two allowed at `j` is where both are non-negative.
+    /// Wedge 0 holds the direction `j − a` (the edge `a → j` continued),
+    /// wedge 1 its mirror image through `j`.
+    fn wedge(&self, j: u32, (oi, k): (usize, usize), w: usize) -> (Vector2<f64>, Vector2<f64>) {
+        let n = self.sides;
+        let pj = self.pos[j as usize];
+        let a = self.vertex_pos(oi, (k + n - 1) % n);
+        let b = self.vertex_pos(oi, (k + 1) % n);
+        let na = (a - pj).normalize();
+        let nb = (b - pj).normalize();
+        // Towards b for line j→a and away from a for line j→b: both
+        // non-negative between the rays along j − a and b − j.
+        let mut la = Vector2::new(-na.y, na.x);
+        let mut lb = Vector2::new(-nb.y, nb.x);
+        if la.dot(&(b - pj)) < 0.0 {
+            la = -la;
+        }
+        if lb.dot(&(a - pj)) > 0.0 {
+            lb = -lb;
+        }
+        if w == 0 { (la, lb) } else { (-la, -lb) }
+    }
+
+    /// Which bundle blocks a state at node `j` with tautness rule `taut`
+    /// uses: a vertex that must be tangent leaves within one of two thin
+    /// wedges (2π/n each), and a state bending towards its polygon on side
+    /// `σ` only within the wedge whose directions have the polygon on side
+    /// `σ` — in the other, the only directions on the polygon's side of the
+    /// incoming line turn back by more than π − 2π/n with nothing of the
+    /// polygon inside the turn, and such a spike is never on a shortest path
+    /// (pulling it tight shortens it and sweeps the same angle). Returns the
+    /// range of wedges: `0..1` for nodes free of the rule.
+    fn sides_of(&self, j: u32, taut: Option<Taut>) -> std::ops::Range<usize> {
+        let Some((oi, k)) = self.tangent_owner(j) else {
+            return 0..1;
+        };
+        let Some((pj, _, side)) = taut else {
+            return 0..2;
+        };
+        // The side of the polygon seen along j − a: that of wedge 0.
+        let a = self.vertex_pos(oi, (k + self.sides - 1) % self.sides);
+        let w0 = (pj - a).perp(&(self.polys[oi].center() - pj)).signum();
+        let w = usize::from(w0 != side);
+        w..w + 1
+    }
+
+    /// Builds the bundle block of node `j`, wedge `w` (see
+    /// [`Engine::sides_of`]) on first use: one bundle per other polygon
+    /// that meets the wedge, sorted by a lower bound on `|p − v| + |v − G|`
+    /// over its tangent vertices `v` (and `|p − G|`).
+    fn bundles(&mut self, j: u32, w: usize) {
+        if self.block[2 * j as usize + w].0 != NONE {
+            return;
+        }
+        let n = self.sides;
+        let owner = self.tangent_owner(j);
         let pj = self.pos[j as usize];
         let goal = self.pos[GOAL as usize];
         let hj = (goal - pj).norm();
         let start = self.b_order.len();
-        // At a vertex that must be tangent, only two thin wedges of
-        // directions are allowed (2π/n each): a polygon whose circumcircle lies
-        // inside the interior wedge at j, or inside its mirror image, can have
-        // no candidate and is never bundled.
         // Angular slack of the exact tangency test at j (EPS over the side).
         let pad = owner.map_or(0.0, |(oi, _)| {
             1e-7 + 16.0 * EPS
                 / (2.0 * self.polys[oi].circumradius() * (std::f64::consts::PI / n as f64).sin())
                     .max(EPS)
         });
-        let wedge = owner.map(|(oi, k)| {
-            let a = self.vertex_pos(oi, (k + n - 1) % n);
-            let b = self.vertex_pos(oi, (k + 1) % n);
-            // Unit normals of the lines j→a and j→b, pointing into the wedge.
-            let na = (a - pj).normalize();
-            let nb = (b - pj).normalize();
-            let mut la = nalgebra::Vector2::new(-na.y, na.x);
-            let mut lb = nalgebra::Vector2::new(-nb.y, nb.x);
-            if la.dot(&(b - pj)) < 0.0 {
-                la = -la;
-            }
-            if lb.dot(&(a - pj)) < 0.0 {
-                lb = -lb;
-            }
-            (la, lb)
-        });
+        let wedge = owner.map(|o| self.wedge(j, o, w));
         let own = owner.map_or(NONE, |(oi, _)| oi as u32);
-        // The circumcircle against the wedges, for all live polygons at once
-        // (branch-free, so it vectorises): 0 outside both allowed wedges,
-        // 1 wholly inside one, 2 in between (the finer test decides).
+        // The circumcircle against the wedge, for all live polygons at once
+        // (branch-free, so it vectorises): 0 outside, 1 wholly inside, 2 in
+        // between (the finer test decides).
         let live = &self.live;
         self.wedge_code.clear();
         match wedge {
@@ -532,10 +574,8 @@ impl Engine {
                                 let (dx, dy) = (cx - pj.x, cy - pj.y);
                                 let da = la.x * dx + la.y * dy;
                                 let db = lb.x * dx + lb.y * dy;
-                                let (a_in, a_out) = (da >= r, da <= -r);
-                                let (b_in, b_out) = (db >= r, db <= -r);
-                                let out = (a_in & b_in) | (a_out & b_out);
-                                let inside = (a_in & b_out) | (a_out & b_in);
+                                let out = (da <= -r) | (db <= -r);
+                                let inside = (da >= r) & (db >= r);
                                 u8::from(!out) + u8::from(!out & !inside)
                             }),
                     )
@@ -556,8 +596,8 @@ impl Engine {
             let (code, i) = (self.wedge_code[q], live.id[q]);
             let poly = &self.polys[i as usize];
             if code == 2 {
-                if let Some((la, lb)) = wedge {
-                    if !tangents_may_leave(pj, poly, (la, lb), pad) {
+                if let Some(wedge) = wedge {
+                    if !tangents_may_leave(pj, poly, wedge, pad) {
                         continue;
                     }
                 }
@@ -568,8 +608,8 @@ impl Engine {
         }
         let count = self.b_order.len() - start;
         // Sort the block by bound, ties to the lower polygon index: an
-        // insertion sort in place (blocks hold about ten bundles; the bounds
-        // are finite).
+        // insertion sort in place (blocks hold about five bundles; the
+        // bounds are finite).
         let (lbs, order) = (&mut self.b_lb[start..], &mut self.b_order[start..]);
         for q in 1..count {
             let (key, id) = (lbs[q], order[q]);
@@ -583,7 +623,16 @@ impl Engine {
             order[p] = id;
         }
         self.b_range.resize(self.b_order.len(), (NONE, NONE));
-        self.b_count[j as usize] = count as u32;
+        self.block[2 * j as usize + w] = (start as u32, count as u32);
+    }
+
+    /// The end of the bundle block of node `j` that holds `slot`.
+    fn block_end(&self, j: u32, slot: u32) -> u32 {
+        let blocks = &self.block[2 * j as usize..2 * j as usize + 2];
+        blocks
+            .iter()
+            .find(|&&(b, c)| b != NONE && (b..b + c).contains(&slot))
+            .map_or(slot, |&(b, c)| b + c)
     }
 }
 
@@ -605,17 +654,16 @@ fn tangent_length_bound(p: Point2<f64>, poly: &RegularPolygon) -> f64 {
     ((d2 - r_in * r_in).sqrt() - half_side - 1e-7).max(d - r_out)
 }
 
-/// Whether a line from `p` tangent to `poly` can leave in a direction allowed
-/// at `p`, the tangent vertex with interior wedge normals `(la, lb)` (unit,
-/// pointing into the wedge, as in `expand`). Seen from `p`, each tangent
-/// direction lies between the tangents to the inscribed and to the
-/// circumscribed circle; a side whose whole arc lies strictly (by `pad`
-/// radians) inside the interior wedge or its mirror image has no edge that is
-/// tangent at `p`. Conservative: `true` when in doubt.
+/// Whether a line from `p` tangent to `poly` can leave within the wedge
+/// `{d : la·d ≥ 0, lb·d ≥ 0}` at `p` (unit normals, as [`Engine::wedge`]).
+/// Seen from `p`, each tangent direction lies between the tangents to the
+/// inscribed and to the circumscribed circle; a side whose whole arc lies
+/// strictly (by `pad` radians) outside one of the wedge's half-planes has no
+/// edge in the wedge. Conservative: `true` when in doubt.
 fn tangents_may_leave(
     p: Point2<f64>,
     poly: &RegularPolygon,
-    (la, lb): (nalgebra::Vector2<f64>, nalgebra::Vector2<f64>),
+    (la, lb): (Vector2<f64>, Vector2<f64>),
     pad: f64,
 ) -> bool {
     let rel = poly.center() - p;
@@ -628,19 +676,13 @@ fn tangents_may_leave(
     let rot = |s: f64, sign: f64| {
         let c = (1.0 - s * s).max(0.0).sqrt();
         let s = sign * s;
-        nalgebra::Vector2::new(q.x * c - q.y * s, q.x * s + q.y * c)
-    };
-    // Strictly inside the interior wedge (both normals positive) or its
-    // mirror (both negative), by the angular margin `pad`.
-    let inside = |u: nalgebra::Vector2<f64>, sign: f64| {
-        (sign * la.dot(&u) > pad) & (sign * lb.dot(&u) > pad)
+        Vector2::new(q.x * c - q.y * s, q.x * s + q.y * c)
     };
     let (so, si) = (r_out / d, r_in / d);
     [1.0, -1.0].into_iter().any(|side| {
         let (e1, e2) = (rot(si, side), rot(so, side));
-        !([1.0, -1.0]
-            .into_iter()
-            .any(|w| inside(e1, w) & inside(e2, w)))
+        let beyond = |l: Vector2<f64>| (l.dot(&e1) < -pad) & (l.dot(&e2) < -pad);
+        !(beyond(la) | beyond(lb))
     })
 }
 
@@ -772,9 +814,7 @@ impl Engine {
         self.range.clear();
         self.range.resize(count, (NONE, NONE));
         self.block.clear();
-        self.block.resize(count, NONE);
-        self.b_count.clear();
-        self.b_count.resize(count, 0);
+        self.block.resize(2 * count, (NONE, 0));
         self.b_order.clear();
         self.b_lb.clear();
         self.b_range.clear();
@@ -836,9 +876,8 @@ impl Engine {
                     let (b, e) = self.open_bundle(j, slot as usize);
                     self.push_range(b, e, parent, g, head, taut);
                 }
-                let block = self.block[j as usize];
                 let next = slot + 1;
-                if next < block + self.b_count[j as usize] {
+                if next < self.block_end(j, slot) {
                     let f = g + self.b_lb[next as usize] + self.turn_bound(j, head);
                     let entry = Entry {
                         f,
@@ -939,16 +978,19 @@ impl Engine {
         let (b, e) = self.range[j as usize];
         let taut = self.taut_side(parent);
         self.push_range(b, e, parent, g, head, taut);
-        let block = self.block[j as usize];
-        if self.b_count[j as usize] > 0 {
-            let f = g + self.b_lb[block as usize] + self.turn_bound(j, head);
-            self.queue(Entry {
-                f,
-                g,
-                edge: NONE,
-                parent,
-                slot: block,
-            });
+        for w in self.sides_of(j, taut) {
+            self.bundles(j, w);
+            let (block, count) = self.block[2 * j as usize + w];
+            if count > 0 {
+                let f = g + self.b_lb[block as usize] + self.turn_bound(j, head);
+                self.queue(Entry {
+                    f,
+                    g,
+                    edge: NONE,
+                    parent,
+                    slot: block,
+                });
+            }
         }
     }
 
