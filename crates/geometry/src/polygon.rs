@@ -283,6 +283,14 @@ impl RegularPolygon {
         if apart(self.circumradius, self.circumradius) {
             return false;
         }
+        // The inscribed disc lies inside the polygon: if it meets the
+        // rectangle, so does the polygon (the common case among crowded
+        // obstacles, and O(1) where the tests below are O(n)).
+        let gap_u = (s_range.0 - cu).max(cu - s_range.1).max(0.0);
+        let gap_v = (t_range.0 - cv).max(cv - t_range.1).max(0.0);
+        if gap_u * gap_u + gap_v * gap_v <= self.apothem * self.apothem {
+            return true;
+        }
         if cu - self.support_in(-u, table) > s_range.1 + EPS
             || cu + self.support_in(u, table) < s_range.0 - EPS
             || cv - self.support_in(-v, table) > t_range.1 + EPS
@@ -603,6 +611,54 @@ mod tests {
             prop_assume!(!covers_brute(&poly, a) && !covers_brute(&poly, b));
             if let Some(expected) = blocks_sampled(&poly, a, b) {
                 prop_assert_eq!(poly.blocks(a, b), expected);
+            }
+        }
+
+        #[test]
+        fn meets_rectangle_matches_brute_force(
+            n in 3usize..24,
+            cx in -3.0..3.0f64, cy in -3.0..3.0f64, r in 0.2..1.5f64,
+            angle in -3.2..3.2f64,
+            s0 in -2.0..2.0f64, ds in 0.0..3.0f64, t0 in -2.0..2.0f64, dt in 0.0..3.0f64,
+        ) {
+            let table = SideTable::new(n);
+            let poly = RegularPolygon::new(Point2::new(cx, cy), r, n).unwrap();
+            let origin = Point2::new(0.2, -0.1);
+            let (u, v) = (Vector2::new(angle.cos(), angle.sin()), Vector2::new(-angle.sin(), angle.cos()));
+            let corners: Vec<Point2<f64>> = [(s0, t0), (s0 + ds, t0), (s0 + ds, t0 + dt), (s0, t0 + dt)]
+                .iter()
+                .map(|&(a, b)| origin + u * a + v * b)
+                .collect();
+            // Two convex polygons meet iff an edge of one crosses or touches
+            // an edge of the other, or one holds a vertex of the other.
+            let verts: Vec<Point2<f64>> = poly.vertices().collect();
+            let edges = |p: &[Point2<f64>]| {
+                (0..p.len()).map(|k| (p[k], p[(k + 1) % p.len()])).collect::<Vec<_>>()
+            };
+            let mut gap = f64::INFINITY;
+            for &(a, b) in &edges(&verts) {
+                for &(c, d) in &edges(&corners) {
+                    gap = gap.min(crate::distance_to_segment(a, c, d)).min(crate::distance_to_segment(c, a, b));
+                    gap = gap.min(crate::distance_to_segment(b, c, d)).min(crate::distance_to_segment(d, a, b));
+                    let side = |p: Point2<f64>, q: Point2<f64>, x: Point2<f64>| (q - p).perp(&(x - p));
+                    if side(a, b, c) * side(a, b, d) < 0.0 && side(c, d, a) * side(c, d, b) < 0.0 {
+                        gap = 0.0;
+                    }
+                }
+            }
+            let inside_rect = |p: Point2<f64>| {
+                let (a, b) = ((p - origin).dot(&u), (p - origin).dot(&v));
+                a >= s0 && a <= s0 + ds && b >= t0 && b <= t0 + dt
+            };
+            if verts.iter().any(|&p| inside_rect(p)) || corners.iter().any(|&p| covers_brute(&poly, p)) {
+                gap = 0.0;
+            }
+            let meets = poly.meets_rectangle(origin, (u, v), (s0, s0 + ds), (t0, t0 + dt), &table);
+            if gap > 1e-6 {
+                prop_assert!(!meets, "apart by {gap} but reported meeting");
+            }
+            if gap == 0.0 {
+                prop_assert!(meets, "overlapping but reported apart");
             }
         }
 
