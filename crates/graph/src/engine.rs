@@ -591,10 +591,26 @@ impl Engine {
             self.picked[picked] = q as u32;
             picked += usize::from((code != 0) & (i != own));
         }
+        // Occlusion: when every ray of the wedge crosses some polygon's
+        // inscribed disc, every edge of the wedge to a vertex wholly beyond
+        // that disc passes through the polygon, and would be found blocked.
+        let depth = owner.map_or(f64::INFINITY, |(oi, k)| {
+            let a = self.vertex_pos(oi, (k + n - 1) % n);
+            let b = self.vertex_pos(oi, (k + 1) % n);
+            let sign = if w == 0 { 1.0 } else { -1.0 };
+            let rays = [(pj - a).normalize() * sign, (b - pj).normalize() * sign];
+            self.picked[..picked]
+                .iter()
+                .map(|&q| occlusion_depth(pj, rays, pad, &self.polys[live.id[q as usize] as usize]))
+                .fold(f64::INFINITY, f64::min)
+        });
         for &q in &self.picked[..picked] {
             let q = q as usize;
             let (code, i) = (self.wedge_code[q], live.id[q]);
             let poly = &self.polys[i as usize];
+            if (poly.center() - pj).norm() - poly.circumradius() > depth + 1e-6 {
+                continue;
+            }
             if code == 2 {
                 if let Some(wedge) = wedge {
                     if !tangents_may_leave(pj, poly, wedge, pad) {
@@ -652,6 +668,31 @@ fn tangent_length_bound(p: Point2<f64>, poly: &RegularPolygon) -> f64 {
     }
     let half_side = (r_out * r_out - r_in * r_in).max(0.0).sqrt();
     ((d2 - r_in * r_in).sqrt() - half_side - 1e-7).max(d - r_out)
+}
+
+/// How far the wedge from `p` between the unit rays `rays` (less than π
+/// apart) is hidden by `poly`: when both rays — so every ray between them —
+/// cross the polygon's inscribed disc with `pad` radians to spare, every
+/// segment from `p` within the wedge longer than the returned distance
+/// passes through the polygon; `∞` otherwise.
+fn occlusion_depth(
+    p: Point2<f64>,
+    rays: [Vector2<f64>; 2],
+    pad: f64,
+    poly: &RegularPolygon,
+) -> f64 {
+    let rel = poly.center() - p;
+    let d = rel.norm();
+    // Room for the tangency test's tolerance on directions.
+    let rho = poly.apothem() - 1e-6 - d * pad;
+    let crossed = rays
+        .iter()
+        .all(|u| (rel.dot(u) > 0.0) & (u.perp(&rel).abs() < rho));
+    if crossed {
+        d + poly.apothem()
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// Whether a line from `p` tangent to `poly` can leave within the wedge
@@ -1130,6 +1171,27 @@ mod tests {
     use proptest::prelude::*;
 
     proptest! {
+        /// Occlusion: past the returned depth, every segment within the
+        /// wedge passes through the polygon (checked by the polygon's own
+        /// segment test, itself checked against sampling in geometry).
+        #[test]
+        fn occlusion_depth_hides_only_blocked_segments(
+            n in 3usize..40,
+            dist in 1.05..6.0f64, phi in -3.2..3.2f64, r in 0.2..1.5f64,
+            width in 0.001..1.0f64, s in 0.0..1.0f64,
+            t in 0.0..1.0f64, beyond in 1e-6..3.0f64,
+        ) {
+            let ray = |a: f64| Vector2::new(a.cos(), a.sin());
+            let p = Point2::new(0.3, -0.2);
+            let poly = RegularPolygon::new(p + ray(phi) * dist * r, r, n).unwrap();
+            prop_assume!(!poly.covers(p));
+            let a = phi - s * width;
+            let depth = occlusion_depth(p, [ray(a), ray(a + width)], 1e-7, &poly);
+            prop_assume!(depth.is_finite());
+            let q = p + ray(a + t * width) * (depth + beyond);
+            prop_assert!(poly.blocks(p, q), "depth {depth}, segment to {q:?} not blocked");
+        }
+
         /// The bundle bound's near side: every tangent vertex of a polygon
         /// seen from `p` is at least `tangent_length_bound` away, and the
         /// bound is tight to within a side on a polygon far away.
