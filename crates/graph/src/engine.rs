@@ -13,9 +13,7 @@
 //! edge's cost does not depend on its visibility.
 
 use crate::{PlanError, Query};
-use sidestep_geometry::{
-    EPS, Path, Point2, RegularPolygon, SideTable, Vector2, segment_heading, wrap_angle,
-};
+use sidestep_geometry::{EPS, Path, Point2, RegularPolygon, SideTable, Vector2, wrap_angle};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -652,6 +650,54 @@ impl Engine {
     }
 }
 
+/// The heading of `b − a`, as [`sidestep_geometry::segment_heading`] to
+/// within 2 ulp of π but without the libm call and its branches: the search
+/// takes one per edge and per node, and only compares sums of them (the
+/// path's reported turn comes from `Path`, with libm). Cephes' rational
+/// approximation of `atan` on `[0, 0.66]` (relative error 2.6e-18), after
+/// the octant reduction to `[0, 1]` and `atan t = π/4 + atan((t − 1)/(t + 1))`
+/// above 0.66.
+#[allow(clippy::excessive_precision, clippy::unreadable_literal)]
+fn heading(a: Point2<f64>, b: Point2<f64>) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    const P: [f64; 5] = [
+        -8.750608600031904122785e-1,
+        -1.615753718733365076637e1,
+        -7.500855792314704667340e1,
+        -1.228866684490136173410e2,
+        -6.485021904942025371773e1,
+    ];
+    const Q: [f64; 5] = [
+        2.485846490142306297962e1,
+        1.650270098316988542046e2,
+        4.328810604912902668951e2,
+        4.853903996359136964868e2,
+        1.945506571482613964425e2,
+    ];
+    const MOREBITS: f64 = 6.123233995736765886130e-17;
+    let (x, y) = (b.x - a.x, b.y - a.y);
+    let (ax, ay) = (x.abs(), y.abs());
+    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    if hi == 0.0 {
+        return 0.0;
+    }
+    let t = lo / hi;
+    let big = t > 0.66;
+    let u = if big { (t - 1.0) / (t + 1.0) } else { t };
+    let z = u * u;
+    let p = (((P[0] * z + P[1]) * z + P[2]) * z + P[3]) * z + P[4];
+    let q = ((((z + Q[0]) * z + Q[1]) * z + Q[2]) * z + Q[3]) * z + Q[4];
+    let base = if big { FRAC_PI_4 + 0.5 * MOREBITS } else { 0.0 };
+    let mut h = base + (u + u * z * p / q);
+    if ay > ax {
+        h = FRAC_PI_2 - h + MOREBITS;
+    }
+    if x < 0.0 {
+        h = PI - h + 2.0 * MOREBITS;
+    }
+    if y < 0.0 { -h } else { h }
+}
+
 /// A lower bound on `|p − v|` over the tangent vertices `v` of `poly` seen
 /// from `p`. Outside the circumcircle (radius `R`, centre `c`, `d = |p − c|`)
 /// a tangent line stays at least the apothem `ρ` from `c`, and along such a
@@ -798,7 +844,7 @@ impl Engine {
         let head = if self.params.turn_weight == 0.0 {
             0.0
         } else {
-            segment_heading(a, b)
+            heading(a, b)
         };
         self.e_head.push(head);
         self.e_vis.push(vis);
@@ -1075,7 +1121,7 @@ impl Engine {
         }
         let mut a = self.goal_head[t as usize];
         if a.is_nan() {
-            a = segment_heading(self.pos[t as usize], self.pos[GOAL as usize]);
+            a = heading(self.pos[t as usize], self.pos[GOAL as usize]);
             self.goal_head[t as usize] = a;
         }
         let mut turn = wrap_angle(a - head).abs();
@@ -1169,6 +1215,34 @@ impl Engine {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn heading_matches_libm() {
+        let mut worst = 0.0f64;
+        let mut rng = crate::scenes::SplitMix64::new(7);
+        for i in 0..200_000 {
+            // Uniform angles, and near the octant and reduction boundaries.
+            let angle = if i % 2 == 0 {
+                rng.uniform(-4.0, 4.0)
+            } else {
+                let k = (rng.uniform(0.0, 16.0)).floor() * std::f64::consts::FRAC_PI_8;
+                k + rng.uniform(-1e-6, 1e-6) + if i % 4 == 1 { 0.5829 } else { 0.0 }
+            };
+            let r = rng.uniform(1e-3, 50.0);
+            let a = Point2::new(rng.uniform(-5.0, 5.0), rng.uniform(-5.0, 5.0));
+            let b = a + Vector2::new(angle.cos(), angle.sin()) * r;
+            let want = sidestep_geometry::segment_heading(a, b);
+            worst = worst.max(wrap_angle(heading(a, b) - want).abs());
+        }
+        assert!(worst <= 1e-15, "worst {worst:e}");
+        assert_eq!(heading(Point2::origin(), Point2::origin()), 0.0);
+        let o = Point2::origin();
+        assert_eq!(heading(o, Point2::new(-1.0, 0.0)), std::f64::consts::PI);
+        assert_eq!(
+            heading(o, Point2::new(0.0, -2.0)),
+            -std::f64::consts::FRAC_PI_2
+        );
+    }
 
     proptest! {
         /// Occlusion: past the returned depth, every segment within the
