@@ -100,23 +100,35 @@ fn brute_force(c: &mut Criterion) {
     g.finish();
 }
 
-/// Median and p99 of single calls, in microseconds.
-fn percentiles(kind: PlannerKind, sc: &[Scene], sides: usize) -> (f64, f64) {
-    let mut p = planner(kind, sides);
+/// Median and p99 of single calls, in microseconds, per planner kind. The
+/// kinds take turns on every scene of every round, so that a burst of noise
+/// on the host falls on all of them alike.
+fn percentiles(sc: &[Scene], sides: usize) -> Vec<(f64, f64)> {
+    let mut planners: Vec<_> = PlannerKind::ALL
+        .iter()
+        .map(|&k| planner(k, sides))
+        .collect();
     let mut path = Path::default();
-    let mut t = Vec::new();
+    let mut times = vec![Vec::new(); planners.len()];
     for round in 0..40 {
         for (o, q) in sc {
-            let t0 = Instant::now();
-            let _ = black_box(p.plan_into(o, q, &mut path));
-            if round > 0 {
-                t.push(t0.elapsed());
+            for (p, t) in planners.iter_mut().zip(&mut times) {
+                let t0 = Instant::now();
+                let _ = black_box(p.plan_into(o, q, &mut path));
+                if round > 0 {
+                    t.push(t0.elapsed());
+                }
             }
         }
     }
-    t.sort_unstable();
     let us = |d: Duration| d.as_secs_f64() * 1e6;
-    (us(t[t.len() / 2]), us(t[t.len() * 99 / 100]))
+    times
+        .iter_mut()
+        .map(|t| {
+            t.sort_unstable();
+            (us(t[t.len() / 2]), us(t[t.len() * 99 / 100]))
+        })
+        .collect()
 }
 
 fn report() {
@@ -141,12 +153,9 @@ fn report() {
         .collect();
     for (layout, n, sides) in cells {
         let sc = scenes(layout, n);
-        let cols: Vec<String> = PlannerKind::ALL
-            .iter()
-            .map(|&k| {
-                let (a, b) = percentiles(k, &sc, sides);
-                format!("{a:7.2} / {b:7.2}")
-            })
+        let cols: Vec<String> = percentiles(&sc, sides)
+            .into_iter()
+            .map(|(a, b)| format!("{a:7.2} / {b:7.2}"))
             .collect();
         let (mut avg, mut davg) = (
             planner(PlannerKind::Avg, sides),
