@@ -35,12 +35,16 @@
 //! A state `(u, j)` also keeps only the edges that bend *towards* `j`'s
 //! polygon (the tautness rule: a bend away from it can be cut by moving the
 //! bend into the free inside of the turn, which shortens the path and adds
-//! no turning, so it is never optimal, with or without turning cost). The
+//! no turning, so it is never optimal, with or without turning cost), and so
+//! leaves only within the one of `j`'s two allowed wedges of directions on
+//! that side; a node's polygon bundles are built per wedge, and when every
+//! ray of a wedge crosses one polygon's inscribed disc, the polygons wholly
+//! beyond that disc are dropped (their edges would be found blocked). The
 //! brute-force [`reference`](mod@reference) planner (full graph, petgraph A*) is the oracle
 //! the tests compare against, and the `planners` bench times both: at 8
 //! obstacles × 10 sides the petgraph A* over the eagerly built augmented
 //! graph takes 0.9–1.3 ms (criterion, this project's 2-core machine, across
-//! runs) and this lazy search about 9 µs median, so the hand-rolled search
+//! runs) and this lazy search about 7.5 µs median, so the hand-rolled search
 //! (flat edge arrays and a binary heap) is the one the planners use.
 #![deny(missing_docs)]
 
