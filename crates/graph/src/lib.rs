@@ -527,15 +527,24 @@ impl Davg {
         let u = (g - s) / len;
         let v = Vector2::new(-u.y, u.x);
         let (mut su, mut tv) = ((0.0f64, len), (0.0f64, 0.0f64));
+        // Every polygon has the same sides and orientation, so its support
+        // along the region's four axes is its circumradius times the unit
+        // polygon's (the same product `support_in` forms).
+        let unit = |d: Vector2<f64>| {
+            (0..table.sides())
+                .map(|k| table.vertex(k).dot(&d))
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let (hu, lu, hv, lv) = (unit(u), unit(-u), unit(v), unit(-v));
         let mut counted = 0;
         loop {
             for &i in &self.active[counted..] {
                 let p = &polys[i];
-                let c = p.center() - s;
-                su.0 = su.0.min(c.dot(&u) - p.support_in(-u, table));
-                su.1 = su.1.max(c.dot(&u) + p.support_in(u, table));
-                tv.0 = tv.0.min(c.dot(&v) - p.support_in(-v, table));
-                tv.1 = tv.1.max(c.dot(&v) + p.support_in(v, table));
+                let (c, r) = (p.center() - s, p.circumradius());
+                su.0 = su.0.min(c.dot(&u) - lu * r);
+                su.1 = su.1.max(c.dot(&u) + hu * r);
+                tv.0 = tv.0.min(c.dot(&v) - lv * r);
+                tv.1 = tv.1.max(c.dot(&v) + hv * r);
             }
             counted = self.active.len();
             for (i, p) in polys.iter().enumerate() {
