@@ -336,6 +336,21 @@ impl RegularPolygon {
         &self,
         p: Point2<f64>,
         vertex: impl Fn(usize) -> Point2<f64>,
+        found: impl FnMut(usize),
+    ) {
+        self.tangent_vertices_on(p, [true, true], vertex, found);
+    }
+
+    /// [`RegularPolygon::tangent_vertices_with`] for the sides asked for:
+    /// `sides[0]` the tangent clockwise of the direction from `p` to the
+    /// centre, `sides[1]` the counter-clockwise one. Where the O(1) path
+    /// does not apply (inside the circumcircle, 8 sides or fewer) it reports
+    /// the tangent vertices of both sides.
+    pub fn tangent_vertices_on(
+        &self,
+        p: Point2<f64>,
+        sides: [bool; 2],
+        vertex: impl Fn(usize) -> Point2<f64>,
         mut found: impl FnMut(usize),
     ) {
         let n = self.sides;
@@ -359,11 +374,16 @@ impl RegularPolygon {
             let mut seen = [usize::MAX; 8];
             let mut count = 0;
             let mut sides_found = 0;
+            let wanted = usize::from(sides[0]) + usize::from(sides[1]);
             // Seen from p, the angle of a circle point is monotone on the
             // near and on the far arc between the two tangent points, so the
             // tangent vertex on each side is one of the two bracketing that
             // side's tangent point; the outer two are a guard against rounding.
-            for theta in [angle(1.0), angle(-1.0)] {
+            for (sign, _) in [(1.0, sides[0]), (-1.0, sides[1])]
+                .into_iter()
+                .filter(|s| s.1)
+            {
+                let theta = angle(sign);
                 let k0 = (theta / self.step).floor() as i64;
                 let before = count;
                 for ring in [[k0, k0 + 1], [k0 - 1, k0 + 2]] {
@@ -382,7 +402,7 @@ impl RegularPolygon {
                     sides_found += 1;
                 }
             }
-            if sides_found == 2 {
+            if sides_found == wanted {
                 seen[..count].sort_unstable();
                 seen[..count].iter().for_each(|&k| found(k));
                 return;
@@ -669,7 +689,24 @@ mod tests {
             let mut fast = vec![];
             poly.tangent_vertices_with(p, |k| poly.vertex(k), |k| fast.push(k));
             let full: Vec<usize> = (0..n).filter(|&k| poly.is_tangent_at(p, k)).collect();
-            prop_assert_eq!(fast, full);
+            prop_assert_eq!(&fast, &full);
+            // One side: the tangent vertices on that side of the line from p
+            // through the centre (clockwise first), which together are all.
+            let to_c = poly.center() - p;
+            let mut halves = vec![];
+            for (side, sign) in [([true, false], -1.0), ([false, true], 1.0)] {
+                let mut one = vec![];
+                poly.tangent_vertices_on(p, side, |k| poly.vertex(k), |k| one.push(k));
+                if n > 8 {
+                    for &k in &one {
+                        prop_assert!(to_c.perp(&(poly.vertex(k) - p)) * sign > 0.0, "vertex {k} on the wrong side");
+                    }
+                }
+                halves.extend(one);
+            }
+            halves.sort_unstable();
+            halves.dedup();
+            prop_assert_eq!(halves, full);
         }
     }
 }

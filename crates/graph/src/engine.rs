@@ -141,6 +141,9 @@ pub(crate) struct Engine {
     /// Per bundle slot: polygon, lower bound, edge range once opened.
     b_order: Vec<u32>,
     b_lb: Vec<f64>,
+    /// Per bundle slot: which of the polygon's two tangents can leave
+    /// within the wedge (see [`tangents_may_leave`]).
+    b_sides: Vec<[bool; 2]>,
     b_range: Vec<(u32, u32)>,
     e_src: Vec<u32>,
     e_dst: Vec<u32>,
@@ -609,32 +612,36 @@ impl Engine {
             if (poly.center() - pj).norm() - poly.circumradius() > depth + 1e-6 {
                 continue;
             }
-            if code == 2 {
-                if let Some(wedge) = wedge {
-                    if !tangents_may_leave(pj, poly, wedge, pad) {
-                        continue;
-                    }
-                }
+            let sides = match wedge {
+                Some(wedge) if code == 2 => tangents_may_leave(pj, poly, wedge, pad),
+                _ => [true, true],
+            };
+            if sides == [false, false] {
+                continue;
             }
             let lb = (tangent_length_bound(pj, poly) + live.to_goal[q]).max(hj);
             self.b_order.push(i);
             self.b_lb.push(lb);
+            self.b_sides.push(sides);
         }
         let count = self.b_order.len() - start;
         // Sort the block by bound, ties to the lower polygon index: an
         // insertion sort in place (blocks hold about five bundles; the
         // bounds are finite).
         let (lbs, order) = (&mut self.b_lb[start..], &mut self.b_order[start..]);
+        let sides = &mut self.b_sides[start..];
         for q in 1..count {
-            let (key, id) = (lbs[q], order[q]);
+            let (key, id, side) = (lbs[q], order[q], sides[q]);
             let mut p = q;
             while p > 0 && (lbs[p - 1] > key || (lbs[p - 1] == key && order[p - 1] > id)) {
                 lbs[p] = lbs[p - 1];
                 order[p] = order[p - 1];
+                sides[p] = sides[p - 1];
                 p -= 1;
             }
             lbs[p] = key;
             order[p] = id;
+            sides[p] = side;
         }
         self.b_range.resize(self.b_order.len(), (NONE, NONE));
         self.block[2 * j as usize + w] = (start as u32, count as u32);
@@ -742,7 +749,9 @@ fn occlusion_depth(
 }
 
 /// Whether a line from `p` tangent to `poly` can leave within the wedge
-/// `{d : la·d ≥ 0, lb·d ≥ 0}` at `p` (unit normals, as [`Engine::wedge`]).
+/// `{d : la·d ≥ 0, lb·d ≥ 0}` at `p` (unit normals, as [`Engine::wedge`]),
+/// per side as [`RegularPolygon::tangent_vertices_on`] takes them: the
+/// tangent clockwise of the centre's direction, then the other.
 /// Seen from `p`, each tangent direction lies between the tangents to the
 /// inscribed and to the circumscribed circle; a side whose whole arc lies
 /// strictly (by `pad` radians) outside one of the wedge's half-planes has no
@@ -752,12 +761,12 @@ fn tangents_may_leave(
     poly: &RegularPolygon,
     (la, lb): (Vector2<f64>, Vector2<f64>),
     pad: f64,
-) -> bool {
+) -> [bool; 2] {
     let rel = poly.center() - p;
     let d = rel.norm();
     let (r_out, r_in) = (poly.circumradius(), poly.apothem());
     if d <= r_out * (1.0 + 1e-6) + 1e-6 {
-        return true;
+        return [true, true];
     }
     let q = rel / d;
     let rot = |s: f64, sign: f64| {
@@ -766,7 +775,7 @@ fn tangents_may_leave(
         Vector2::new(q.x * c - q.y * s, q.x * s + q.y * c)
     };
     let (so, si) = (r_out / d, r_in / d);
-    [1.0, -1.0].into_iter().any(|side| {
+    [-1.0, 1.0].map(|side| {
         let (e1, e2) = (rot(si, side), rot(so, side));
         let beyond = |l: Vector2<f64>| (l.dot(&e1) < -pad) & (l.dot(&e2) < -pad);
         !(beyond(la) | beyond(lb))
@@ -816,8 +825,9 @@ impl Engine {
         let poly = self.polys[i];
         let mut targets = std::mem::take(&mut self.scratch);
         targets.clear();
-        poly.tangent_vertices_with(
+        poly.tangent_vertices_on(
             pj,
+            self.b_sides[slot],
             |k| self.pos[2 + i * n + k],
             |k| targets.push((2 + i * n + k) as u32),
         );
@@ -904,6 +914,7 @@ impl Engine {
         self.block.resize(2 * count, (NONE, 0));
         self.b_order.clear();
         self.b_lb.clear();
+        self.b_sides.clear();
         self.b_range.clear();
         self.e_src.clear();
         self.e_dst.clear();
