@@ -249,13 +249,7 @@ impl Engine {
             [c.x - r, c.y - r, c.x + r, c.y + r]
         }));
         self.sides = self.polys.first().map_or(3, RegularPolygon::sides);
-        self.setup(query)?;
-        let nodes = self
-            .canon
-            .iter()
-            .enumerate()
-            .filter(|&(i, &c)| c == i as u32)
-            .count();
+        let nodes = self.setup(query)?;
         let node_level = turn_weight == 0.0;
         self.search(query, turn_weight, node_level, out)?;
         Ok(GraphStats {
@@ -272,7 +266,9 @@ impl Engine {
         &self.table
     }
 
-    fn setup(&mut self, query: &Query) -> Result<(), PlanError> {
+    /// Positions, coverage, merged vertices, escapes and the live polygons;
+    /// returns the number of graph nodes.
+    fn setup(&mut self, query: &Query) -> Result<usize, PlanError> {
         let n = self.sides;
         let m = self.polys.len();
         let count = 2 + m * n;
@@ -292,8 +288,9 @@ impl Engine {
         self.members.resize(count, 1);
         self.owner.clear();
         self.owner.extend([(NONE, 0); 2]);
-        self.owner
-            .extend((0..m as u32).flat_map(|i| (0..n as u32).map(move |k| (i, k))));
+        for i in 0..m as u32 {
+            self.owner.extend((0..n as u32).map(|k| (i, k)));
+        }
 
         // Coverage and coincidence between polygons whose circumcircles meet.
         for i in 0..m {
@@ -310,9 +307,25 @@ impl Engine {
         // Start and goal: coverage and coincidence with vertices.
         let start_cover = self.mark_endpoint(START, s);
         let goal_cover = self.mark_endpoint(GOAL, g);
-        // Compress so that every live id points straight at its canonical node.
-        for v in 2..self.canon.len() {
-            self.canon[v] = self.find(v as u32);
+        // One pass over the vertices: compress so that every id points
+        // straight at its canonical node, free merged vertices of the
+        // tangency rule, count the nodes and list the live polygons.
+        let mut nodes = 2;
+        self.live.clear();
+        for (i, p) in self.polys.iter().enumerate() {
+            let mut live = false;
+            for v in 2 + i * n..2 + (i + 1) * n {
+                let c = self.find(v as u32);
+                self.canon[v] = c;
+                live |= c != NONE;
+                nodes += usize::from(c == v as u32);
+                if self.members[v] > 1 {
+                    self.owner[v].0 = NONE;
+                }
+            }
+            if live {
+                self.live.push(i as u32, p, g);
+            }
         }
         self.escape_start = NONE;
         self.escape_goal = NONE;
@@ -331,21 +344,7 @@ impl Engine {
                 .ok_or(PlanError::NoEscape { which: "goal" })?;
             self.owner[self.escape_goal as usize].0 = NONE;
         }
-        for id in 2..count {
-            if self.members[id] > 1 {
-                self.owner[id].0 = NONE;
-            }
-        }
-        self.live.clear();
-        for (i, p) in self.polys.iter().enumerate() {
-            let live = self.canon[2 + i * n..2 + (i + 1) * n]
-                .iter()
-                .any(|&c| c != NONE);
-            if live {
-                self.live.push(i as u32, p, g);
-            }
-        }
-        Ok(())
+        Ok(nodes)
     }
 
     /// Vertices of polygon `i` covered by polygon `j` are removed; vertices
