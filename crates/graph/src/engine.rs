@@ -169,9 +169,9 @@ pub(crate) struct Engine {
     live: Live,
     /// Per polygon: the box of its circumcircle, `[min x, min y, max x, max y]`.
     boxes: Vec<[f64; 4]>,
-    /// Per live polygon, scratch of `expand`: how it lies to the wedges.
+    /// Per live polygon, scratch of `bundles`: how it lies to the wedge.
     wedge_code: Vec<u8>,
-    /// Scratch of `expand`: the live polygons that meet a wedge.
+    /// Scratch of `bundles`: the live polygons that meet the wedge.
     picked: Vec<u32>,
 }
 
@@ -657,12 +657,12 @@ impl Engine {
 }
 
 /// The heading of `b − a`, as [`sidestep_geometry::segment_heading`] to
-/// within 2 ulp of π but without the libm call and its branches: the search
-/// takes one per edge and per node, and only compares sums of them (the
-/// path's reported turn comes from `Path`, with libm). Cephes' rational
+/// within 1e-15 rad (tested) but without the libm call: the search takes
+/// one per edge and per node and only compares sums of them (the path's
+/// reported turn comes from `Path`, with libm). Cephes' rational
 /// approximation of `atan` on `[0, 0.66]` (relative error 2.6e-18), after
-/// the octant reduction to `[0, 1]` and `atan t = π/4 + atan((t − 1)/(t + 1))`
-/// above 0.66.
+/// the octant reduction to `[0, 1]` and, above 0.66,
+/// `atan t = π/4 + atan((t − 1)/(t + 1))`.
 #[allow(clippy::excessive_precision, clippy::unreadable_literal)]
 fn heading(a: Point2<f64>, b: Point2<f64>) -> f64 {
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
