@@ -683,24 +683,22 @@ fn heading(a: Point2<f64>, b: Point2<f64>) -> f64 {
     const MOREBITS: f64 = 6.123233995736765886130e-17;
     let (x, y) = (b.x - a.x, b.y - a.y);
     let (ax, ay) = (x.abs(), y.abs());
-    let (lo, hi) = if ax < ay { (ax, ay) } else { (ay, ax) };
+    let (lo, hi) = (ax.min(ay), ax.max(ay));
     if hi == 0.0 {
         return 0.0;
     }
+    // Selects, not branches: the octant is data no predictor learns.
     let t = lo / hi;
-    let big = t > 0.66;
-    let u = if big { (t - 1.0) / (t + 1.0) } else { t };
+    let k = f64::from(u8::from(t > 0.66));
+    let u = (t - k) / (1.0 + k * t);
     let z = u * u;
     let p = (((P[0] * z + P[1]) * z + P[2]) * z + P[3]) * z + P[4];
     let q = ((((z + Q[0]) * z + Q[1]) * z + Q[2]) * z + Q[3]) * z + Q[4];
-    let base = if big { FRAC_PI_4 + 0.5 * MOREBITS } else { 0.0 };
-    let mut h = base + (u + u * z * p / q);
-    if ay > ax {
-        h = FRAC_PI_2 - h + MOREBITS;
-    }
-    if x < 0.0 {
-        h = PI - h + 2.0 * MOREBITS;
-    }
+    let h = k * FRAC_PI_4 + (u + u * z * p / q);
+    let steep = FRAC_PI_2 - h + MOREBITS;
+    let h = if ay > ax { steep } else { h };
+    let back = PI - h + 2.0 * MOREBITS;
+    let h = if x < 0.0 { back } else { h };
     if y < 0.0 { -h } else { h }
 }
 
