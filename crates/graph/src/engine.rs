@@ -1274,6 +1274,25 @@ mod tests {
             prop_assert!(poly.blocks(p, q), "depth {depth}, segment to {q:?} not blocked");
         }
 
+        /// Tight where it matters: a wedge ray running along an edge line
+        /// (or a hair outside it) misses the polygon, so the wedge must not
+        /// count as hidden however close the ray comes to the inscribed disc.
+        #[test]
+        fn occlusion_depth_spares_rays_along_an_edge(
+            n in 3usize..40, r in 0.2..1.5f64, edge in 0usize..40,
+            off in 0.0..2e-3f64, back in 0.5..6.0f64,
+        ) {
+            let poly = RegularPolygon::new(Point2::new(0.3, -0.2), r, n).unwrap();
+            let phi = (2 * (edge % n) + 1) as f64 * std::f64::consts::PI / n as f64;
+            let normal = Vector2::new(phi.cos(), phi.sin());
+            let along = Vector2::new(-normal.y, normal.x);
+            // On the edge line pushed out by `off`, well before the polygon.
+            let p = poly.center() + normal * (r + off) - along * (poly.circumradius() + back);
+            let to_centre = (poly.center() - p).normalize();
+            let depth = occlusion_depth(p, [along, to_centre], 1e-7, &poly);
+            prop_assert!(depth.is_infinite(), "ray {off} m outside the edge line counted as hidden");
+        }
+
         /// The bundle bound's near side: every tangent vertex of a polygon
         /// seen from `p` is at least `tangent_length_bound` away, and the
         /// bound is tight to within a side on a polygon far away.

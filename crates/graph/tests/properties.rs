@@ -301,3 +301,71 @@ fn pruned_avg_equals_the_full_graph_on_a_seeded_sweep() {
         }
     }
 }
+
+/// Degenerate layouts, where collinear and touching cases are the norm:
+/// equal polygons on a lattice spaced by twice the circumradius (so
+/// neighbours share vertices), a hair more (slits) or less (overlaps), with
+/// cells left out at random and the start or goal sometimes exactly on a
+/// shared vertex. The pruned search must still find the full augmented
+/// graph's optimum (or agree that there is no path).
+#[test]
+fn pruned_avg_equals_the_full_graph_on_touching_lattices() {
+    let mut rng = SplitMix64::new(11);
+    let mut compared = 0;
+    for case in 0..600u64 {
+        let sides = [4, 6, 8, 12, 16][(case % 5) as usize];
+        let w = [0.0, 0.3, 1.0][(case / 5 % 3) as usize];
+        let s = settings(sides, w);
+        let r = 0.25;
+        let big_r = (r + s.robot_radius) / (PI / sides as f64).cos();
+        let gap = [0.0, 0.0, 1e-7, -1e-7, 1e-3][(case / 15 % 5) as usize];
+        let pitch = 2.0 * big_r + gap;
+        let k = 2 + (case % 3) as usize;
+        let obs: Vec<Obstacle> = (0..k * k)
+            .filter(|_| rng.uniform(0.0, 1.0) < 0.75)
+            .map(|c| disc((c % k) as f64 * pitch, (c / k) as f64 * pitch, r))
+            .collect();
+        let span = k as f64 * pitch;
+        let mut point = |on_vertex: bool| {
+            if on_vertex {
+                // The point two neighbours in a row share (or would).
+                let (i, j) = (
+                    (rng.uniform(0.0, (k - 1) as f64)) as usize,
+                    (rng.uniform(0.0, k as f64)) as usize,
+                );
+                Point2::new(i as f64 * pitch + big_r, j as f64 * pitch)
+            } else {
+                Point2::new(
+                    rng.uniform(-big_r - 1.0, span + 1.0),
+                    rng.uniform(-big_r - 1.0, span + 1.0),
+                )
+            }
+        };
+        let start = point(case % 7 == 0);
+        let goal = point(case % 11 == 0);
+        if (goal - start).norm() < 1e-3 {
+            continue;
+        }
+        let theta = rng.uniform(-PI, PI);
+        let goal_heading = (case % 2 == 0).then(|| rng.uniform(-PI, PI));
+        let q = Query::new(
+            Pose::new(start.x, start.y, theta).unwrap(),
+            goal,
+            goal_heading,
+        )
+        .unwrap();
+        let full = reference::plan(&polys(&obs, &s), &q, w).map(|r| r.0.cost);
+        let ours = solve(PlannerKind::Avg, s, &obs, &q).map(|p| p.cost);
+        match (full, ours) {
+            (Ok(a), Ok(b)) => {
+                assert!((a - b).abs() < 1e-9, "case {case}: full {a} ours {b}");
+                compared += 1;
+            }
+            (a, b) => assert!(
+                a.is_err() && b.is_err(),
+                "case {case}: full {a:?} ours {b:?}"
+            ),
+        }
+    }
+    assert!(compared > 400, "only {compared} cases had a path");
+}
