@@ -1,6 +1,7 @@
 //! LMPC in condensed form: the QP of SPEC §5 with the states eliminated.
 
 use crate::condense::{Sensitivities, dense_upper_pattern};
+use crate::qp_buffers::QpBuffers;
 use crate::{
     MpcError, MpcSettings, MpcSolution, Reference, begin_tick, finish_tick, half_plane_normal,
 };
@@ -48,19 +49,10 @@ pub(crate) struct Core<S: QpSolver> {
     /// Free response X̄_0..N of the linearised dynamics (X̄_0 = x0).
     xbar: Vec<[f64; 3]>,
     p_values: Vec<f64>,
-    /// A's values in emission order, and their place in CSC order.
-    emitted: Vec<f64>,
-    perm: Vec<usize>,
-    a_values: Vec<f64>,
-    q: Vec<f64>,
-    l: Vec<f64>,
-    u: Vec<f64>,
+    qp: QpBuffers,
     a_k: DMatrix<f64>,
     b_k: DMatrix<f64>,
     selected: Vec<(f64, usize)>,
-    warm: bool,
-    warm_x: Vec<f64>,
-    warm_y: Vec<f64>,
     active: Vec<f64>,
     reference: Reference,
     solution: MpcSolution,
@@ -96,7 +88,7 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
 
     /// Drops the warm start.
     pub fn forget_warm_start(&mut self) {
-        self.core.warm = false;
+        self.core.qp.forget_warm_start();
     }
 
     /// The QP backend.
@@ -150,16 +142,19 @@ impl<S: QpSolver> Core<S> {
         for t in 0..nu + k {
             a.nzval[perm[t]] = 1.0;
         }
-        let mut l = vec![0.0; rows];
-        let mut u = vec![f64::INFINITY; rows];
-        for (i, (lo, hi)) in l.iter_mut().zip(u.iter_mut()).take(nu).enumerate() {
-            *lo = settings.bounds.min()[i % m];
-            *hi = settings.bounds.max()[i % m];
+        let mut buffers = QpBuffers::new(vars, rows);
+        buffers.u.fill(f64::INFINITY);
+        for i in 0..nu {
+            buffers.l[i] = settings.bounds.min()[i % m];
+            buffers.u[i] = settings.bounds.max()[i % m];
         }
-        let mut emitted = vec![0.0; pattern.len()];
-        emitted[..nu + k].fill(1.0);
-        let problem = QpProblem::new(p.clone(), vec![0.0; vars], a.clone(), l.clone(), u.clone())?;
+        buffers.emitted = vec![0.0; pattern.len()];
+        buffers.emitted[..nu + k].fill(1.0);
+        let (l, u) = (buffers.l.clone(), buffers.u.clone());
+        let problem = QpProblem::new(p.clone(), vec![0.0; vars], a.clone(), l, u)?;
         let solver = S::setup(&problem, &qp)?;
+        buffers.perm = perm;
+        buffers.a_values = a.nzval;
         Ok(Self {
             settings,
             n,
@@ -169,18 +164,10 @@ impl<S: QpSolver> Core<S> {
             sens: Sensitivities::new(n, m),
             xbar: vec![[0.0; 3]; n + 1],
             p_values: p.nzval,
-            emitted,
-            perm,
-            a_values: a.nzval,
-            q: vec![0.0; vars],
-            l,
-            u,
+            qp: buffers,
             a_k: DMatrix::zeros(3, 3),
             b_k: DMatrix::zeros(3, m),
             selected: Vec::new(),
-            warm: false,
-            warm_x: Vec::new(),
-            warm_y: Vec::new(),
             active: Vec::new(),
             reference: Reference::default(),
             solution: MpcSolution::empty(),
@@ -243,7 +230,7 @@ impl<S: QpSolver> Core<S> {
         }
         let tri = nu * (nu + 1) / 2;
         self.p_values[tri..].fill(2.0 * self.settings.rho);
-        self.q.fill(0.0);
+        self.qp.q.fill(0.0);
         let xbar = &self.xbar;
         self.sens.transpose_apply(
             |k| {
@@ -254,7 +241,7 @@ impl<S: QpSolver> Core<S> {
                     2.0 * qw[2] * (s[2] - r[2]),
                 ]
             },
-            &mut self.q[..nu],
+            &mut self.qp.q[..nu],
         );
 
         // Obstacle rows: n·(S_k u)_{xy} + δ_j ≥ R_j + n·c_j(k) − n·X̄_k,xy.
@@ -270,33 +257,24 @@ impl<S: QpSolver> Core<S> {
                         let c = o.center_at(step as f64 * dt).coords;
                         let nrm = half_plane_normal(reference.x[step], x0, c, o.center().coords);
                         for col in 0..width {
-                            self.emitted[t + col] = nrm.x * sk[col] + nrm.y * sk[nu + col];
+                            self.qp.emitted[t + col] = nrm.x * sk[col] + nrm.y * sk[nu + col];
                         }
-                        self.emitted[t + width] = 1.0;
+                        self.qp.emitted[t + width] = 1.0;
                         let free = nrm.x * xbar[step][0] + nrm.y * xbar[step][1];
-                        self.l[row] = o.radius() + radius + nrm.dot(&c) - free;
-                        self.u[row] = f64::INFINITY;
+                        self.qp.l[row] = o.radius() + radius + nrm.dot(&c) - free;
+                        self.qp.u[row] = f64::INFINITY;
                     }
                     None => {
-                        self.emitted[t..=t + width].fill(0.0);
-                        self.l[row] = -ABSENT;
-                        self.u[row] = ABSENT;
+                        self.qp.emitted[t..=t + width].fill(0.0);
+                        self.qp.l[row] = -ABSENT;
+                        self.qp.u[row] = ABSENT;
                     }
                 }
                 t += width + 1;
             }
         }
-        for (i, &v) in self.emitted.iter().enumerate() {
-            self.a_values[self.perm[i]] = v;
-        }
         self.solver.update_p(&self.p_values)?;
-        self.solver.update_q(&self.q)?;
-        self.solver.update_a(&self.a_values)?;
-        self.solver.update_bounds(&self.l, &self.u)?;
-        if self.warm {
-            self.solver.warm_start(&self.warm_x, &self.warm_y);
-        }
-        let qp = self.solver.solve()?;
+        let qp = self.qp.solve(&mut self.solver)?;
         let sol = &mut self.solution;
         sol.status = qp.status;
         sol.iterations = qp.iterations;
@@ -317,20 +295,17 @@ impl<S: QpSolver> Core<S> {
             &mut self.active,
             sol,
         );
-        // Warm start (for backends that take one): inputs shifted one step.
-        self.warm_x.clear();
-        self.warm_x.extend_from_slice(&qp.x);
-        self.warm_x.copy_within(m..nu, 0);
-        // Duals shifted one step too (rows: input bounds, slacks, obstacle
-        // rows step-major), the last step repeated: the active set one tick
-        // on, the guess DenseQp tries first.
-        self.warm_y.clear();
-        self.warm_y.extend_from_slice(&qp.y);
-        self.warm_y.copy_within(m..nu, 0);
+        // Warm start (for backends that take one): inputs shifted one step,
+        // and the duals too (rows: input bounds, slacks, obstacle rows
+        // step-major), the last step repeated: the active set one tick on,
+        // the guess DenseQp tries first.
         let rows_o = nu + kk;
-        self.warm_y
-            .copy_within(rows_o + kk..rows_o + n * kk, rows_o);
-        self.warm = sol.status.is_success();
+        self.qp
+            .keep_warm(&qp.x, &qp.y, sol.status.is_success(), |x, y| {
+                x.copy_within(m..nu, 0);
+                y.copy_within(m..nu, 0);
+                y.copy_within(rows_o + kk..rows_o + n * kk, rows_o);
+            });
         self.selected = selected;
         self.reference = refbuf;
         sol.solve_time = t0.elapsed();

@@ -44,6 +44,7 @@ mod condensed;
 mod fallback;
 mod linear;
 mod nonlinear;
+mod qp_buffers;
 mod reference;
 mod tracker;
 

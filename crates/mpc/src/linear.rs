@@ -1,5 +1,6 @@
 //! LMPC: the QP of SPEC §5 with a sparsity pattern fixed at construction.
 
+use crate::qp_buffers::QpBuffers;
 use crate::{
     Layout, MpcError, MpcSettings, MpcSolution, Reference, begin_tick, finish_tick,
     half_plane_normal,
@@ -25,20 +26,10 @@ pub struct LinearMpc<S: QpSolver> {
     settings: MpcSettings,
     layout: Layout,
     solver: S,
-    /// Values of A's entries in emission order, and their place in CSC order.
-    emitted: Vec<f64>,
-    perm: Vec<usize>,
-    a_values: Vec<f64>,
-    q: Vec<f64>,
-    l: Vec<f64>,
-    u: Vec<f64>,
+    qp: QpBuffers,
     a_k: DMatrix<f64>,
     b_k: DMatrix<f64>,
     selected: Vec<(f64, usize)>,
-    /// Shifted previous primal and dual, and whether they are usable.
-    warm: bool,
-    warm_x: Vec<f64>,
-    warm_y: Vec<f64>,
     active: Vec<f64>,
     reference: Reference,
     solution: MpcSolution,
@@ -70,18 +61,10 @@ impl<S: QpSolver> LinearMpc<S> {
             model,
             layout,
             solver: S::setup(&placeholder(), &qp)?,
-            emitted: Vec::new(),
-            perm: Vec::new(),
-            a_values: Vec::new(),
-            q: vec![0.0; layout.vars()],
-            l: vec![0.0; layout.rows()],
-            u: vec![0.0; layout.rows()],
+            qp: QpBuffers::new(layout.vars(), layout.rows()),
             a_k: DMatrix::zeros(3, 3),
             b_k: DMatrix::zeros(3, m),
             selected: Vec::new(),
-            warm: false,
-            warm_x: Vec::new(),
-            warm_y: Vec::new(),
             active: Vec::new(),
             reference: Reference::default(),
             solution: MpcSolution::empty(),
@@ -102,16 +85,17 @@ impl<S: QpSolver> LinearMpc<S> {
         for (t, &(_, _, v)) in triplets.iter().enumerate() {
             a.nzval[perm[t]] = v;
         }
-        me.perm = perm;
-        me.emitted = vec![0.0; triplets.len()];
-        me.a_values = a.nzval.clone();
+        me.qp.perm = perm;
+        me.qp.emitted = vec![0.0; triplets.len()];
+        me.qp.a_values = a.nzval.clone();
         // Obstacle rows are one-sided (finite lower bound) in the structure.
         let row_o = 3 * layout.n + layout.m * layout.n + layout.k;
         for r in row_o..layout.rows() {
-            me.l[r] = 0.0;
-            me.u[r] = f64::INFINITY;
+            me.qp.l[r] = 0.0;
+            me.qp.u[r] = f64::INFINITY;
         }
-        let problem = QpProblem::new(me.hessian(), me.q.clone(), a, me.l.clone(), me.u.clone())?;
+        let (q, l, u) = (me.qp.q.clone(), me.qp.l.clone(), me.qp.u.clone());
+        let problem = QpProblem::new(me.hessian(), q, a, l, u)?;
         me.solver = S::setup(&problem, &qp)?;
         Ok(me)
     }
@@ -124,7 +108,7 @@ impl<S: QpSolver> LinearMpc<S> {
 
     /// Drops the warm start: the next solve starts from the reference.
     pub fn forget_warm_start(&mut self) {
-        self.warm = false;
+        self.qp.forget_warm_start();
     }
 
     /// The robot model.
@@ -193,8 +177,8 @@ impl<S: QpSolver> LinearMpc<S> {
                     let base = if k == 0 { x0[c] - xr[c] } else { -xr[c] };
                     rhs += self.a_k[(i, c)] * base;
                 }
-                self.l[3 * k + i] = rhs;
-                self.u[3 * k + i] = rhs;
+                self.qp.l[3 * k + i] = rhs;
+                self.qp.u[3 * k + i] = rhs;
             }
         }
         // Input bounds.
@@ -202,16 +186,16 @@ impl<S: QpSolver> LinearMpc<S> {
         for k in 0..n {
             for i in 0..m {
                 sink(row_b + m * k + i, lay.u(k) + i, 1.0);
-                self.l[row_b + m * k + i] = self.settings.bounds.min()[i];
-                self.u[row_b + m * k + i] = self.settings.bounds.max()[i];
+                self.qp.l[row_b + m * k + i] = self.settings.bounds.min()[i];
+                self.qp.u[row_b + m * k + i] = self.settings.bounds.max()[i];
             }
         }
         // Slacks are non-negative.
         let row_s = row_b + m * n;
         for j in 0..lay.k {
             sink(row_s + j, lay.d(j), 1.0);
-            self.l[row_s + j] = 0.0;
-            self.u[row_s + j] = f64::INFINITY;
+            self.qp.l[row_s + j] = 0.0;
+            self.qp.u[row_s + j] = f64::INFINITY;
         }
         // Obstacle half-planes n·p_k + δ_j ≥ R_j + n·c_j(k), k = 1..N.
         let row_o = row_s + lay.k;
@@ -228,15 +212,15 @@ impl<S: QpSolver> LinearMpc<S> {
                         sink(row, lay.x(k), nrm.x);
                         sink(row, lay.x(k) + 1, nrm.y);
                         sink(row, lay.d(slot), 1.0);
-                        self.l[row] = o.radius() + radius + nrm.dot(&c);
-                        self.u[row] = f64::INFINITY;
+                        self.qp.l[row] = o.radius() + radius + nrm.dot(&c);
+                        self.qp.u[row] = f64::INFINITY;
                     }
                     None => {
                         sink(row, lay.x(k), 0.0);
                         sink(row, lay.x(k) + 1, 0.0);
                         sink(row, lay.d(slot), 0.0);
-                        self.l[row] = -ABSENT;
-                        self.u[row] = ABSENT;
+                        self.qp.l[row] = -ABSENT;
+                        self.qp.u[row] = ABSENT;
                     }
                 }
             }
@@ -244,7 +228,7 @@ impl<S: QpSolver> LinearMpc<S> {
         // Linear cost: −2·Q·X_r for the states.
         for k in 1..=n {
             for i in 0..3 {
-                self.q[lay.x(k) + i] = -2.0 * self.settings.q[i] * reference.x[k][i];
+                self.qp.q[lay.x(k) + i] = -2.0 * self.settings.q[i] * reference.x[k][i];
             }
         }
     }
@@ -276,23 +260,14 @@ impl<S: QpSolver> LinearMpc<S> {
         let reference_buf = std::mem::take(&mut self.reference);
         let selected = std::mem::take(&mut self.selected);
         let reference = &reference_buf;
-        let mut emitted = std::mem::take(&mut self.emitted);
+        let mut emitted = std::mem::take(&mut self.qp.emitted);
         let mut t = 0;
         self.assemble(x0, reference, obstacles, &selected, &mut |_, _, v| {
             emitted[t] = v;
             t += 1;
         });
-        for (t, &v) in emitted.iter().enumerate() {
-            self.a_values[self.perm[t]] = v;
-        }
-        self.emitted = emitted;
-        self.solver.update_a(&self.a_values)?;
-        self.solver.update_q(&self.q)?;
-        self.solver.update_bounds(&self.l, &self.u)?;
-        if self.warm {
-            self.solver.warm_start(&self.warm_x, &self.warm_y);
-        }
-        let qp = self.solver.solve()?;
+        self.qp.emitted = emitted;
+        let qp = self.qp.solve(&mut self.solver)?;
         let sol = &mut self.solution;
         sol.status = qp.status;
         sol.iterations = qp.iterations;
@@ -312,14 +287,9 @@ impl<S: QpSolver> LinearMpc<S> {
             &mut self.active,
             sol,
         );
-        // Warm start for the next tick: shifted by one step.
-        let wx = &mut self.warm_x;
-        wx.clear();
-        wx.extend_from_slice(&qp.x);
-        l.shift(wx);
-        self.warm_y.clear();
-        self.warm_y.extend_from_slice(&qp.y);
-        self.warm = sol.status.is_success();
+        // Warm start for the next tick: the primal shifted by one step.
+        self.qp
+            .keep_warm(&qp.x, &qp.y, sol.status.is_success(), |x, _| l.shift(x));
         self.selected = selected;
         self.reference = reference_buf;
         sol.solve_time = t0.elapsed();
