@@ -239,12 +239,7 @@ impl RegularPolygon {
     /// direction `d`, from a [`SideTable`] (O(n), no trigonometry).
     #[must_use]
     pub fn support_in(&self, d: Vector2<f64>, table: &SideTable) -> f64 {
-        let best = table
-            .vertices
-            .iter()
-            .map(|v| v.dot(&d))
-            .fold(f64::NEG_INFINITY, f64::max);
-        best * self.circumradius
+        table.support(d) * self.circumradius
     }
 
     /// The closed polygon meets the closed segment `a b` (touching counts).
@@ -466,6 +461,18 @@ impl SideTable {
     #[must_use]
     pub fn vertex(&self, k: usize) -> Vector2<f64> {
         self.vertices[k]
+    }
+
+    /// Largest projection `max_k u_k·d` of a unit vertex direction onto
+    /// `d`: the support of the polygon with circumradius 1 about the origin
+    /// (every polygon with these sides is that one scaled and moved, so
+    /// [`RegularPolygon::support_in`] is this times its circumradius).
+    #[must_use]
+    pub fn support(&self, d: Vector2<f64>) -> f64 {
+        self.vertices
+            .iter()
+            .map(|v| v.dot(&d))
+            .fold(f64::NEG_INFINITY, f64::max)
     }
 }
 

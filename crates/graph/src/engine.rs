@@ -78,6 +78,10 @@ enum Vis {
     Blocked,
 }
 
+/// An allowed wedge at a vertex: the normals `(la, lb)` of its two lines,
+/// non-negative inside it, and its two bounding unit rays.
+type Wedge = ((Vector2<f64>, Vector2<f64>), [Vector2<f64>; 2]);
+
 /// The tautness rule at a state's head: the head's position, the unit
 /// incoming direction and the side (±1) its polygon lies on.
 type Taut = (Point2<f64>, nalgebra::Vector2<f64>, f64);
@@ -175,8 +179,8 @@ pub(crate) struct Engine {
     picked: Vec<u32>,
 }
 
-/// The polygons with a free vertex, as columns (the per-node scan of
-/// `expand` reads them all).
+/// The polygons with a free vertex, as columns (the per-wedge scan of
+/// `bundles` reads them all).
 #[derive(Default)]
 struct Live {
     id: Vec<u32>,
@@ -489,10 +493,11 @@ impl Engine {
 
     /// The unit normals of the lines `j → a` and `j → b` (the neighbours of
     /// vertex `j` on polygon `oi`, `j` being vertex `k`), signed so that
-    /// wedge `w` of the two allowed at `j` is where both are non-negative.
-    /// Wedge 0 holds the direction `j − a` (the edge `a → j` continued),
-    /// wedge 1 its mirror image through `j`.
-    fn wedge(&self, j: u32, (oi, k): (usize, usize), w: usize) -> (Vector2<f64>, Vector2<f64>) {
+    /// wedge `w` of the two allowed at `j` is where both are non-negative,
+    /// and the wedge's two bounding unit rays. Wedge 0 holds the direction
+    /// `j − a` (the edge `a → j` continued), wedge 1 its mirror image
+    /// through `j`.
+    fn wedge(&self, j: u32, (oi, k): (usize, usize), w: usize) -> Wedge {
         let n = self.sides;
         let pj = self.pos[j as usize];
         let a = self.vertex_pos(oi, (k + n - 1) % n);
@@ -509,7 +514,12 @@ impl Engine {
         if lb.dot(&(a - pj)) > 0.0 {
             lb = -lb;
         }
-        if w == 0 { (la, lb) } else { (-la, -lb) }
+        let rays = [-na, nb];
+        if w == 0 {
+            ((la, lb), rays)
+        } else {
+            ((-la, -lb), rays.map(|r| -r))
+        }
     }
 
     /// Which bundle blocks a state at node `j` with tautness rule `taut`
@@ -555,7 +565,7 @@ impl Engine {
                 / (2.0 * self.polys[oi].circumradius() * (std::f64::consts::PI / n as f64).sin())
                     .max(EPS)
         });
-        let wedge = owner.map(|o| self.wedge(j, o, w));
+        let (wedge, rays) = owner.map(|o| self.wedge(j, o, w)).unzip();
         let own = owner.map_or(NONE, |(oi, _)| oi as u32);
         // The circumcircle against the wedge, for all live polygons at once
         // (branch-free, so it vectorises): 0 outside, 1 wholly inside, 2 in
@@ -594,11 +604,7 @@ impl Engine {
         // Occlusion: when every ray of the wedge crosses some polygon's
         // inscribed disc, every edge of the wedge to a vertex wholly beyond
         // that disc passes through the polygon, and would be found blocked.
-        let depth = owner.map_or(f64::INFINITY, |(oi, k)| {
-            let a = self.vertex_pos(oi, (k + n - 1) % n);
-            let b = self.vertex_pos(oi, (k + 1) % n);
-            let sign = if w == 0 { 1.0 } else { -1.0 };
-            let rays = [(pj - a).normalize() * sign, (b - pj).normalize() * sign];
+        let depth = rays.map_or(f64::INFINITY, |rays| {
             self.picked[..picked]
                 .iter()
                 .map(|&q| occlusion_depth(pj, rays, pad, &self.polys[live.id[q as usize] as usize]))

@@ -530,12 +530,12 @@ impl Davg {
         // Every polygon has the same sides and orientation, so its support
         // along the region's four axes is its circumradius times the unit
         // polygon's (the same product `support_in` forms).
-        let unit = |d: Vector2<f64>| {
-            (0..table.sides())
-                .map(|k| table.vertex(k).dot(&d))
-                .fold(f64::NEG_INFINITY, f64::max)
-        };
-        let (hu, lu, hv, lv) = (unit(u), unit(-u), unit(v), unit(-v));
+        let (hu, lu, hv, lv) = (
+            table.support(u),
+            table.support(-u),
+            table.support(v),
+            table.support(-v),
+        );
         let mut counted = 0;
         loop {
             for &i in &self.active[counted..] {
