@@ -3,7 +3,7 @@
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::qp_buffers::QpBuffers;
 use crate::{
-    MpcError, MpcSettings, MpcSolution, Reference, begin_tick, finish_tick, half_plane_normal,
+    MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick, half_plane_normal,
 };
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
@@ -52,9 +52,8 @@ pub(crate) struct Core<S: QpSolver> {
     qp: QpBuffers,
     a_k: DMatrix<f64>,
     b_k: DMatrix<f64>,
-    selected: Vec<(f64, usize)>,
     active: Vec<f64>,
-    reference: Reference,
+    inputs: TickInputs,
     solution: MpcSolution,
 }
 
@@ -167,9 +166,8 @@ impl<S: QpSolver> Core<S> {
             qp: buffers,
             a_k: DMatrix::zeros(3, 3),
             b_k: DMatrix::zeros(3, m),
-            selected: Vec::new(),
             active: Vec::new(),
-            reference: Reference::default(),
+            inputs: TickInputs::default(),
             solution: MpcSolution::empty(),
         })
     }
@@ -185,19 +183,10 @@ impl<S: QpSolver> Core<S> {
         let (n, m, kk) = (self.n, self.m, self.k);
         let nu = n * m;
         let radius = model.radius();
-        begin_tick(
-            &self.settings,
-            m,
-            radius,
-            x0,
-            reference,
-            obstacles,
-            &mut self.reference,
-            &mut self.selected,
-        )?;
-        let refbuf = std::mem::take(&mut self.reference);
-        let selected = std::mem::take(&mut self.selected);
-        let reference = &refbuf;
+        self.inputs
+            .begin(&self.settings, m, radius, x0, reference, obstacles)?;
+        let inputs = std::mem::take(&mut self.inputs);
+        let (reference, selected) = (&inputs.reference, &inputs.selected);
         let dt = self.settings.dt;
 
         // Free response and sensitivities of the linearised dynamics:
@@ -289,7 +278,7 @@ impl<S: QpSolver> Core<S> {
         finish_tick(
             &self.settings,
             reference,
-            &selected,
+            selected,
             obstacles.len(),
             |slot| qp.x[nu + slot],
             &mut self.active,
@@ -306,8 +295,7 @@ impl<S: QpSolver> Core<S> {
                 y.copy_within(m..nu, 0);
                 y.copy_within(rows_o + kk..rows_o + n * kk, rows_o);
             });
-        self.selected = selected;
-        self.reference = refbuf;
+        self.inputs = inputs;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
     }

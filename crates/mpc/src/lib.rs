@@ -327,25 +327,40 @@ fn check_inputs(
     Ok(())
 }
 
-/// The start of every tick: checks the inputs, copies `reference` into
-/// `buf` with its headings unwrapped from `x0[2]`, and selects the obstacles
-/// that enter the problem.
-#[allow(clippy::too_many_arguments)]
-fn begin_tick(
-    settings: &MpcSettings,
-    m: usize,
-    radius: f64,
-    x0: &[f64],
-    reference: &Reference,
-    obstacles: &[Obstacle],
-    buf: &mut Reference,
-    selected: &mut Vec<(f64, usize)>,
-) -> Result<(), MpcError> {
-    check_inputs(settings, m, x0, reference)?;
-    buf.copy_from(reference);
-    buf.unwrap_headings(x0[2]);
-    select_obstacles(settings, radius, buf, obstacles, selected);
-    Ok(())
+/// What every form derives from a tick's inputs: the reference with its
+/// headings unwrapped from the state's, and the obstacles that enter the
+/// problem (`(clearance, input index)`, ascending by index). Kept between
+/// ticks so that a warm tick allocates nothing.
+#[derive(Default)]
+struct TickInputs {
+    reference: Reference,
+    selected: Vec<(f64, usize)>,
+}
+
+impl TickInputs {
+    /// The start of every tick: checks the inputs, copies `reference` with
+    /// its headings unwrapped from `x0[2]`, and selects the obstacles.
+    fn begin(
+        &mut self,
+        settings: &MpcSettings,
+        m: usize,
+        radius: f64,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<(), MpcError> {
+        check_inputs(settings, m, x0, reference)?;
+        self.reference.copy_from(reference);
+        self.reference.unwrap_headings(x0[2]);
+        select_obstacles(
+            settings,
+            radius,
+            &self.reference,
+            obstacles,
+            &mut self.selected,
+        );
+        Ok(())
+    }
 }
 
 /// The end of every tick: `sol.slack` gets one entry per input obstacle

@@ -2,7 +2,7 @@
 
 use crate::qp_buffers::QpBuffers;
 use crate::{
-    Layout, MpcError, MpcSettings, MpcSolution, Reference, begin_tick, finish_tick,
+    Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick,
     half_plane_normal,
 };
 use nalgebra::DMatrix;
@@ -29,9 +29,8 @@ pub struct LinearMpc<S: QpSolver> {
     qp: QpBuffers,
     a_k: DMatrix<f64>,
     b_k: DMatrix<f64>,
-    selected: Vec<(f64, usize)>,
     active: Vec<f64>,
-    reference: Reference,
+    inputs: TickInputs,
     solution: MpcSolution,
 }
 
@@ -64,9 +63,8 @@ impl<S: QpSolver> LinearMpc<S> {
             qp: QpBuffers::new(layout.vars(), layout.rows()),
             a_k: DMatrix::zeros(3, 3),
             b_k: DMatrix::zeros(3, m),
-            selected: Vec::new(),
             active: Vec::new(),
-            reference: Reference::default(),
+            inputs: TickInputs::default(),
             solution: MpcSolution::empty(),
             settings,
         };
@@ -247,22 +245,13 @@ impl<S: QpSolver> LinearMpc<S> {
         let t0 = Instant::now();
         let l = self.layout;
         let radius = self.model.radius();
-        begin_tick(
-            &self.settings,
-            l.m,
-            radius,
-            x0,
-            reference,
-            obstacles,
-            &mut self.reference,
-            &mut self.selected,
-        )?;
-        let reference_buf = std::mem::take(&mut self.reference);
-        let selected = std::mem::take(&mut self.selected);
-        let reference = &reference_buf;
+        self.inputs
+            .begin(&self.settings, l.m, radius, x0, reference, obstacles)?;
+        let inputs = std::mem::take(&mut self.inputs);
+        let (reference, selected) = (&inputs.reference, &inputs.selected);
         let mut emitted = std::mem::take(&mut self.qp.emitted);
         let mut t = 0;
-        self.assemble(x0, reference, obstacles, &selected, &mut |_, _, v| {
+        self.assemble(x0, reference, obstacles, selected, &mut |_, _, v| {
             emitted[t] = v;
             t += 1;
         });
@@ -281,7 +270,7 @@ impl<S: QpSolver> LinearMpc<S> {
         finish_tick(
             &self.settings,
             reference,
-            &selected,
+            selected,
             obstacles.len(),
             |slot| qp.x[l.d(slot)],
             &mut self.active,
@@ -290,8 +279,7 @@ impl<S: QpSolver> LinearMpc<S> {
         // Warm start for the next tick: the primal shifted by one step.
         self.qp
             .keep_warm(&qp.x, &qp.y, sol.status.is_success(), |x, _| l.shift(x));
-        self.selected = selected;
-        self.reference = reference_buf;
+        self.inputs = inputs;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
     }

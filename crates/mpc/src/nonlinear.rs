@@ -2,7 +2,7 @@
 
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::condensed;
-use crate::{Layout, MpcError, MpcSettings, MpcSolution, Reference, begin_tick, finish_tick};
+use crate::{Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick};
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
@@ -20,15 +20,15 @@ pub struct NonlinearMpc<B: NlpSolver> {
     settings: MpcSettings,
     layout: Layout,
     backend: B,
-    selected: Vec<(f64, usize)>,
     /// Per (step, slot): centre and R², or None when the slot is empty.
     table: Vec<Option<(f64, f64, f64)>>,
     scratch: RefCell<(DMatrix<f64>, DMatrix<f64>)>,
     z0: Vec<f64>,
     warm: Option<(Vec<f64>, Vec<usize>)>,
     condensed: RefCell<CondensedWork>,
-    /// The tick's unwrapped reference and the selected obstacles' slacks.
-    reference: Reference,
+    /// The tick's unwrapped reference and selected obstacles, and the
+    /// selected obstacles' slacks.
+    inputs: TickInputs,
     active: Vec<f64>,
     /// LMPC for the first guess of the condensed form.
     seed: Option<condensed::Core<DenseQp>>,
@@ -53,12 +53,11 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             model,
             layout,
             backend,
-            selected: Vec::new(),
             table: vec![None; layout.n * layout.k],
             z0: vec![0.0; layout.vars()],
             warm: None,
             condensed: RefCell::new(CondensedWork::default()),
-            reference: Reference::default(),
+            inputs: TickInputs::default(),
             active: Vec::new(),
             seed: None,
             solution: MpcSolution::empty(),
@@ -98,20 +97,13 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         let t0 = Instant::now();
         let lay = self.layout;
         let radius = self.model.radius();
-        begin_tick(
-            &self.settings,
-            lay.m,
-            radius,
-            x0,
-            reference,
-            obstacles,
-            &mut self.reference,
-            &mut self.selected,
-        )?;
-        let reference = std::mem::take(&mut self.reference);
+        self.inputs
+            .begin(&self.settings, lay.m, radius, x0, reference, obstacles)?;
+        let inputs = std::mem::take(&mut self.inputs);
+        let (reference, selected) = (&inputs.reference, &inputs.selected);
         for k in 1..=lay.n {
             for slot in 0..lay.k {
-                self.table[(k - 1) * lay.k + slot] = self.selected.get(slot).map(|&(_, j)| {
+                self.table[(k - 1) * lay.k + slot] = selected.get(slot).map(|&(_, j)| {
                     let o = &obstacles[j];
                     let c = o.center_at(k as f64 * self.settings.dt);
                     let r = o.radius() + radius;
@@ -120,7 +112,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             }
         }
         // First guess.
-        let ids: Vec<usize> = self.selected.iter().map(|e| e.1).collect();
+        let ids: Vec<usize> = selected.iter().map(|e| e.1).collect();
         match &self.warm {
             // Single shooting converged faster and to lower J from the
             // LMPC's inputs than from the shifted previous solution (N = 20
@@ -157,7 +149,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
                         )?);
                     }
                     if let Some(seed) = self.seed.as_mut() {
-                        let sol = seed.solve(self.model.as_ref(), x0, &reference, obstacles)?;
+                        let sol = seed.solve(self.model.as_ref(), x0, reference, obstacles)?;
                         if sol.status.is_success() {
                             self.z0[lay.u(0)..lay.u(0) + lay.m * lay.n].copy_from_slice(&sol.u);
                             guess.clear();
@@ -190,7 +182,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             settings: &self.settings,
             lay,
             x0,
-            reference: &reference,
+            reference,
             table: &self.table,
             scratch: &self.scratch,
         };
@@ -227,8 +219,8 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         );
         finish_tick(
             &self.settings,
-            &reference,
-            &self.selected,
+            reference,
+            selected,
             obstacles.len(),
             |slot| slacks[slot],
             &mut self.active,
@@ -243,7 +235,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         w[tail + lay.m * lay.n..].copy_from_slice(slacks);
         lay.shift(&mut w);
         self.warm = sol.status.is_success().then_some((w, ids));
-        self.reference = reference;
+        self.inputs = inputs;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
     }
