@@ -2,8 +2,8 @@
 
 use crate::CliError;
 use crate::svg::Svg;
-use sidestep_geometry::{Point2, Pose, Vector2};
-use sidestep_sim::{
+use sidestep::geometry::{Point2, Pose, Vector2};
+use sidestep::sim::{
     Behaviour, EpisodeReport, Opponent, Perception, Recorder, Scenario, Stack, run_episode,
 };
 use std::fmt::Write as _;

@@ -6,7 +6,6 @@
 mod demo;
 mod mpc;
 mod plan;
-mod scenario;
 mod sim;
 mod svg;
 
@@ -21,6 +20,12 @@ pub struct CliError {
     pub code: u8,
     /// One line for stderr.
     pub message: String,
+}
+
+impl From<sidestep::files::InputError> for CliError {
+    fn from(e: sidestep::files::InputError) -> Self {
+        Self::input(e.to_string())
+    }
 }
 
 impl CliError {
@@ -82,7 +87,7 @@ enum Command {
         #[arg(long)]
         planner: Option<String>,
         /// Tracker form: lmpc or nmpc.
-        #[arg(long, default_value = "lmpc")]
+        #[arg(long, default_value = "lmpc", value_parser = ["lmpc", "nmpc"])]
         tracker: String,
         /// Backend: dense (default), clarabel, osqp (LMPC); sqp (default), sqp-rti, sqp-dense, sqp-rti-dense, panoc (NMPC).
         #[arg(long)]

@@ -1,191 +1,10 @@
 //! `sidestep mpc`: one cf-MPC solve of a problem file (SPEC §6).
 
 use crate::CliError;
-use crate::scenario::{self, ObstacleSpec, RobotSpec, finite};
 use crate::svg::Svg;
-use serde::Deserialize;
-use serde_json::json;
-use sidestep_geometry::{Obstacle, Point2, Vector2};
-use sidestep_mpc::{Backend, Form, MpcSettings, MpcSolution, Reference};
-use sidestep_robot::{Bounds, RobotModel, model_by_name};
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ReferenceSpec {
-    x: Vec<Vec<f64>>,
-    u: Vec<Vec<f64>>,
-}
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ProblemFile {
-    #[serde(default)]
-    robot: Option<RobotSpec>,
-    form: String,
-    #[serde(default)]
-    solver: Option<String>,
-    dt: f64,
-    x0: Vec<f64>,
-    reference: ReferenceSpec,
-    #[serde(default)]
-    obstacles: Option<Vec<ObstacleSpec>>,
-    q: Vec<f64>,
-    r: Vec<f64>,
-    rho: f64,
-    #[serde(default)]
-    u_min: Option<Vec<f64>>,
-    #[serde(default)]
-    u_max: Option<Vec<f64>>,
-    #[serde(default)]
-    obstacle_range: Option<f64>,
-}
-
-/// A validated MPC problem.
-struct Problem {
-    model: Box<dyn RobotModel>,
-    backend: Backend,
-    settings: MpcSettings,
-    x0: Vec<f64>,
-    reference: Reference,
-    obstacles: Vec<Obstacle>,
-}
-
-fn dim(field: &str, expected: usize, got: usize) -> Result<(), CliError> {
-    if expected == got {
-        Ok(())
-    } else {
-        Err(CliError::input(format!(
-            "{field}: expected {expected} entries, got {got}"
-        )))
-    }
-}
-
-fn all_finite(field: &str, v: &[f64]) -> Result<(), CliError> {
-    for (i, &x) in v.iter().enumerate() {
-        finite(&format!("{field}[{i}]"), x)?;
-    }
-    Ok(())
-}
-
-fn parse(text: &str, solver_flag: Option<&str>) -> Result<Problem, CliError> {
-    let f: ProblemFile = scenario::parse_json(text)?;
-    let (model_name, radius) = f.robot.unwrap_or_default().resolve()?;
-    let model =
-        model_by_name(&model_name, Some(radius)).map_err(|e| CliError::input(e.to_string()))?;
-    let m = model.input_dim();
-    let form = match f.form.as_str() {
-        "linear" => Form::Linear,
-        "nonlinear" => Form::Nonlinear,
-        other => {
-            return Err(CliError::input(format!(
-                "form: unknown form {other:?} (expected linear or nonlinear)"
-            )));
-        }
-    };
-    let (field, name) = match solver_flag {
-        Some(s) => ("--solver", Some(s.to_owned())),
-        None => ("solver", f.solver.clone()),
-    };
-    let backend = match name.as_deref() {
-        None | Some("default") => form.default_backend(),
-        Some(s) => s
-            .parse::<Backend>()
-            .map_err(|e| CliError::input(format!("{field}: {e}")))?,
-    };
-    if backend.form() != form {
-        return Err(CliError::input(format!(
-            "{field}: {backend} solves the {} form, but the problem is {}",
-            backend.form().name(),
-            form.name()
-        )));
-    }
-    let dt = finite("dt", f.dt)?;
-    if dt <= 0.0 {
-        return Err(CliError::input(format!("dt must be > 0, got {dt}")));
-    }
-    dim("x0", 3, f.x0.len())?;
-    all_finite("x0", &f.x0)?;
-    let n = f.reference.u.len();
-    if n == 0 {
-        return Err(CliError::input("reference.u: the horizon N must be >= 1"));
-    }
-    dim("reference.x (N + 1 states)", n + 1, f.reference.x.len())?;
-    let mut xs = Vec::with_capacity(n + 1);
-    for (k, s) in f.reference.x.iter().enumerate() {
-        dim(&format!("reference.x[{k}]"), 3, s.len())?;
-        all_finite(&format!("reference.x[{k}]"), s)?;
-        xs.push([s[0], s[1], s[2]]);
-    }
-    let mut us = Vec::with_capacity(n * m);
-    for (k, u) in f.reference.u.iter().enumerate() {
-        dim(&format!("reference.u[{k}]"), m, u.len())?;
-        all_finite(&format!("reference.u[{k}]"), u)?;
-        us.extend_from_slice(u);
-    }
-    dim("q", 3, f.q.len())?;
-    dim("r", m, f.r.len())?;
-    for (name, v) in [("q", &f.q), ("r", &f.r)] {
-        for (i, &w) in v.iter().enumerate() {
-            if !(w.is_finite() && w >= 0.0) {
-                return Err(CliError::input(format!(
-                    "{name}[{i}] must be finite and >= 0, got {w}"
-                )));
-            }
-        }
-    }
-    if !(f.rho.is_finite() && f.rho > 0.0) {
-        return Err(CliError::input(format!(
-            "rho must be finite and > 0, got {}",
-            f.rho
-        )));
-    }
-    let defaults = model.default_bounds();
-    let u_min = f.u_min.unwrap_or_else(|| defaults.min().to_vec());
-    let u_max = f.u_max.unwrap_or_else(|| defaults.max().to_vec());
-    dim("u_min", m, u_min.len())?;
-    dim("u_max", m, u_max.len())?;
-    for i in 0..m {
-        if u_min[i].is_nan() || u_max[i].is_nan() {
-            return Err(CliError::input(format!(
-                "u_min[{i}] / u_max[{i}] must not be NaN"
-            )));
-        }
-        if u_min[i] > u_max[i] {
-            return Err(CliError::input(format!(
-                "u_min[{i}] = {} must be <= u_max[{i}] = {}",
-                u_min[i], u_max[i]
-            )));
-        }
-    }
-    let bounds = Bounds::new(u_min, u_max).map_err(|e| CliError::input(e.to_string()))?;
-    let obstacle_range = finite("obstacle_range", f.obstacle_range.unwrap_or(3.0))?;
-    if obstacle_range < 0.0 {
-        return Err(CliError::input("obstacle_range must be >= 0"));
-    }
-    let obstacles = scenario::obstacles(&f.obstacles.unwrap_or_default(), radius)?;
-    let settings = MpcSettings {
-        horizon: n,
-        dt,
-        q: [f.q[0], f.q[1], f.q[2]],
-        r: f.r,
-        rho: f.rho,
-        bounds,
-        obstacle_range,
-        max_obstacles: obstacles.len().max(8),
-    };
-    Ok(Problem {
-        model,
-        backend,
-        settings,
-        x0: f.x0,
-        reference: Reference {
-            x: xs,
-            u: us,
-            input_dim: m,
-        },
-        obstacles,
-    })
-}
+use sidestep::files::{self, MpcProblem};
+use sidestep::geometry::{Obstacle, Point2, Vector2};
+use sidestep::mpc::{Form, MpcSettings, MpcSolution, Reference};
 
 pub fn run(
     file: &std::path::Path,
@@ -193,46 +12,32 @@ pub fn run(
     solver: Option<&str>,
     svg: Option<&std::path::Path>,
 ) -> Result<(), CliError> {
-    let p = parse(&scenario::read(file)?, solver)?;
-    let m = p.model.input_dim();
-    let radius = p.model.radius();
-    let backend = p.backend;
-    let mut tracker = backend
-        .build(p.model, p.settings.clone())
-        .map_err(|e| CliError::input(format!("solver: {e}")))?;
-    let sol = tracker
-        .solve(&p.x0, &p.reference, &p.obstacles)
-        .map_err(|e| CliError::input(e.to_string()))?
-        .clone();
+    let p = MpcProblem::from_json(&files::read(file)?)?;
+    let backend = match solver {
+        Some(name) => Some(files::backend_for(p.form, "--solver", Some(name))?),
+        None => None,
+    };
+    let report = p.solve(backend)?;
+    let sol = &report.solution;
+    let m = report.input_dim;
     if let Some(out) = svg {
         let doc = draw(
             &p.x0,
             &p.reference,
             &p.obstacles,
-            radius,
+            p.radius,
             &p.settings,
-            &sol,
-            tracker.form(),
+            sol,
+            report.form,
         );
         std::fs::write(out, doc)
             .map_err(|e| CliError::input(format!("{}: cannot write: {e}", out.display())))?;
     }
-    let micros = sol.solve_time.as_secs_f64() * 1e6;
     if json {
-        let obj = json!({
-            "form": tracker.form().name(),
-            "solver": backend.name(),
-            "status": sol.status.name(),
-            "objective": sol.objective,
-            "u": sol.u.chunks(m).collect::<Vec<_>>(),
-            "x": sol.x,
-            "slack": sol.slack,
-            "iterations": sol.iterations,
-            "solve_time_us": micros,
-        });
-        println!("{obj}");
+        println!("{}", report.to_json());
     } else {
-        println!("form     {} ({backend})", tracker.form().name());
+        let micros = sol.solve_time.as_secs_f64() * 1e6;
+        println!("form     {} ({})", report.form.name(), report.backend);
         println!("status   {}", sol.status.name());
         println!("J        {:.9}", sol.objective);
         println!("slack    {:?}", sol.slack);

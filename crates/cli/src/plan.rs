@@ -1,12 +1,10 @@
 //! `sidestep plan`.
 
 use crate::CliError;
-use crate::scenario::{self, Scenario};
 use crate::svg::Svg;
-use serde_json::json;
-use sidestep_geometry::{Path, Point2};
-use sidestep_graph::{PlanError, Planner, PlannerKind};
-use std::time::Instant;
+use sidestep::files::{self, PlanReport, Scenario};
+use sidestep::geometry::{Path, Point2};
+use sidestep::graph::{PlanError, Planner, PlannerKind};
 
 pub fn run(
     file: &std::path::Path,
@@ -15,56 +13,36 @@ pub fn run(
     svg: Option<&std::path::Path>,
     edges: bool,
 ) -> Result<(), CliError> {
-    let sc = Scenario::from_json(&scenario::read(file)?)?;
-    let kind = match planner {
-        Some(k) => k
-            .parse()
-            .map_err(|e| CliError::input(format!("--planner: {e}")))?,
-        None => sc.planner,
-    };
-    let mut p = kind
-        .build(sc.settings)
-        .map_err(|e| CliError::input(e.to_string()))?;
-    // One warm-up call so that the reported time is the re-planning time.
-    let _ = p.plan(&sc.obstacles, &sc.query);
-    let mut path = Path::default();
-    let t0 = Instant::now();
-    let result = p.plan_into(&sc.obstacles, &sc.query, &mut path);
-    let micros = t0.elapsed().as_secs_f64() * 1e6;
-    let stats = match result {
-        Ok(s) => s,
-        Err(e @ (PlanError::NoPath | PlanError::NoEscape { .. })) => {
-            return Err(CliError {
-                code: 3,
-                message: e.to_string(),
-            });
-        }
-        Err(e) => return Err(CliError::input(e.to_string())),
-    };
+    let sc = Scenario::from_json(&files::read(file)?)?;
+    let kind = planner
+        .map(|k| k.parse())
+        .transpose()
+        .map_err(|e| CliError::input(format!("--planner: {e}")))?;
+    let report = sc.plan(kind).map_err(|e| match e {
+        PlanError::NoPath | PlanError::NoEscape { .. } => CliError {
+            code: 3,
+            message: e.to_string(),
+        },
+        e => files::InputError::from_plan(&e).into(),
+    })?;
+    let PlanReport {
+        planner: p, path, ..
+    } = &report;
     if let Some(out) = svg {
-        let doc = draw(&sc, p.as_ref(), &path, edges);
+        let doc = draw(&sc, p.as_ref(), path, edges);
         std::fs::write(out, doc)
             .map_err(|e| CliError::input(format!("{}: cannot write: {e}", out.display())))?;
     }
     if json {
-        let mut obj = json!({
-            "planner": kind.name(),
-            "cost": path.cost,
-            "length": path.length,
-            "turn": path.turn,
-            "path": path.points.iter().map(|p| [p.x, p.y]).collect::<Vec<_>>(),
-            "nodes": stats.nodes,
-            "edges": stats.edges,
-            "solve_time_us": micros,
-        });
-        if let Some(active) = p.active_obstacles() {
-            obj["active_obstacles"] = json!(active);
-        }
-        println!("{obj}");
+        println!("{}", report.to_json());
     } else {
         println!(
-            "planner  {kind}  ({} sides, turn weight {}, {} radius {} m)",
-            sc.settings.sides, sc.settings.turn_weight, sc.model, sc.settings.robot_radius
+            "planner  {}  ({} sides, turn weight {}, {} radius {} m)",
+            p.kind(),
+            sc.settings.sides,
+            sc.settings.turn_weight,
+            sc.model.name(),
+            sc.settings.robot_radius
         );
         println!("cost     {:.6}", path.cost);
         println!("length   {:.6} m", path.length);
@@ -74,9 +52,9 @@ pub fn run(
         }
         println!(
             "graph    {} nodes, {} edges built",
-            stats.nodes, stats.edges
+            report.stats.nodes, report.stats.edges
         );
-        println!("time     {micros:.1} µs (warm re-plan)");
+        println!("time     {:.1} µs (warm re-plan)", report.solve_time_us);
         println!("path     {} points:", path.points.len());
         for q in &path.points {
             println!("         ({:8.4}, {:8.4})", q.x, q.y);

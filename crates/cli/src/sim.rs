@@ -3,9 +3,9 @@
 use crate::CliError;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
-use sidestep_graph::PlannerKind;
-use sidestep_mpc::{Backend, Form};
-use sidestep_sim::{EpisodeReport, Perception, Stack, Summary, monte_carlo};
+use sidestep::graph::PlannerKind;
+use sidestep::mpc::Form;
+use sidestep::sim::{EpisodeReport, Perception, Stack, Summary, monte_carlo};
 use std::io::IsTerminal;
 
 /// Options of `sidestep sim`.
@@ -28,34 +28,12 @@ fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
                 .map_err(|e| CliError::input(format!("--planner: {e}")))?,
         );
     }
-    let form = match a.tracker {
-        "lmpc" => Form::Linear,
-        "nmpc" => Form::Nonlinear,
-        other => {
-            return Err(CliError::input(format!(
-                "--tracker: unknown tracker {other:?} (expected lmpc or nmpc)"
-            )));
-        }
+    let form = if a.tracker == "nmpc" {
+        Form::Nonlinear
+    } else {
+        Form::Linear
     };
-    s.tracker = match a.solver {
-        Some(name) => name
-            .parse::<Backend>()
-            .map_err(|e| CliError::input(format!("--solver: {e}")))?,
-        None => form.default_backend(),
-    };
-    if s.tracker.form() != form {
-        return Err(CliError::input(format!(
-            "--solver: {} does not solve the {} form",
-            s.tracker,
-            form.name()
-        )));
-    }
-    if !s.tracker.available() {
-        return Err(CliError::input(format!(
-            "--solver: {} is not in this build (cargo feature {})",
-            s.tracker, s.tracker
-        )));
-    }
+    s.tracker = sidestep::files::backend_for(form, "--solver", a.solver)?;
     Ok(s)
 }
 

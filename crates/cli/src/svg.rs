@@ -1,6 +1,6 @@
 //! A tiny SVG writer for field pictures: metres in, pixels out, y up.
 
-use sidestep_geometry::Point2;
+use sidestep::geometry::Point2;
 use std::fmt::Write as _;
 
 /// An SVG document over a rectangle of the field.

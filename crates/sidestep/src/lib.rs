@@ -1,0 +1,59 @@
+//! **sidestep**: real-time path planning and trajectory tracking for a
+//! humanoid robot among moving opponents — DAVG (a visibility-graph planner
+//! with turning cost on an active region) and cf-MPC (slack-relaxed
+//! obstacle constraints, linearised or nonlinear), after the RoboCup 2024
+//! paper. This crate is the one dependency a user needs: it re-exports the
+//! layers, offers a [`prelude`], and reads the files of SPEC §6
+//! ([`files::Scenario`], [`files::MpcProblem`]) with errors that name the
+//! field.
+//!
+//! | module | crate | what |
+//! |---|---|---|
+//! | [`geometry`] | `sidestep-geometry` | obstacles, polygons, poses, paths |
+//! | [`graph`] | `sidestep-graph` | the planners VG, AVG, DAVG |
+//! | [`robot`] | `sidestep-robot` | robot models (humanoid, unicycle, yours) |
+//! | [`solvers`] | `sidestep-solvers` | QP and NLP backends |
+//! | [`mpc`] | `sidestep-mpc` | the reference and the MPC forms |
+//! | [`sim`] | `sidestep-sim` | the closed-loop simulator |
+//!
+//! Plan a path, then track it with the linear MPC:
+//!
+//! ```
+//! use sidestep::prelude::*;
+//!
+//! let obstacles = [Obstacle::new(Point2::new(0.0, 0.1), 0.4)?];
+//! let query = Query::new(Pose::new(-3.0, 0.0, 0.0)?, Point2::new(3.0, 0.0), None)?;
+//! let mut planner = Davg::new(PlannerSettings { turn_weight: 0.3, ..Default::default() })?;
+//! let path = planner.plan(&obstacles, &query)?;
+//! assert!(path.length > 6.0 && path.points.len() > 2);
+//!
+//! let robot = Humanoid::new();
+//! let settings = MpcSettings::defaults_for(&robot);
+//! let reference = Reference::along_path(&path, None, 0.0, 1.0, settings.dt, settings.horizon, 3);
+//! let mut mpc = Backend::Dense.build(Box::new(robot), settings)?;
+//! let solution = mpc.solve(&[-3.0, 0.0, 0.0], &reference, &obstacles)?;
+//! assert!(solution.status.is_success());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![deny(missing_docs)]
+
+pub mod files;
+
+pub use sidestep_geometry as geometry;
+pub use sidestep_graph as graph;
+pub use sidestep_mpc as mpc;
+pub use sidestep_robot as robot;
+pub use sidestep_sim as sim;
+pub use sidestep_solvers as solvers;
+
+/// The types most programs need, in one `use`.
+pub mod prelude {
+    pub use crate::files::{InputError, MpcProblem, Scenario};
+    pub use sidestep_geometry::{Obstacle, Path, Point2, Pose, Vector2};
+    pub use sidestep_graph::{
+        Avg, Davg, PlanError, Planner, PlannerKind, PlannerSettings, Query, Vg,
+    };
+    pub use sidestep_mpc::{Backend, Form, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
+    pub use sidestep_robot::{Humanoid, RobotModel, Unicycle};
+    pub use sidestep_solvers::SolveStatus;
+}
