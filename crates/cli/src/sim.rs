@@ -166,14 +166,9 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
             .iter()
             .flat_map(|(label, reports)| {
                 reports.iter().enumerate().map(move |(i, r)| {
-                    json!({
-                        "stack": label, "seed": a.seed + i as u64, "reached": r.reached, "time": r.time,
-                        "path_length": r.path_length, "min_clearance": r.min_clearance,
-                        "collisions": r.collisions, "solver_failures": r.solver_failures,
-                        "fallbacks": r.fallbacks, "flips": r.flips,
-                        "plan_us": [r.plan_time.p50.as_secs_f64() * 1e6, r.plan_time.p99.as_secs_f64() * 1e6, r.plan_time.max.as_secs_f64() * 1e6],
-                        "solve_us": [r.solve_time.p50.as_secs_f64() * 1e6, r.solve_time.p99.as_secs_f64() * 1e6, r.solve_time.max.as_secs_f64() * 1e6],
-                    })
+                    let mut record = sidestep::files::episode_record(a.seed + i as u64, r);
+                    record["stack"] = json!(label);
+                    record
                 })
             })
             .collect();

@@ -148,6 +148,15 @@ pub fn parse_json<T: DeserializeOwned>(text: &str) -> Result<T, InputError> {
     Ok(value)
 }
 
+/// Deserialises `T` from a JSON value already in memory (the Python
+/// package's dicts), with the same field-named errors as [`parse_json`].
+///
+/// # Errors
+/// [`InputError`] naming the field.
+pub fn parse_value<T: DeserializeOwned>(value: Value) -> Result<T, InputError> {
+    serde_path_to_error::deserialize(value).map_err(path_error)
+}
+
 fn path_error(e: serde_path_to_error::Error<serde_json::Error>) -> InputError {
     let path = e.path().to_string();
     let inner = e.into_inner();
@@ -376,7 +385,18 @@ impl Scenario {
     /// # Errors
     /// [`InputError`] naming the field.
     pub fn from_json(text: &str) -> Result<Self, InputError> {
-        let file: ScenarioFile = parse_json(text)?;
+        Self::from_file(parse_json(text)?)
+    }
+
+    /// As [`Scenario::from_json`] for a parsed document.
+    ///
+    /// # Errors
+    /// [`InputError`] naming the field.
+    pub fn from_value(value: Value) -> Result<Self, InputError> {
+        Self::from_file(parse_value(value)?)
+    }
+
+    fn from_file(file: ScenarioFile) -> Result<Self, InputError> {
         let field = file.field.unwrap_or_default();
         for (name, v) in [
             ("field.x_min", field.x_min),
@@ -547,7 +567,18 @@ impl MpcProblem {
     /// # Errors
     /// [`InputError`] naming the field.
     pub fn from_json(text: &str) -> Result<Self, InputError> {
-        let f: ProblemFile = parse_json(text)?;
+        Self::from_file(parse_json(text)?)
+    }
+
+    /// As [`MpcProblem::from_json`] for a parsed document.
+    ///
+    /// # Errors
+    /// [`InputError`] naming the field.
+    pub fn from_value(value: Value) -> Result<Self, InputError> {
+        Self::from_file(parse_value(value)?)
+    }
+
+    fn from_file(f: ProblemFile) -> Result<Self, InputError> {
         let (model, radius) = f.robot.unwrap_or_default().resolve()?;
         let robot = model.build(radius)?;
         let m = robot.input_dim();
@@ -721,4 +752,22 @@ impl MpcReport {
             "solve_time_us": sol.solve_time.as_secs_f64() * 1e6,
         })
     }
+}
+
+/// One flat record of an episode of the simulator (`sidestep sim --json`,
+/// Python's `monte_carlo`): scalars only, so that a table (a pandas
+/// DataFrame) takes a list of them as rows. Times in µs.
+#[must_use]
+pub fn episode_record(seed: u64, r: &sidestep_sim::EpisodeReport) -> Value {
+    let us = |d: std::time::Duration| d.as_secs_f64() * 1e6;
+    json!({
+        "seed": seed, "reached": r.reached, "time": r.time,
+        "path_length": r.path_length, "min_clearance": r.min_clearance,
+        "collisions": r.collisions, "solver_failures": r.solver_failures,
+        "fallbacks": r.fallbacks, "flips": r.flips,
+        "plan_p50_us": us(r.plan_time.p50), "plan_p99_us": us(r.plan_time.p99),
+        "plan_max_us": us(r.plan_time.max),
+        "solve_p50_us": us(r.solve_time.p50), "solve_p99_us": us(r.solve_time.p99),
+        "solve_max_us": us(r.solve_time.max),
+    })
 }

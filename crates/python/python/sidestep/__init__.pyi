@@ -1,0 +1,164 @@
+"""Type stubs of the sidestep package (the extension module sidestep._sidestep)."""
+
+from typing import Any, Literal, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+PlannerName = Literal["vg", "avg", "davg"]
+BackendName = Literal[
+    "dense", "clarabel", "osqp", "sqp", "sqp-rti", "sqp-dense", "sqp-rti-dense", "panoc", "ipopt"
+]
+ObstacleRows = Union[Sequence[Sequence[float]], npt.ArrayLike]
+"""Rows (x, y, radius) or (x, y, radius, vx, vy); radius not inflated (m, m/s)."""
+
+class InputError(ValueError):
+    """Bad input. ``field`` names the field as the CLI does (None for malformed JSON)."""
+
+    field: Optional[str]
+
+class NoPathError(RuntimeError):
+    """No collision-free path joins start and goal (the CLI's exit 3)."""
+
+def plan(scenario: dict[str, Any], planner: Optional[PlannerName] = None) -> dict[str, Any]:
+    """Plans a SPEC §6 scenario; returns the object of ``sidestep plan --json``."""
+
+def mpc(problem: dict[str, Any], solver: Optional[BackendName] = None) -> dict[str, Any]:
+    """Solves a SPEC §6 MPC problem; returns the object of ``sidestep mpc --json``.
+
+    A solver failure is not raised: the object carries its ``status``.
+    """
+
+class Path:
+    """A planned path."""
+
+    @property
+    def points(self) -> npt.NDArray[np.float64]:
+        """m × 2 points from start to goal."""
+    @property
+    def length(self) -> float: ...
+    @property
+    def turn(self) -> float: ...
+    @property
+    def cost(self) -> float: ...
+    @property
+    def nodes(self) -> int: ...
+    @property
+    def edges(self) -> int: ...
+    def __len__(self) -> int: ...
+
+class Planner:
+    """VG, AVG or DAVG (SPEC §2), keeping its buffers between calls."""
+
+    def __init__(
+        self,
+        kind: PlannerName = "davg",
+        *,
+        sides: int = 10,
+        turn_weight: float = 0.0,
+        robot_radius: float = 0.3,
+        hysteresis: float = 0.0,
+    ) -> None: ...
+    def plan(
+        self,
+        obstacles: ObstacleRows,
+        start: Sequence[float],
+        goal: Sequence[float],
+        goal_theta: Optional[float] = None,
+    ) -> Path:
+        """Plans from start (x, y[, theta]) to goal (x, y); raises NoPathError."""
+    @property
+    def kind(self) -> PlannerName: ...
+    @property
+    def active_obstacles(self) -> Optional[list[int]]:
+        """DAVG's active obstacles of the last plan (0-based); None for VG and AVG."""
+    def forget_previous(self) -> None: ...
+
+class Reference:
+    """A timed reference (SPEC §3)."""
+
+    def __init__(self, x: npt.ArrayLike, u: npt.ArrayLike) -> None:
+        """From states ((N + 1) × 3) and inputs (N × input dimension)."""
+    @property
+    def x(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def u(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def horizon(self) -> int: ...
+
+def reference(
+    path: Path,
+    *,
+    v_nom: float = 1.0,
+    dt: float = 0.25,
+    horizon: int = 10,
+    model: Literal["humanoid", "unicycle"] = "humanoid",
+    theta: Optional[float] = None,
+) -> Reference:
+    """The SPEC §3 reference along ``path`` (headings unwrapped from ``theta``)."""
+
+class Solution:
+    """An MPC solution (SPEC §5)."""
+
+    @property
+    def status(self) -> str: ...
+    @property
+    def success(self) -> bool: ...
+    @property
+    def objective(self) -> float: ...
+    @property
+    def iterations(self) -> int: ...
+    @property
+    def solve_time(self) -> float:
+        """Seconds."""
+    @property
+    def u(self) -> npt.NDArray[np.float64]:
+        """N × input dimension."""
+    @property
+    def x(self) -> npt.NDArray[np.float64]:
+        """Predicted states X_1..X_N, N × 3 (headings unwrapped)."""
+    @property
+    def slack(self) -> npt.NDArray[np.float64]:
+        """One slack per input obstacle."""
+
+class Tracker:
+    """cf-MPC, either form, any backend; warm-started between solves."""
+
+    def __init__(
+        self,
+        backend: BackendName = "dense",
+        *,
+        model: Literal["humanoid", "unicycle"] = "humanoid",
+        radius: Optional[float] = None,
+        horizon: int = 10,
+        dt: float = 0.25,
+        q: tuple[float, float, float] = (10.0, 10.0, 1.0),
+        r: Optional[Sequence[float]] = None,
+        rho: float = 1000.0,
+        u_min: Optional[Sequence[float]] = None,
+        u_max: Optional[Sequence[float]] = None,
+        obstacle_range: float = 3.0,
+        max_obstacles: int = 8,
+    ) -> None: ...
+    def solve(self, x0: Sequence[float], reference: Reference, obstacles: ObstacleRows) -> Solution:
+        """One tick; a solver failure is a status, not an exception."""
+    def forget_warm_start(self) -> None: ...
+    @property
+    def form(self) -> Literal["linear", "nonlinear"]: ...
+    @property
+    def backend(self) -> BackendName: ...
+
+def run_episode(
+    seed: int = 1, *, opponents: int = 4, planner: PlannerName = "davg", backend: BackendName = "dense"
+) -> dict[str, Any]:
+    """One seeded random match of ``sidestep sim``, as a record."""
+
+def monte_carlo(
+    episodes: int = 100,
+    seed: int = 1,
+    *,
+    opponents: int = 4,
+    planner: PlannerName = "davg",
+    backend: BackendName = "dense",
+) -> list[dict[str, Any]]:
+    """Random matches of seeds seed..seed + episodes, in parallel; records for pandas."""

@@ -1,0 +1,167 @@
+"""The object API, errors and the simulator."""
+
+import json
+import math
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import sidestep
+
+
+def test_plan_track_loop_by_hand():
+    """One obstacle on the line: DAVG bends round it, the LMPC follows."""
+    planner = sidestep.Planner("davg", sides=10, turn_weight=0.3)
+    path = planner.plan([(0.0, 0.0, 0.4)], (-3.0, 0.0, 0.0), (3.0, 0.0))
+    pts = path.points
+    assert pts.shape == (len(path), 2) and pts.dtype == np.float64
+    assert pts[0].tolist() == [-3.0, 0.0] and pts[-1].tolist() == [3.0, 0.0]
+    # The path clears the inflated disc's circumscribed polygon: every
+    # interior point is at least the apothem 0.7 from the centre.
+    assert np.all(np.hypot(pts[1:-1, 0], pts[1:-1, 1]) >= 0.7 - 1e-9)
+    assert path.length == pytest.approx(np.sum(np.hypot(*np.diff(pts, axis=0).T)), rel=1e-12)
+    assert path.cost == pytest.approx(path.length + 0.3 * path.turn, rel=1e-12)
+    assert planner.active_obstacles == [0]
+
+    ref = sidestep.reference(path, v_nom=1.0, dt=0.25, horizon=10)
+    assert ref.x.shape == (11, 3) and ref.u.shape == (10, 3)
+    assert ref.u[0].tolist() == [1.0, 0.0, 0.0]
+    tracker = sidestep.Tracker("dense")
+    sol = tracker.solve((-3.0, 0.0, 0.0), ref, [(0.0, 0.0, 0.4)])
+    assert sol.success
+    assert sol.u.shape == (10, 3) and sol.x.shape == (10, 3) and sol.slack.shape == (1,)
+    # The NMPC reports states rolled out through the humanoid model (SPEC
+    # §4): X_1 = x0 + Rot(0) u_0 dt.
+    sol = sidestep.Tracker("sqp-dense").solve((-3.0, 0.0, 0.0), ref, [(0.0, 0.0, 0.4)])
+    assert sol.success
+    u0 = sol.u[0]
+    assert sol.x[0][2] == pytest.approx(0.25 * u0[2], abs=1e-9)
+    assert sol.x[0][0] == pytest.approx(-3.0 + 0.25 * u0[0], abs=1e-9)
+    assert sol.x[0][1] == pytest.approx(0.25 * u0[1], abs=1e-9)
+
+
+def test_straight_line_without_obstacles():
+    path = sidestep.Planner("vg").plan([], (0.0, 0.0), (2.0, 1.0))
+    assert path.points.tolist() == [[0.0, 0.0], [2.0, 1.0]]
+    assert path.length == pytest.approx(math.sqrt(5.0), rel=1e-15)
+
+
+@pytest.mark.parametrize("backend", ["dense", "clarabel", "sqp", "sqp-rti", "sqp-dense", "sqp-rti-dense", "panoc"])
+def test_every_backend_tracks(backend):
+    path = sidestep.Planner().plan([(1.5, 0.3, 0.3)], (0.0, 0.0, 0.0), (4.0, 0.0))
+    ref = sidestep.reference(path, horizon=8)
+    sol = sidestep.Tracker(backend, horizon=8).solve((0.0, 0.0, 0.0), ref, [(1.5, 0.3, 0.3)])
+    assert sol.success, sol.status
+    assert sol.objective > 0 and sol.x.shape == (8, 3)
+
+
+def test_unicycle_has_two_inputs():
+    path = sidestep.Planner().plan([], (0.0, 0.0), (3.0, 0.0))
+    ref = sidestep.reference(path, model="unicycle", horizon=5)
+    sol = sidestep.Tracker("dense", model="unicycle", horizon=5).solve((0.0, 0.0, 0.0), ref, [])
+    assert sol.u.shape == (5, 2)
+
+
+@pytest.mark.parametrize(
+    "make,field",
+    [
+        (lambda: sidestep.Planner(sides=2), "planner.sides"),
+        (lambda: sidestep.Planner(turn_weight=-1.0), "planner.turn_weight"),
+        (lambda: sidestep.Planner("rrt"), "kind"),
+        (lambda: sidestep.Planner().plan([(0.0, 0.0)], (0, 0), (1, 1)), "obstacles[0]"),
+        (lambda: sidestep.Planner().plan([(0.0, 0.0, -1.0)], (0, 0), (1, 1)), "obstacles[0]"),
+        (lambda: sidestep.Planner().plan([(float("nan"), 0.0, 1.0)], (0, 0), (1, 1)), "obstacles[0]"),
+        (lambda: sidestep.Planner().plan([], (0, float("inf")), (1, 1)), "start"),
+        (lambda: sidestep.Tracker("gurobi"), "backend"),
+        (lambda: sidestep.Tracker(model="tank"), "robot.model"),
+        (lambda: sidestep.Tracker(dt=0.0), "dt"),
+        (lambda: sidestep.Tracker(rho=0.0), "rho"),
+        (lambda: sidestep.Tracker(q=(1.0, -1.0, 1.0)), "q[1]"),
+        (lambda: sidestep.Tracker(r=[0.1, 0.1]), "r"),
+        (lambda: sidestep.Tracker(u_min=[3.0, -0.3, -1.5]), "u_min[0]"),
+        (lambda: sidestep.Reference([[0, 0, 0]], [[1, 0, 0]]), "x"),
+        (lambda: sidestep.run_episode(1, backend="gurobi"), "backend"),
+    ],
+)
+def test_bad_input_names_the_field(make, field):
+    with pytest.raises(sidestep.InputError) as info:
+        make()
+    assert isinstance(info.value, ValueError)
+    assert info.value.field == field
+    assert field in str(info.value)
+
+
+def test_file_level_errors_name_the_field(paper_scene):
+    cases = [
+        (lambda s: s["obstacles"][0].update(radius=-1.0), "obstacles[0].radius"),
+        (lambda s: s["obstacles"][2].update(x=float("nan")), "obstacles[2].x"),
+        (lambda s: s["obstacles"][1].update(y="1.5"), "obstacles[1].y"),
+        (lambda s: s.update(planner={"sides": 2}), "planner.sides"),
+        (lambda s: s.update(planner={"kind": "rrt"}), "planner.kind"),
+        (lambda s: s.update(extra=1), "extra"),
+        (lambda s: s["start"].pop("y"), "start.y"),
+    ]
+    for mutate, field in cases:
+        s = json.loads(json.dumps(paper_scene))
+        mutate(s)
+        with pytest.raises(sidestep.InputError) as info:
+            sidestep.plan(s)
+        assert info.value.field == field, str(info.value)
+    with pytest.raises(sidestep.InputError) as info:
+        sidestep.plan(paper_scene, "rrt")
+    assert info.value.field == "planner"
+    s = json.loads(json.dumps(paper_scene))
+    s["obstacles"][2]["x"] = float("nan")
+    with pytest.raises(sidestep.InputError, match="obstacles\\[2\\].x must be finite"):
+        sidestep.plan(s)
+
+
+def test_no_path_raises():
+    walled = {
+        "start": {"x": 0.0, "y": 0.0},
+        "goal": {"x": 5.0, "y": 0.0},
+        # A ring of touching discs round the goal.
+        "obstacles": [
+            {"x": 5.0 + 1.2 * math.cos(a), "y": 1.2 * math.sin(a), "radius": 0.5}
+            for a in np.linspace(0, 2 * math.pi, 12, endpoint=False)
+        ],
+    }
+    with pytest.raises(sidestep.NoPathError):
+        sidestep.plan(walled)
+
+
+@pytest.mark.skipif("SIDESTEP_CLI" not in os.environ, reason="set SIDESTEP_CLI to the built binary")
+def test_same_answers_as_the_cli(tmp_path, paper_scene):
+    from conftest import VECTORS
+
+    for kind, doc, call in [
+        ("plan", VECTORS / "plan" / "paper_n8_s10_00.json", sidestep.plan),
+        ("mpc", VECTORS / "mpc" / "mpc_humanoid_lin_N10_dt025_00.json", sidestep.mpc),
+        ("mpc", VECTORS / "mpc" / "mpc_unicycle_non_N10_dt025_00.json", sidestep.mpc),
+    ]:
+        out = subprocess.run(
+            [os.environ["SIDESTEP_CLI"], kind, str(doc), "--json"], capture_output=True, check=True, text=True
+        )
+        cli = json.loads(out.stdout)
+        py = call(json.loads(doc.read_text()))
+        cli.pop("solve_time_us")
+        py.pop("solve_time_us")
+        assert py == cli
+
+
+def test_monte_carlo_100_episodes():
+    records = sidestep.monte_carlo(100, seed=1)
+    assert len(records) == 100
+    assert [r["seed"] for r in records] == list(range(1, 101))
+    keys = set(records[0])
+    assert {"reached", "collisions", "time", "plan_p99_us", "solve_max_us"} <= keys
+    assert all(set(r) == keys and all(not isinstance(v, (list, dict)) for v in r.values()) for r in records)
+    reached = sum(r["reached"] for r in records)
+    collided = sum(r["collisions"] > 0 for r in records)
+    assert reached >= 95 and collided <= 3, (reached, collided)
+    # Seeded: the same episode again is the same run.
+    again = sidestep.run_episode(records[6]["seed"])
+    for k in ("reached", "time", "path_length", "min_clearance", "collisions", "flips"):
+        assert again[k] == records[6][k]
