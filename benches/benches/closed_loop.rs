@@ -44,10 +44,10 @@ fn tick(c: &mut Criterion) {
         hysteresis: 0.0,
     };
     for backend in [
-        Backend::Dense,
-        Backend::Clarabel,
-        Backend::SqpRtiDense,
-        Backend::SqpRti,
+        Backend::DENSE,
+        Backend::CLARABEL,
+        Backend::SQP_RTI_DENSE,
+        Backend::SQP_RTI,
     ] {
         let mut planner = PlannerKind::Davg.build(settings).expect("valid");
         let mut tracker = backend

@@ -35,7 +35,7 @@ pub fn mpc_scene(n: usize) -> (MpcSettings, Vec<Obstacle>, Path) {
 #[must_use]
 pub fn mpc_ticks(n: usize, count: usize) -> Vec<Tick> {
     let (s, obstacles, path) = mpc_scene(n);
-    let mut tracker = Backend::Clarabel
+    let mut tracker = Backend::CLARABEL
         .build(Box::new(Humanoid::new()), s.clone())
         .expect("valid settings");
     let mut x = [0.0, 0.0, 0.0];

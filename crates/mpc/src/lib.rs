@@ -53,7 +53,10 @@ pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;
 pub use reference::{Reference, nearest_branch};
-pub use tracker::{Backend, Form, SQP_DENSE, Tracker, UnknownBackend};
+pub use tracker::{
+    Backend, Form, NlpKind, OSQP_MPC, PANOC_MPC, QP_MPC, QpKind, SQP, SQP_DENSE, SQP_RTI, Tracker,
+    UnknownBackend,
+};
 
 use sidestep_geometry::{EPS, Obstacle, Vector2};
 use sidestep_robot::{Bounds, RobotModel};
@@ -104,6 +107,33 @@ impl Layout {
     pub(crate) fn rows(&self) -> usize {
         3 * self.n + self.m * self.n + self.k + self.n * self.k
     }
+}
+
+/// How an optimal-control problem is written for its solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Formulation {
+    /// States and inputs are variables, the dynamics are constraints
+    /// (multiple shooting): large and sparse.
+    Sparse,
+    /// The states are eliminated through the dynamics (single shooting, or
+    /// exact condensing for the LMPC): inputs and slacks only, small and
+    /// dense.
+    Condensed,
+}
+
+/// Where a nonlinear solve starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum FirstGuess {
+    /// The previous solution shifted one step, when the same obstacles are
+    /// in the problem; otherwise a cold start (the reference, and on the
+    /// condensed form the LMPC's inputs). What a real-time iteration
+    /// needs: its one QP continues the last tick's.
+    WarmStart,
+    /// Always the LMPC solution of the same tick (condensed form). Single
+    /// shooting converged faster and to lower J from there than from the
+    /// shifted previous solution (N = 20 bench ticks: J summed 1802 against
+    /// 3702).
+    Lmpc,
 }
 
 /// Errors of the MPC: bad input named by field, or a solver setup failure.

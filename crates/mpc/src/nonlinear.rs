@@ -2,7 +2,10 @@
 
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::condensed;
-use crate::{Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick};
+use crate::{
+    FirstGuess, Formulation, Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs,
+    finish_tick,
+};
 use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
@@ -20,6 +23,8 @@ pub struct NonlinearMpc<B: NlpSolver> {
     settings: MpcSettings,
     layout: Layout,
     backend: B,
+    formulation: Formulation,
+    first_guess: FirstGuess,
     /// Per (step, slot): centre and R², or None when the slot is empty.
     table: Vec<Option<(f64, f64, f64)>>,
     scratch: RefCell<(DMatrix<f64>, DMatrix<f64>)>,
@@ -36,7 +41,9 @@ pub struct NonlinearMpc<B: NlpSolver> {
 }
 
 impl<B: NlpSolver> NonlinearMpc<B> {
-    /// An NMPC for `model` and `settings` solved by `backend`.
+    /// An NMPC for `model` and `settings` solved by `backend` on the
+    /// problem written as `formulation`, each solve starting from
+    /// `first_guess`.
     ///
     /// # Errors
     /// Invalid settings.
@@ -44,6 +51,8 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         model: Box<dyn RobotModel>,
         settings: MpcSettings,
         backend: B,
+        formulation: Formulation,
+        first_guess: FirstGuess,
     ) -> Result<Self, MpcError> {
         settings.validate(model.as_ref())?;
         let m = model.input_dim();
@@ -53,6 +62,8 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             model,
             layout,
             backend,
+            formulation,
+            first_guess,
             table: vec![None; layout.n * layout.k],
             z0: vec![0.0; layout.vars()],
             warm: None,
@@ -114,15 +125,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         // First guess.
         let ids: Vec<usize> = selected.iter().map(|e| e.1).collect();
         match &self.warm {
-            // Single shooting converged faster and to lower J from the
-            // LMPC's inputs than from the shifted previous solution (N = 20
-            // bench ticks: 1.9 against 2.9 ms, J summed 1802 against 3702),
-            // so a full condensed solve is always seeded; a real-time
-            // iteration keeps the warm start (its one QP is the point).
-            Some((z, prev))
-                if *prev == ids
-                    && (!self.backend.prefers_condensed() || self.backend.is_real_time()) =>
-            {
+            Some((z, prev)) if *prev == ids && self.first_guess == FirstGuess::WarmStart => {
                 self.z0.copy_from_slice(z);
             }
             _ => {
@@ -137,7 +140,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
                     }
                 }
                 let mut guess: Vec<[f64; 3]> = reference.x[1..].to_vec();
-                if self.backend.prefers_condensed() {
+                if self.formulation == Formulation::Condensed {
                     // Single shooting starts from the LMPC's inputs: the
                     // linearised problem picks the side of each obstacle
                     // as the multiple-shooting iterates do.
@@ -188,7 +191,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         };
         // Inputs and slacks are the tail of z: the condensed form's variables.
         let tail = lay.u(0);
-        let condensed = self.backend.prefers_condensed();
+        let condensed = self.formulation == Formulation::Condensed;
         let nlp = if condensed {
             // A new tick: the cached rollout belongs to the last one.
             self.condensed.borrow_mut().w.clear();

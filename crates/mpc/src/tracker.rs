@@ -1,13 +1,18 @@
-//! One object-safe interface over both forms and every backend, chosen by
-//! name at run time (files, command lines, the simulator).
+//! One object-safe interface over both forms and every backend. A
+//! [`Backend`] is form × formulation × solver, each with its settings; the
+//! named presets of SPEC §6 (`dense`, `clarabel`, `sqp-dense`, …) are
+//! constants and parse from their names (files, command lines, the
+//! simulator).
 
 use crate::{
-    CondensedLinearMpc, LinearMpc, MpcError, MpcSettings, MpcSolution, NonlinearMpc, Reference,
+    CondensedLinearMpc, FirstGuess, Formulation, LinearMpc, MpcError, MpcSettings, MpcSolution,
+    NonlinearMpc, Reference,
 };
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{
-    ClarabelQp, DenseQp, NlpSettings, NlpSolver, Panoc, QpSolver, Sqp, SqpMode,
+    ClarabelQp, DenseQp, NlpSettings, NlpSolver, Panoc, QpSettings, QpSolver, Sqp, SqpMode,
+    SqpSettings,
 };
 use std::fmt;
 use std::str::FromStr;
@@ -16,29 +21,56 @@ use std::str::FromStr;
 /// polishes (one solve of the identified active set), which measured as
 /// exact as Clarabel at 1e-8 on the LMPC vectors and several times faster
 /// than OSQP run to 1e-8.
-#[cfg(feature = "osqp")]
-const OSQP_MPC: sidestep_solvers::QpSettings = sidestep_solvers::QpSettings {
+pub const OSQP_MPC: QpSettings = QpSettings {
     eps_abs: 1e-5,
     eps_rel: 1e-5,
     max_iter: 4000,
     time_limit: None,
 };
 
-/// The condensed full SQP: the Hessian is refreshed in the first three
-/// iterations only, then kept, so that later QPs reuse its factorisation
-/// (N = 20 bench ticks: median 0.79 against 1.14 ms, the same solutions).
-pub const SQP_DENSE: NlpSettings = NlpSettings {
-    tolerance: 1e-6,
-    max_iter: 300,
+/// QP settings of the other backends (and of each SQP step):
+/// [`QpSettings::default`], tolerances 1e-8.
+pub const QP_MPC: QpSettings = QpSettings {
+    eps_abs: 1e-8,
+    eps_rel: 1e-8,
+    max_iter: 4000,
     time_limit: None,
-    mode: SqpMode::Full,
-    hessian_updates: Some(3),
-    qp: sidestep_solvers::QpSettings {
-        eps_abs: 1e-8,
-        eps_rel: 1e-8,
-        max_iter: 4000,
+};
+
+/// The full SQP (`sqp`): tolerance 1e-6, 300 iterations, a fresh Hessian
+/// of the Lagrangian every iteration.
+pub const SQP: SqpSettings = SqpSettings {
+    nlp: NlpSettings {
+        tolerance: 1e-6,
+        max_iter: 300,
         time_limit: None,
     },
+    mode: SqpMode::Full,
+    hessian_updates: None,
+    qp: QP_MPC,
+};
+
+/// The real-time iteration (`sqp-rti`, `sqp-rti-dense`): one QP per tick.
+pub const SQP_RTI: SqpSettings = SqpSettings {
+    mode: SqpMode::RealTime,
+    ..SQP
+};
+
+/// The condensed full SQP (`sqp-dense`): the Hessian is refreshed in the
+/// first three iterations only, then kept, so that later QPs reuse its
+/// factorisation (N = 20 bench ticks: median 0.79 against 1.14 ms, the same
+/// solutions).
+pub const SQP_DENSE: SqpSettings = SqpSettings {
+    hessian_updates: Some(3),
+    ..SQP
+};
+
+/// PANOC in the MPC (`panoc`): tolerance 1e-5 keeps a solve in tens of
+/// milliseconds (the tests that compare PANOC with SQP use 1e-7).
+pub const PANOC_MPC: NlpSettings = NlpSettings {
+    tolerance: 1e-5,
+    max_iter: 300,
+    time_limit: None,
 };
 
 /// The two MPC forms of SPEC §5.
@@ -64,64 +96,189 @@ impl Form {
     #[must_use]
     pub fn default_backend(self) -> Backend {
         match self {
-            Self::Linear => Backend::Dense,
-            Self::Nonlinear => Backend::Sqp,
+            Self::Linear => Backend::DENSE,
+            Self::Nonlinear => Backend::SQP,
         }
     }
 }
 
-/// A solver backend by name (SPEC §6).
+/// A QP solver of the solver crate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Backend {
-    /// QP: Clarabel (always built).
+pub enum QpKind {
+    /// Clarabel (interior point; always built).
     Clarabel,
-    /// QP: OSQP (cargo feature `osqp`).
+    /// OSQP (ADMM; cargo feature `osqp`).
     Osqp,
-    /// QP: the condensed LMPC on the dense dual active-set solver
-    /// ([`CondensedLinearMpc`] on [`DenseQp`]; always built).
+    /// [`DenseQp`], the dual active-set method for small dense QPs.
     Dense,
-    /// NLP: SQP to convergence on Clarabel.
-    Sqp,
-    /// NLP: SQP, one real-time iteration per tick, on Clarabel.
-    SqpRti,
-    /// NLP: SQP to convergence on the condensed form (Gauss–Newton
-    /// Hessian, [`DenseQp`]).
-    SqpDense,
-    /// NLP: SQP-RTI on the condensed form ([`DenseQp`]).
-    SqpRtiDense,
-    /// NLP: PANOC with an augmented Lagrangian (optimization_engine).
-    Panoc,
-    /// NLP: IPOPT (not built here).
+}
+
+/// An NLP solver and its settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NlpKind {
+    /// SQP on a QP solver.
+    Sqp {
+        /// The QP solver of each step.
+        qp: QpKind,
+        /// SQP settings.
+        settings: SqpSettings,
+    },
+    /// PANOC with an augmented Lagrangian (optimization_engine).
+    Panoc(NlpSettings),
+    /// IPOPT (not built here).
     Ipopt,
 }
 
+/// A tracker's make-up: form × formulation × solver, with the solver's
+/// settings. The presets (`Backend::DENSE`, …) are the SPEC §6 names;
+/// change a preset's settings with struct update syntax on its fields, or
+/// build any combination:
+///
+/// ```
+/// use sidestep_mpc::{Backend, Formulation, QpKind, QP_MPC};
+/// let condensed_clarabel = Backend::Linear { formulation: Formulation::Condensed, qp: QpKind::Clarabel, settings: QP_MPC };
+/// assert_eq!("dense".parse::<Backend>(), Ok(Backend::DENSE));
+/// assert_eq!(Backend::DENSE.name(), "dense");
+/// assert_eq!(condensed_clarabel.name(), "linear-condensed-clarabel");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Backend {
+    /// LMPC: a QP.
+    Linear {
+        /// Sparse ([`LinearMpc`]) or condensed ([`CondensedLinearMpc`]).
+        formulation: Formulation,
+        /// The QP solver.
+        qp: QpKind,
+        /// Its settings.
+        settings: QpSettings,
+    },
+    /// NMPC: an NLP ([`NonlinearMpc`]).
+    Nonlinear {
+        /// Multiple shooting (sparse) or single shooting (condensed).
+        formulation: Formulation,
+        /// The NLP solver and its settings.
+        solver: NlpKind,
+    },
+}
+
 impl Backend {
-    /// All backends.
+    /// `clarabel`: the sparse LMPC on Clarabel.
+    pub const CLARABEL: Self = Self::Linear {
+        formulation: Formulation::Sparse,
+        qp: QpKind::Clarabel,
+        settings: QP_MPC,
+    };
+    /// `osqp`: the sparse LMPC on OSQP (cargo feature `osqp`).
+    pub const OSQP: Self = Self::Linear {
+        formulation: Formulation::Sparse,
+        qp: QpKind::Osqp,
+        settings: OSQP_MPC,
+    };
+    /// `dense`: the condensed LMPC on [`DenseQp`] (the LMPC default).
+    pub const DENSE: Self = Self::Linear {
+        formulation: Formulation::Condensed,
+        qp: QpKind::Dense,
+        settings: QP_MPC,
+    };
+    /// `sqp`: full SQP on the sparse NLP, QPs on Clarabel (the NMPC default).
+    pub const SQP: Self = Self::Nonlinear {
+        formulation: Formulation::Sparse,
+        solver: NlpKind::Sqp {
+            qp: QpKind::Clarabel,
+            settings: SQP,
+        },
+    };
+    /// `sqp-rti`: one real-time SQP iteration per tick on the sparse NLP.
+    pub const SQP_RTI: Self = Self::Nonlinear {
+        formulation: Formulation::Sparse,
+        solver: NlpKind::Sqp {
+            qp: QpKind::Clarabel,
+            settings: SQP_RTI,
+        },
+    };
+    /// `sqp-dense`: full SQP on the condensed NLP, QPs on [`DenseQp`], the
+    /// Lagrangian's Hessian kept after three iterations ([`SQP_DENSE`]).
+    pub const SQP_DENSE: Self = Self::Nonlinear {
+        formulation: Formulation::Condensed,
+        solver: NlpKind::Sqp {
+            qp: QpKind::Dense,
+            settings: SQP_DENSE,
+        },
+    };
+    /// `sqp-rti-dense`: one real-time SQP iteration per tick on the
+    /// condensed NLP.
+    pub const SQP_RTI_DENSE: Self = Self::Nonlinear {
+        formulation: Formulation::Condensed,
+        solver: NlpKind::Sqp {
+            qp: QpKind::Dense,
+            settings: SQP_RTI,
+        },
+    };
+    /// `panoc`: PANOC on the condensed NLP ([`PANOC_MPC`]).
+    pub const PANOC: Self = Self::Nonlinear {
+        formulation: Formulation::Condensed,
+        solver: NlpKind::Panoc(PANOC_MPC),
+    };
+    /// `ipopt`: IPOPT (not built here).
+    pub const IPOPT: Self = Self::Nonlinear {
+        formulation: Formulation::Sparse,
+        solver: NlpKind::Ipopt,
+    };
+
+    /// The named presets, SPEC §6's names and ours.
     pub const ALL: [Self; 9] = [
-        Self::Clarabel,
-        Self::Osqp,
-        Self::Dense,
-        Self::Sqp,
-        Self::SqpRti,
-        Self::SqpDense,
-        Self::SqpRtiDense,
-        Self::Panoc,
-        Self::Ipopt,
+        Self::CLARABEL,
+        Self::OSQP,
+        Self::DENSE,
+        Self::SQP,
+        Self::SQP_RTI,
+        Self::SQP_DENSE,
+        Self::SQP_RTI_DENSE,
+        Self::PANOC,
+        Self::IPOPT,
     ];
 
-    /// Its name in files.
+    /// The preset's name in files when the make-up (settings aside) is a
+    /// preset's, else `linear-<formulation>-<qp>` or
+    /// `nonlinear-<formulation>-<solver>`.
     #[must_use]
     pub fn name(self) -> &'static str {
+        use Formulation::{Condensed as C, Sparse as S};
         match self {
-            Self::Clarabel => "clarabel",
-            Self::Osqp => "osqp",
-            Self::Dense => "dense",
-            Self::Sqp => "sqp",
-            Self::SqpRti => "sqp-rti",
-            Self::SqpDense => "sqp-dense",
-            Self::SqpRtiDense => "sqp-rti-dense",
-            Self::Panoc => "panoc",
-            Self::Ipopt => "ipopt",
+            Self::Linear {
+                formulation, qp, ..
+            } => match (formulation, qp) {
+                (S, QpKind::Clarabel) => "clarabel",
+                (S, QpKind::Osqp) => "osqp",
+                (C, QpKind::Dense) => "dense",
+                (S, QpKind::Dense) => "linear-sparse-dense",
+                (C, QpKind::Clarabel) => "linear-condensed-clarabel",
+                (C, QpKind::Osqp) => "linear-condensed-osqp",
+            },
+            Self::Nonlinear {
+                formulation,
+                solver,
+            } => match (formulation, solver) {
+                (
+                    S,
+                    NlpKind::Sqp {
+                        qp: QpKind::Clarabel,
+                        settings,
+                    },
+                ) => rti(settings, "sqp-rti", "sqp"),
+                (
+                    C,
+                    NlpKind::Sqp {
+                        qp: QpKind::Dense,
+                        settings,
+                    },
+                ) => rti(settings, "sqp-rti-dense", "sqp-dense"),
+                (S, NlpKind::Sqp { .. }) => "nonlinear-sparse-sqp",
+                (C, NlpKind::Sqp { .. }) => "nonlinear-condensed-sqp",
+                (C, NlpKind::Panoc(_)) => "panoc",
+                (S, NlpKind::Panoc(_)) => "nonlinear-sparse-panoc",
+                (_, NlpKind::Ipopt) => "ipopt",
+            },
         }
     }
 
@@ -129,20 +286,35 @@ impl Backend {
     #[must_use]
     pub fn form(self) -> Form {
         match self {
-            Self::Clarabel | Self::Osqp | Self::Dense => Form::Linear,
-            _ => Form::Nonlinear,
+            Self::Linear { .. } => Form::Linear,
+            Self::Nonlinear { .. } => Form::Nonlinear,
         }
     }
 
     /// Whether this build includes it.
     #[must_use]
     pub fn available(self) -> bool {
-        let osqp = cfg!(feature = "osqp");
-        match self {
-            Self::Osqp => osqp,
-            Self::Ipopt => false,
-            _ => true,
-        }
+        let osqp = matches!(
+            self,
+            Self::Linear {
+                qp: QpKind::Osqp,
+                ..
+            } | Self::Nonlinear {
+                solver: NlpKind::Sqp {
+                    qp: QpKind::Osqp,
+                    ..
+                },
+                ..
+            }
+        );
+        let ipopt = matches!(
+            self,
+            Self::Nonlinear {
+                solver: NlpKind::Ipopt,
+                ..
+            }
+        );
+        !ipopt && (!osqp || cfg!(feature = "osqp"))
     }
 
     /// A tracker of this backend's form for `model` and `settings`.
@@ -155,58 +327,214 @@ impl Backend {
         model: Box<dyn RobotModel>,
         settings: MpcSettings,
     ) -> Result<Box<dyn Tracker>, MpcError> {
-        let nlp = NlpSettings::default();
-        let rti = NlpSettings {
-            mode: SqpMode::RealTime,
-            ..nlp
+        use Formulation::{Condensed, Sparse};
+        let name = self.name();
+        let unavailable = |feature| MpcError::Unavailable {
+            backend: name,
+            feature,
         };
-        Ok(match self {
-            Self::Clarabel => Box::new(LinearMpc::<ClarabelQp>::new(model, settings)?),
-            Self::Dense => Box::new(CondensedLinearMpc::<DenseQp>::new(model, settings)?),
-            #[cfg(feature = "osqp")]
-            Self::Osqp => Box::new(LinearMpc::<sidestep_solvers::OsqpQp>::with_qp_settings(
-                model, settings, OSQP_MPC,
-            )?),
-            Self::Sqp => sqp::<ClarabelQp>(model, settings, nlp)?,
-            Self::SqpRti => sqp::<ClarabelQp>(model, settings, rti)?,
-            Self::SqpDense => sqp::<DenseQp>(model, settings, SQP_DENSE)?,
-            Self::SqpRtiDense => sqp::<DenseQp>(model, settings, rti)?,
-            Self::Panoc => {
-                // 1e-5 keeps a solve in tens of milliseconds; the tests that
-                // compare PANOC with SQP build it at 1e-7 themselves.
-                let p = NlpSettings {
-                    tolerance: 1e-5,
-                    ..nlp
-                };
-                Box::new(NonlinearMpc::new(model, settings, Panoc::new(p)?)?)
-            }
-            #[allow(unreachable_patterns)]
-            other => {
-                return Err(MpcError::Unavailable {
-                    backend: other.name(),
-                    feature: match other {
-                        Self::Osqp => {
-                            "osqp (cargo build --features sidestep-cli/osqp; needs cmake)"
+        #[cfg(not(feature = "osqp"))]
+        const OSQP_FEATURE: &str = "osqp (cargo build --features sidestep-cli/osqp; needs cmake)";
+        let tracker: Box<dyn Tracker> = match self {
+            Self::Linear {
+                formulation,
+                qp,
+                settings: qp_settings,
+            } => match (qp, formulation) {
+                (QpKind::Clarabel, Sparse) => {
+                    linear::<LinearMpc<ClarabelQp>>(model, settings, qp_settings, name)?
+                }
+                (QpKind::Clarabel, Condensed) => {
+                    linear::<CondensedLinearMpc<ClarabelQp>>(model, settings, qp_settings, name)?
+                }
+                (QpKind::Dense, Sparse) => {
+                    linear::<LinearMpc<DenseQp>>(model, settings, qp_settings, name)?
+                }
+                (QpKind::Dense, Condensed) => {
+                    linear::<CondensedLinearMpc<DenseQp>>(model, settings, qp_settings, name)?
+                }
+                #[cfg(feature = "osqp")]
+                (QpKind::Osqp, Sparse) => linear::<LinearMpc<sidestep_solvers::OsqpQp>>(
+                    model,
+                    settings,
+                    qp_settings,
+                    name,
+                )?,
+                #[cfg(feature = "osqp")]
+                (QpKind::Osqp, Condensed) => {
+                    linear::<CondensedLinearMpc<sidestep_solvers::OsqpQp>>(
+                        model,
+                        settings,
+                        qp_settings,
+                        name,
+                    )?
+                }
+                #[cfg(not(feature = "osqp"))]
+                (QpKind::Osqp, _) => return Err(unavailable(OSQP_FEATURE)),
+            },
+            Self::Nonlinear {
+                formulation,
+                solver,
+            } => {
+                let guess = match (formulation, solver) {
+                    (
+                        Condensed,
+                        NlpKind::Sqp {
+                            settings:
+                                SqpSettings {
+                                    mode: SqpMode::Full,
+                                    ..
+                                },
+                            ..
                         }
-                        _ => "ipopt (not supported in this build: coinor-libipopt-dev is not used)",
-                    },
-                });
+                        | NlpKind::Panoc(_),
+                    ) => FirstGuess::Lmpc,
+                    _ => FirstGuess::WarmStart,
+                };
+                match solver {
+                    NlpKind::Sqp {
+                        qp: QpKind::Clarabel,
+                        settings: s,
+                    } => nonlinear(
+                        model,
+                        settings,
+                        Sqp::<ClarabelQp>::new(s)?,
+                        formulation,
+                        guess,
+                        name,
+                    )?,
+                    NlpKind::Sqp {
+                        qp: QpKind::Dense,
+                        settings: s,
+                    } => nonlinear(
+                        model,
+                        settings,
+                        Sqp::<DenseQp>::new(s)?,
+                        formulation,
+                        guess,
+                        name,
+                    )?,
+                    #[cfg(feature = "osqp")]
+                    NlpKind::Sqp {
+                        qp: QpKind::Osqp,
+                        settings: s,
+                    } => nonlinear(
+                        model,
+                        settings,
+                        Sqp::<sidestep_solvers::OsqpQp>::new(s)?,
+                        formulation,
+                        guess,
+                        name,
+                    )?,
+                    #[cfg(not(feature = "osqp"))]
+                    NlpKind::Sqp {
+                        qp: QpKind::Osqp, ..
+                    } => return Err(unavailable(OSQP_FEATURE)),
+                    NlpKind::Panoc(s) => {
+                        nonlinear(model, settings, Panoc::new(s)?, formulation, guess, name)?
+                    }
+                    NlpKind::Ipopt => {
+                        return Err(unavailable(
+                            "ipopt (not supported in this build: coinor-libipopt-dev is not used)",
+                        ));
+                    }
+                }
             }
-        })
+        };
+        Ok(tracker)
     }
 }
 
-/// An NMPC on SQP over the QP backend `Q`.
-fn sqp<Q: QpSolver + 'static>(
+/// The full or real-time name of an SQP preset.
+fn rti(settings: SqpSettings, rti: &'static str, full: &'static str) -> &'static str {
+    match settings.mode {
+        SqpMode::RealTime => rti,
+        SqpMode::Full => full,
+    }
+}
+
+/// A tracker with the name of the backend that built it.
+struct Named<T> {
+    name: &'static str,
+    inner: T,
+}
+
+/// The LMPC forms' constructor, for [`Backend::build`].
+trait LinearForm: Tracker + Sized + 'static {
+    fn make(
+        model: Box<dyn RobotModel>,
+        settings: MpcSettings,
+        qp: QpSettings,
+    ) -> Result<Self, MpcError>;
+}
+
+impl<S: QpSolver + 'static> LinearForm for LinearMpc<S> {
+    fn make(
+        model: Box<dyn RobotModel>,
+        settings: MpcSettings,
+        qp: QpSettings,
+    ) -> Result<Self, MpcError> {
+        Self::with_qp_settings(model, settings, qp)
+    }
+}
+
+impl<S: QpSolver + 'static> LinearForm for CondensedLinearMpc<S> {
+    fn make(
+        model: Box<dyn RobotModel>,
+        settings: MpcSettings,
+        qp: QpSettings,
+    ) -> Result<Self, MpcError> {
+        Self::with_qp_settings(model, settings, qp)
+    }
+}
+
+fn linear<T: LinearForm>(
     model: Box<dyn RobotModel>,
     settings: MpcSettings,
-    nlp: NlpSettings,
+    qp: QpSettings,
+    name: &'static str,
 ) -> Result<Box<dyn Tracker>, MpcError> {
-    Ok(Box::new(NonlinearMpc::new(
-        model,
-        settings,
-        Sqp::<Q>::new(nlp)?,
-    )?))
+    Ok(Box::new(Named {
+        name,
+        inner: T::make(model, settings, qp)?,
+    }))
+}
+
+fn nonlinear<B: NlpSolver + 'static>(
+    model: Box<dyn RobotModel>,
+    settings: MpcSettings,
+    solver: B,
+    formulation: Formulation,
+    guess: FirstGuess,
+    name: &'static str,
+) -> Result<Box<dyn Tracker>, MpcError> {
+    Ok(Box::new(Named {
+        name,
+        inner: NonlinearMpc::new(model, settings, solver, formulation, guess)?,
+    }))
+}
+
+impl<T: Tracker> Tracker for Named<T> {
+    fn form(&self) -> Form {
+        self.inner.form()
+    }
+    fn backend_name(&self) -> &'static str {
+        self.name
+    }
+    fn settings(&self) -> &MpcSettings {
+        self.inner.settings()
+    }
+    fn forget_warm_start(&mut self) {
+        self.inner.forget_warm_start();
+    }
+    fn solve(
+        &mut self,
+        x0: &[f64],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        self.inner.solve(x0, reference, obstacles)
+    }
 }
 
 impl fmt::Display for Backend {

@@ -3,9 +3,11 @@
 #![allow(clippy::unwrap_used)]
 
 use sidestep_geometry::{Obstacle, Path, Point2};
-use sidestep_mpc::{Backend, Fallback, LinearMpc, MpcSettings, NonlinearMpc, Reference};
+use sidestep_mpc::{
+    Backend, Fallback, FirstGuess, Formulation, LinearMpc, MpcSettings, NonlinearMpc, Reference,
+};
 use sidestep_robot::{Humanoid, RobotModel, Unicycle};
-use sidestep_solvers::{ClarabelQp, NlpSettings, Sqp};
+use sidestep_solvers::{ClarabelQp, Sqp, SqpSettings};
 
 #[test]
 fn lmpc_one_step_closed_form() {
@@ -72,7 +74,7 @@ fn exactly_feasible_reference_is_tracked_at_zero_cost() {
         let mut s = MpcSettings::defaults_for(model.as_ref());
         s.horizon = n;
         s.r = vec![0.0; m];
-        for backend in [Backend::Clarabel, Backend::Sqp] {
+        for backend in [Backend::CLARABEL, Backend::SQP] {
             let model = if m == 3 {
                 Box::new(Humanoid::new()) as Box<dyn RobotModel>
             } else {
@@ -105,7 +107,7 @@ fn reference_through_an_obstacle_is_pushed_out() {
     let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 3);
     let obstacles = [Obstacle::new(Point2::new(1.5, 0.05), 0.3).unwrap()];
     let rr = 0.3 + robot.radius();
-    for backend in [Backend::Clarabel, Backend::Sqp, Backend::Panoc] {
+    for backend in [Backend::CLARABEL, Backend::SQP, Backend::PANOC] {
         let mut t = backend.build(Box::new(Humanoid::new()), s.clone()).unwrap();
         let sol = t
             .solve(&[0.0, 0.0, 0.0], &reference, &obstacles)
@@ -117,12 +119,12 @@ fn reference_through_an_obstacle_is_pushed_out() {
             let d = ((p[0] - 1.5).powi(2) + (p[1] - 0.05).powi(2)).sqrt();
             // LMPC: δ in m; NMPC: δ in m² (|p − c|² + δ ≥ R²). PANOC is
             // built at tolerance 1e-5: its constraints hold to that.
-            let tol = if backend == Backend::Panoc {
+            let tol = if backend == Backend::PANOC {
                 1e-4
             } else {
                 1e-6
             };
-            let ok = if backend == Backend::Clarabel {
+            let ok = if backend == Backend::CLARABEL {
                 d >= rr - delta - tol
             } else {
                 d * d >= rr * rr - delta - tol
@@ -151,8 +153,15 @@ fn nmpc_states_satisfy_the_dynamics() {
     );
     let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 2);
     let obstacles = [Obstacle::new(Point2::new(1.0, 1.1), 0.2).unwrap()];
-    let sqp = Sqp::<ClarabelQp>::new(NlpSettings::default()).unwrap();
-    let mut mpc = NonlinearMpc::new(Box::new(Unicycle::new()), s, sqp).unwrap();
+    let sqp = Sqp::<ClarabelQp>::new(SqpSettings::default()).unwrap();
+    let mut mpc = NonlinearMpc::new(
+        Box::new(Unicycle::new()),
+        s,
+        sqp,
+        Formulation::Sparse,
+        FirstGuess::WarmStart,
+    )
+    .unwrap();
     let sol = mpc.solve(&[0.0, 0.0, 0.3], &reference, &obstacles).unwrap();
     let mut x = [0.0, 0.0, 0.3];
     let mut next = [0.0; 3];
@@ -241,7 +250,7 @@ fn moving_obstacles_are_predicted_at_constant_velocity() {
         .with_velocity(sidestep_geometry::Vector2::new(0.0, -1.0))
         .unwrap();
     let rr = 0.2 + robot.radius();
-    let mut t = Backend::Clarabel
+    let mut t = Backend::CLARABEL
         .build(Box::new(Humanoid::new()), s.clone())
         .unwrap();
     let sol = t.solve(&[0.0, 0.0, 0.0], &reference, &[crossing]).unwrap();

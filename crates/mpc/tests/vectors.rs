@@ -167,31 +167,41 @@ fn lmpc_osqp_matches_reference_vectors() {
 }
 
 fn check_nonlinear(mode: sidestep_solvers::SqpMode) {
-    check_nonlinear_on::<ClarabelQp>(mode, &[]);
+    check_nonlinear_on::<ClarabelQp>(mode, false, &[]);
 }
 
 /// `other_optima`: vectors on which this backend ends in another local
 /// optimum (feasible and solved, but not IPOPT's).
 fn check_nonlinear_on<Q: QpSolver + 'static>(
     mode: sidestep_solvers::SqpMode,
+    condensed: bool,
     other_optima: &[&str],
 ) {
-    use sidestep_mpc::NonlinearMpc;
-    use sidestep_solvers::{NlpSettings, Sqp};
+    use sidestep_mpc::{FirstGuess, Formulation, NonlinearMpc};
+    use sidestep_solvers::{Sqp, SqpSettings};
     let mut failures = vec![];
     let mut worst = 0.0f64;
     for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
         let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
         // The settings the backends ship with (`sqp-dense` keeps its
         // Hessian after three iterations).
-        let base = if Q::prefers_condensed() {
-            sidestep_mpc::SQP_DENSE
+        let (base, formulation, guess) = if condensed {
+            let guess = match mode {
+                sidestep_solvers::SqpMode::Full => FirstGuess::Lmpc,
+                sidestep_solvers::SqpMode::RealTime => FirstGuess::WarmStart,
+            };
+            (sidestep_mpc::SQP_DENSE, Formulation::Condensed, guess)
         } else {
-            NlpSettings::default()
+            (
+                SqpSettings::default(),
+                Formulation::Sparse,
+                FirstGuess::WarmStart,
+            )
         };
-        let settings = NlpSettings { mode, ..base };
+        let settings = SqpSettings { mode, ..base };
         let sqp = Sqp::<Q>::new(settings).unwrap();
-        let mut mpc = NonlinearMpc::new(robot, c.settings.clone(), sqp).unwrap();
+        let mut mpc =
+            NonlinearMpc::new(robot, c.settings.clone(), sqp, formulation, guess).unwrap();
         let sol = mpc
             .solve(&c.x0, &c.reference, &c.obstacles)
             .unwrap()
@@ -255,6 +265,7 @@ fn nmpc_sqp_matches_reference_vectors() {
 fn nmpc_condensed_sqp_matches_reference_vectors() {
     check_nonlinear_on::<DenseQp>(
         sidestep_solvers::SqpMode::Full,
+        true,
         &["mpc_humanoid_non_N10_dt025_00.json"],
     );
 }
@@ -278,20 +289,29 @@ fn panoc() -> sidestep_solvers::Panoc {
 
 #[test]
 fn nmpc_panoc_agrees_with_sqp() {
-    use sidestep_mpc::NonlinearMpc;
-    use sidestep_solvers::{NlpSettings, Sqp};
+    use sidestep_mpc::{FirstGuess, Formulation, NonlinearMpc};
+    use sidestep_solvers::{Sqp, SqpSettings};
     let mut report = vec![];
     let mut bad = vec![];
     let mut worst = 0.0f64;
     for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
         let robot = || model_by_name(&c.model, Some(c.radius)).unwrap();
-        let sqp = Sqp::<ClarabelQp>::new(NlpSettings::default()).unwrap();
-        let mut a = NonlinearMpc::new(robot(), c.settings.clone(), sqp).unwrap();
+        let sqp = Sqp::<ClarabelQp>::new(SqpSettings::default()).unwrap();
+        let sparse = (Formulation::Sparse, FirstGuess::WarmStart);
+        let mut a =
+            NonlinearMpc::new(robot(), c.settings.clone(), sqp, sparse.0, sparse.1).unwrap();
         let ja = a
             .solve(&c.x0, &c.reference, &c.obstacles)
             .unwrap()
             .objective;
-        let mut b = NonlinearMpc::new(robot(), c.settings.clone(), panoc()).unwrap();
+        let mut b = NonlinearMpc::new(
+            robot(),
+            c.settings.clone(),
+            panoc(),
+            Formulation::Condensed,
+            FirstGuess::Lmpc,
+        )
+        .unwrap();
         let sb = b.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
         let rel = (sb.objective - ja).abs() / ja.max(1e-9);
         worst = worst.max(rel);
@@ -343,15 +363,24 @@ fn nmpc_condensed_sqp_and_panoc_agree() {
         "mpc_unicycle_non_N10_dt025_01.json",
         "mpc_unicycle_non_N20_dt025_01.json",
     ];
-    use sidestep_mpc::{NonlinearMpc, SQP_DENSE};
+    use sidestep_mpc::{FirstGuess, Formulation, NonlinearMpc, SQP_DENSE};
     use sidestep_solvers::Sqp;
     let mut bad = vec![];
     for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
         let robot = || model_by_name(&c.model, Some(c.radius)).unwrap();
         let sqp = Sqp::<DenseQp>::new(SQP_DENSE).unwrap();
-        let mut a = NonlinearMpc::new(robot(), c.settings.clone(), sqp).unwrap();
+        let condensed = (Formulation::Condensed, FirstGuess::Lmpc);
+        let mut a =
+            NonlinearMpc::new(robot(), c.settings.clone(), sqp, condensed.0, condensed.1).unwrap();
         let sa = a.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
-        let mut b = NonlinearMpc::new(robot(), c.settings.clone(), panoc()).unwrap();
+        let mut b = NonlinearMpc::new(
+            robot(),
+            c.settings.clone(),
+            panoc(),
+            Formulation::Condensed,
+            FirstGuess::Lmpc,
+        )
+        .unwrap();
         let sb = b.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
         let rel = (sb.objective - sa.objective).abs() / sa.objective.max(1e-9);
         let other = OTHER_OPTIMA.contains(&c.name.as_str());

@@ -30,7 +30,7 @@
 //! let robot = Humanoid::new();
 //! let settings = MpcSettings::defaults_for(&robot);
 //! let reference = Reference::along_path(&path, None, 0.0, 1.0, settings.dt, settings.horizon, 3);
-//! let mut mpc = Backend::Dense.build(Box::new(robot), settings)?;
+//! let mut mpc = Backend::DENSE.build(Box::new(robot), settings)?;
 //! let solution = mpc.solve(&[-3.0, 0.0, 0.0], &reference, &obstacles)?;
 //! assert!(solution.status.is_success());
 //! # Ok::<(), Box<dyn std::error::Error>>(())

@@ -168,7 +168,7 @@ impl Default for Stack {
                 robot_radius: robot.radius(),
                 hysteresis: 0.3,
             },
-            tracker: Backend::Dense,
+            tracker: Backend::DENSE,
             mpc: MpcSettings::defaults_for(&robot),
             constraints: true,
             v_nom: 1.0,

@@ -114,7 +114,7 @@ impl Tracker for Flaky {
 #[test]
 fn injected_solver_failures_are_survived_by_the_fallback() {
     let stack = Stack::default();
-    let inner = Backend::Clarabel
+    let inner = Backend::CLARABEL
         .build(Box::new(Humanoid::new()), stack.mpc.clone())
         .unwrap();
     let mut failed = a_solution();
@@ -134,7 +134,7 @@ fn injected_solver_failures_are_survived_by_the_fallback() {
 /// Some real solution, to turn into a failed one.
 fn a_solution() -> MpcSolution {
     let stack = Stack::default();
-    let mut t = Backend::Clarabel
+    let mut t = Backend::CLARABEL
         .build(Box::new(Humanoid::new()), stack.mpc.clone())
         .unwrap();
     let path = sidestep_geometry::Path::from_points(

@@ -585,10 +585,6 @@ impl QpSolver for DenseQp {
         "dense"
     }
 
-    fn prefers_condensed() -> bool {
-        true
-    }
-
     fn setup(problem: &QpProblem, settings: &QpSettings) -> Result<Self, SolverError> {
         settings.validate()?;
         let (n, m) = (problem.n(), problem.m());

@@ -43,7 +43,9 @@ pub use dense_qp::DenseQp;
 #[cfg(feature = "osqp")]
 pub use osqp_qp::OsqpQp;
 pub use panoc::Panoc;
-pub use sqp::{NlpProblem, NlpSettings, NlpSolution, NlpSolver, Sqp, SqpMode, csc_from_pattern};
+pub use sqp::{
+    NlpProblem, NlpSettings, NlpSolution, NlpSolver, Sqp, SqpMode, SqpSettings, csc_from_pattern,
+};
 
 use std::time::Duration;
 
@@ -386,16 +388,6 @@ pub trait QpSolver: Send {
     /// # Errors
     /// Only for a breakdown that leaves no iterate; limits are statuses.
     fn solve(&mut self) -> Result<&QpSolution, SolverError>;
-
-    /// Whether the backend is dense, so that an optimal-control problem on
-    /// it should be condensed (states eliminated) first: see
-    /// [`NlpSolver::prefers_condensed`].
-    fn prefers_condensed() -> bool
-    where
-        Self: Sized,
-    {
-        false
-    }
 }
 
 /// Checks an update's length and finiteness.

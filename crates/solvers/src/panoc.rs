@@ -40,10 +40,6 @@ impl NlpSolver for Panoc {
         "panoc"
     }
 
-    fn prefers_condensed(&self) -> bool {
-        true
-    }
-
     fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError> {
         let t0 = Instant::now();
         let (n, m) = (problem.n(), problem.m());

@@ -55,7 +55,7 @@ pub enum SqpMode {
     RealTime,
 }
 
-/// Settings of the NLP backends.
+/// Settings every NLP backend reads.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NlpSettings {
     /// Stop when the step and the constraint violation are below this.
@@ -64,6 +64,41 @@ pub struct NlpSettings {
     pub max_iter: u32,
     /// Wall-clock limit per solve, if any (checked between iterations).
     pub time_limit: Option<Duration>,
+}
+
+impl Default for NlpSettings {
+    /// Tolerance 1e-6, 300 iterations, no time limit.
+    fn default() -> Self {
+        Self {
+            tolerance: 1e-6,
+            max_iter: 300,
+            time_limit: None,
+        }
+    }
+}
+
+impl NlpSettings {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`SolverError::Setting`] naming the field.
+    pub fn validate(&self) -> Result<(), SolverError> {
+        if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
+            return Err(SolverError::Setting("tolerance"));
+        }
+        if self.max_iter == 0 {
+            return Err(SolverError::Setting("max_iter"));
+        }
+        Ok(())
+    }
+}
+
+/// Settings of [`Sqp`]: the common [`NlpSettings`], the iteration mode, the
+/// Hessian refresh rule and the settings of each QP.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SqpSettings {
+    /// Tolerance, iteration and time limits.
+    pub nlp: NlpSettings,
     /// Full SQP or real-time iteration.
     pub mode: SqpMode,
     /// Evaluate the Hessian only in the first this many iterations of a
@@ -77,14 +112,12 @@ pub struct NlpSettings {
     pub qp: QpSettings,
 }
 
-impl Default for NlpSettings {
-    /// Tolerance 1e-6, 300 iterations, no time limit, full SQP, a fresh
-    /// Hessian every iteration.
+impl Default for SqpSettings {
+    /// [`NlpSettings::default`], full SQP, a fresh Hessian every iteration,
+    /// [`QpSettings::default`].
     fn default() -> Self {
         Self {
-            tolerance: 1e-6,
-            max_iter: 300,
-            time_limit: None,
+            nlp: NlpSettings::default(),
             mode: SqpMode::Full,
             hessian_updates: None,
             qp: QpSettings::default(),
@@ -92,19 +125,14 @@ impl Default for NlpSettings {
     }
 }
 
-impl NlpSettings {
-    /// Checks every field (and the QP settings).
+impl SqpSettings {
+    /// Checks every field (and the NLP and QP settings).
     ///
     /// # Errors
     /// [`SolverError::Setting`] naming the field.
     pub fn validate(&self) -> Result<(), SolverError> {
+        self.nlp.validate()?;
         self.qp.validate()?;
-        if !(self.tolerance > 0.0 && self.tolerance.is_finite()) {
-            return Err(SolverError::Setting("tolerance"));
-        }
-        if self.max_iter == 0 {
-            return Err(SolverError::Setting("max_iter"));
-        }
         if self.hessian_updates == Some(0) {
             return Err(SolverError::Setting("hessian_updates"));
         }
@@ -157,25 +185,11 @@ pub trait NlpSolver: Send {
     /// # Errors
     /// Wrong dimensions or a QP setup failure; limits are statuses.
     fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError>;
-
-    /// Whether an optimal-control problem should be handed over condensed
-    /// (single shooting: inputs only, states rolled out) rather than sparse
-    /// (multiple shooting: states and inputs, dynamics as constraints).
-    /// First-order methods such as PANOC want the condensed form.
-    fn prefers_condensed(&self) -> bool {
-        false
-    }
-
-    /// Whether a solve is a single real-time iteration (which relies on
-    /// the caller's warm start).
-    fn is_real_time(&self) -> bool {
-        false
-    }
 }
 
 /// SQP over the QP backend `S`.
 pub struct Sqp<S: QpSolver> {
-    settings: NlpSettings,
+    settings: SqpSettings,
     qp: Option<S>,
     dims: (usize, usize, usize, usize),
     jac_perm: Vec<usize>,
@@ -205,7 +219,7 @@ impl<S: QpSolver> Sqp<S> {
     ///
     /// # Errors
     /// Invalid settings.
-    pub fn new(settings: NlpSettings) -> Result<Self, SolverError> {
+    pub fn new(settings: SqpSettings) -> Result<Self, SolverError> {
         settings.validate()?;
         Ok(Self {
             settings,
@@ -235,7 +249,7 @@ impl<S: QpSolver> Sqp<S> {
 
     /// The settings.
     #[must_use]
-    pub fn settings(&self) -> &NlpSettings {
+    pub fn settings(&self) -> &SqpSettings {
         &self.settings
     }
 
@@ -315,21 +329,10 @@ impl<S: QpSolver> Sqp<S> {
 }
 
 impl<S: QpSolver> NlpSolver for Sqp<S> {
-    /// As its QP backend: dense backends want the condensed form.
-    fn prefers_condensed(&self) -> bool {
-        S::prefers_condensed()
-    }
-
-    fn is_real_time(&self) -> bool {
-        self.settings.mode == SqpMode::RealTime
-    }
-
     fn name(&self) -> &'static str {
-        match (self.settings.mode, S::prefers_condensed()) {
-            (SqpMode::Full, false) => "sqp",
-            (SqpMode::RealTime, false) => "sqp-rti",
-            (SqpMode::Full, true) => "sqp-dense",
-            (SqpMode::RealTime, true) => "sqp-rti-dense",
+        match self.settings.mode {
+            SqpMode::Full => "sqp",
+            SqpMode::RealTime => "sqp-rti",
         }
     }
 
@@ -355,8 +358,8 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
         self.y.clear();
         self.y.resize(m, 0.0);
         let rti = self.settings.mode == SqpMode::RealTime;
-        let max_iter = if rti { 1 } else { self.settings.max_iter };
-        let tol = self.settings.tolerance;
+        let max_iter = if rti { 1 } else { self.settings.nlp.max_iter };
+        let tol = self.settings.nlp.tolerance;
         let mut mu = 10.0f64;
         let mut status = SolveStatus::MaxIterations;
         let (mut iters, mut qp_iters) = (0, 0);
@@ -364,7 +367,7 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
         let mut cost = problem.cost(&z);
         let (mut refresh, mut last_step) = (false, f64::INFINITY);
         for _ in 0..max_iter {
-            if let Some(limit) = self.settings.time_limit {
+            if let Some(limit) = self.settings.nlp.time_limit {
                 if t0.elapsed() >= limit {
                     status = SolveStatus::MaxTime;
                     break;

@@ -4,6 +4,7 @@
 
 use sidestep_solvers::{
     ClarabelQp, DenseQp, NlpProblem, NlpSettings, NlpSolver, Panoc, SolveStatus, Sqp, SqpMode,
+    SqpSettings,
 };
 
 /// min (x − 2)² + (y − 1)²  s.t.  x² + y² ≤ 1 (a disc), x ≥ 0.
@@ -68,7 +69,7 @@ fn check(solver: &mut dyn NlpSolver, tol: f64) {
 #[test]
 fn sqp_solves_the_disc_problem() {
     check(
-        &mut Sqp::<ClarabelQp>::new(NlpSettings::default()).unwrap(),
+        &mut Sqp::<ClarabelQp>::new(SqpSettings::default()).unwrap(),
         1e-6,
     );
 }
@@ -91,21 +92,21 @@ fn panoc_solves_the_disc_problem() {
 #[test]
 fn dense_sqp_solves_the_disc_problem_with_a_kept_hessian() {
     for hessian_updates in [None, Some(1)] {
-        let settings = NlpSettings {
+        let settings = SqpSettings {
             hessian_updates,
-            ..NlpSettings::default()
+            ..SqpSettings::default()
         };
         let mut sqp = Sqp::<DenseQp>::new(settings).unwrap();
-        assert_eq!(sqp.name(), "sqp-dense");
+        assert_eq!(sqp.name(), "sqp");
         check(&mut sqp, 1e-6);
     }
 }
 
 #[test]
 fn rti_takes_one_qp() {
-    let settings = NlpSettings {
+    let settings = SqpSettings {
         mode: SqpMode::RealTime,
-        ..NlpSettings::default()
+        ..SqpSettings::default()
     };
     let mut sqp = Sqp::<ClarabelQp>::new(settings).unwrap();
     let sol = sqp.solve(&Disc, &[0.5, -0.5]).unwrap();
@@ -124,17 +125,20 @@ fn bad_nlp_settings_are_named() {
         Panoc::new(bad).err(),
         Some(SolverError::Setting("tolerance"))
     );
-    let bad = NlpSettings {
-        max_iter: 0,
-        ..NlpSettings::default()
+    let bad = SqpSettings {
+        nlp: NlpSettings {
+            max_iter: 0,
+            ..NlpSettings::default()
+        },
+        ..SqpSettings::default()
     };
     assert_eq!(
         Sqp::<ClarabelQp>::new(bad).err(),
         Some(SolverError::Setting("max_iter"))
     );
-    let bad = NlpSettings {
+    let bad = SqpSettings {
         hessian_updates: Some(0),
-        ..NlpSettings::default()
+        ..SqpSettings::default()
     };
     assert_eq!(
         Sqp::<DenseQp>::new(bad).err(),
