@@ -10,6 +10,7 @@ use sidestep_mpc::{Backend, MpcSettings, Reference};
 use sidestep_robot::{Humanoid, RobotModel};
 use sidestep_sim::{Perception, Recorder, Stack, random_match, run_episode};
 use std::hint::black_box;
+use std::sync::Arc;
 
 fn tick(c: &mut Criterion) {
     // States and opponents along one recorded random match.
@@ -51,7 +52,7 @@ fn tick(c: &mut Criterion) {
     ] {
         let mut planner = PlannerKind::Davg.build(settings).expect("valid");
         let mut tracker = backend
-            .build(Box::new(Humanoid::new()), MpcSettings::defaults_for(&robot))
+            .build(Arc::new(Humanoid::new()), MpcSettings::defaults_for(&robot))
             .expect("valid");
         let mut path = Path::default();
         let mut reference = Reference::default();

@@ -9,6 +9,7 @@ use sidestep_benches::{Tick, mpc_scene, mpc_ticks};
 use sidestep_mpc::{Backend, Tracker};
 use sidestep_robot::Humanoid;
 use std::hint::black_box;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 const TICKS: usize = 24;
@@ -19,7 +20,7 @@ fn backends() -> Vec<Backend> {
 
 fn tracker(b: Backend, n: usize) -> Box<dyn Tracker> {
     let (s, _, _) = mpc_scene(n);
-    b.build(Box::new(Humanoid::new()), s)
+    b.build(Arc::new(Humanoid::new()), s)
         .expect("available backend")
 }
 

@@ -2,6 +2,7 @@
 use sidestep_benches::{mpc_scene, mpc_ticks};
 use sidestep_mpc::Backend;
 use sidestep_robot::Humanoid;
+use std::sync::Arc;
 use std::time::Instant;
 
 fn main() {
@@ -15,7 +16,7 @@ fn main() {
     let ticks = mpc_ticks(n, 24);
     let (s, obstacles, _) = mpc_scene(n);
     let mut t = backend
-        .build(Box::new(Humanoid::new()), s)
+        .build(Arc::new(Humanoid::new()), s)
         .expect("available");
     let mut times = Vec::new();
     let mut j = 0.0;

@@ -3,6 +3,7 @@
 use sidestep_geometry::{Obstacle, Path, Point2};
 use sidestep_mpc::{Backend, MpcSettings, Reference};
 use sidestep_robot::Humanoid;
+use std::sync::Arc;
 
 /// One MPC tick: the robot's state and the reference from there.
 pub type Tick = ([f64; 3], Reference);
@@ -36,7 +37,7 @@ pub fn mpc_scene(n: usize) -> (MpcSettings, Vec<Obstacle>, Path) {
 pub fn mpc_ticks(n: usize, count: usize) -> Vec<Tick> {
     let (s, obstacles, path) = mpc_scene(n);
     let mut tracker = Backend::CLARABEL
-        .build(Box::new(Humanoid::new()), s.clone())
+        .build(Arc::new(Humanoid::new()), s.clone())
         .expect("valid settings");
     let mut x = [0.0, 0.0, 0.0];
     let mut ticks = Vec::with_capacity(count);

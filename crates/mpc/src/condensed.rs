@@ -9,6 +9,7 @@ use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{QpProblem, QpSettings, QpSolver, csc_from_pattern};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
@@ -32,7 +33,7 @@ pub const RIDGE: f64 = 1e-9;
 /// diagonal keeps it so in the remaining cases (`r = 0` with a zero state
 /// weight), moving `J` by at most `RIDGE·|u|²`.
 pub struct CondensedLinearMpc<S: QpSolver> {
-    model: Box<dyn RobotModel>,
+    model: Arc<dyn RobotModel>,
     core: Core<S>,
 }
 
@@ -62,7 +63,7 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
     ///
     /// # Errors
     /// Invalid settings or a backend setup failure.
-    pub fn new(model: Box<dyn RobotModel>, settings: MpcSettings) -> Result<Self, MpcError> {
+    pub fn new(model: Arc<dyn RobotModel>, settings: MpcSettings) -> Result<Self, MpcError> {
         Self::with_qp_settings(model, settings, QpSettings::default())
     }
 
@@ -71,7 +72,7 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
     /// # Errors
     /// Invalid settings or a backend setup failure.
     pub fn with_qp_settings(
-        model: Box<dyn RobotModel>,
+        model: Arc<dyn RobotModel>,
         settings: MpcSettings,
         qp: QpSettings,
     ) -> Result<Self, MpcError> {

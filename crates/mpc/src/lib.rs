@@ -21,18 +21,19 @@
 //! use sidestep_mpc::{CondensedLinearMpc, LinearMpc, MpcSettings, Reference};
 //! use sidestep_robot::{Humanoid, RobotModel};
 //! use sidestep_solvers::{ClarabelQp, DenseQp};
+//! use std::sync::Arc;
 //!
 //! let robot = Humanoid::new();
 //! let settings = MpcSettings::defaults_for(&robot);
 //! let path = Path::from_points([Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)], 0.0, None, 0.0);
 //! let reference = Reference::along_path(&path, None, 0.0, 1.0, settings.dt, settings.horizon, 3);
 //! let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3)?];
-//! let mut mpc = LinearMpc::<ClarabelQp>::new(Box::new(robot), settings.clone())?;
+//! let mut mpc = LinearMpc::<ClarabelQp>::new(Arc::new(robot), settings.clone())?;
 //! let sol = mpc.solve(&[0.0, 0.0, 0.0], &reference, &obstacles)?;
 //! assert!(sol.status.is_success());
 //! assert_eq!(sol.x.len(), 10);
 //! // The condensed form on the dense solver: the same optimum, faster.
-//! let mut fast = CondensedLinearMpc::<DenseQp>::new(Box::new(Humanoid::new()), settings)?;
+//! let mut fast = CondensedLinearMpc::<DenseQp>::new(Arc::new(Humanoid::new()), settings)?;
 //! let same = fast.solve(&[0.0, 0.0, 0.0], &reference, &obstacles)?;
 //! assert!((same.objective - sol.objective).abs() < 1e-5 * sol.objective.max(1.0));
 //! # Ok::<(), Box<dyn std::error::Error>>(())

@@ -9,6 +9,7 @@ use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{CscMatrix, QpProblem, QpSettings, QpSolver, csc_from_pattern};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
@@ -22,7 +23,7 @@ const ABSENT: f64 = 1e30;
 /// the same feasible set, better scaled). Rows for `max_obstacles` obstacles
 /// are reserved; absent ones are zero with bounds ±1e30.
 pub struct LinearMpc<S: QpSolver> {
-    model: Box<dyn RobotModel>,
+    model: Arc<dyn RobotModel>,
     settings: MpcSettings,
     layout: Layout,
     solver: S,
@@ -40,7 +41,7 @@ impl<S: QpSolver> LinearMpc<S> {
     ///
     /// # Errors
     /// Invalid settings or a backend setup failure.
-    pub fn new(model: Box<dyn RobotModel>, settings: MpcSettings) -> Result<Self, MpcError> {
+    pub fn new(model: Arc<dyn RobotModel>, settings: MpcSettings) -> Result<Self, MpcError> {
         Self::with_qp_settings(model, settings, QpSettings::default())
     }
 
@@ -49,7 +50,7 @@ impl<S: QpSolver> LinearMpc<S> {
     /// # Errors
     /// Invalid settings or a backend setup failure.
     pub fn with_qp_settings(
-        model: Box<dyn RobotModel>,
+        model: Arc<dyn RobotModel>,
         settings: MpcSettings,
         qp: QpSettings,
     ) -> Result<Self, MpcError> {

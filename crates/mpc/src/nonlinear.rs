@@ -11,6 +11,7 @@ use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{DenseQp, NlpProblem, NlpSolver, QpSettings};
 use std::cell::RefCell;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Nonlinear cf-MPC on an NLP backend `B` (SPEC §5 "NMPC"): the nonlinear
@@ -19,7 +20,7 @@ use std::time::Instant;
 /// model and the returned inputs, so they satisfy the dynamics exactly; `J`
 /// is evaluated there.
 pub struct NonlinearMpc<B: NlpSolver> {
-    model: Box<dyn RobotModel>,
+    model: Arc<dyn RobotModel>,
     settings: MpcSettings,
     layout: Layout,
     backend: B,
@@ -48,7 +49,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
     /// # Errors
     /// Invalid settings.
     pub fn new(
-        model: Box<dyn RobotModel>,
+        model: Arc<dyn RobotModel>,
         settings: MpcSettings,
         backend: B,
         formulation: Formulation,

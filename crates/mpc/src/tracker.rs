@@ -16,6 +16,7 @@ use sidestep_solvers::{
 };
 use std::fmt;
 use std::str::FromStr;
+use std::sync::Arc;
 
 /// OSQP in the MPC: ADMM's tail converges slowly, so it stops at 1e-5 and
 /// polishes (one solve of the identified active set), which measured as
@@ -324,7 +325,7 @@ impl Backend {
     /// the constructors.
     pub fn build(
         self,
-        model: Box<dyn RobotModel>,
+        model: Arc<dyn RobotModel>,
         settings: MpcSettings,
     ) -> Result<Box<dyn Tracker>, MpcError> {
         use Formulation::{Condensed, Sparse};
@@ -462,7 +463,7 @@ struct Named<T> {
 /// The LMPC forms' constructor, for [`Backend::build`].
 trait LinearForm: Tracker + Sized + 'static {
     fn make(
-        model: Box<dyn RobotModel>,
+        model: Arc<dyn RobotModel>,
         settings: MpcSettings,
         qp: QpSettings,
     ) -> Result<Self, MpcError>;
@@ -470,7 +471,7 @@ trait LinearForm: Tracker + Sized + 'static {
 
 impl<S: QpSolver + 'static> LinearForm for LinearMpc<S> {
     fn make(
-        model: Box<dyn RobotModel>,
+        model: Arc<dyn RobotModel>,
         settings: MpcSettings,
         qp: QpSettings,
     ) -> Result<Self, MpcError> {
@@ -480,7 +481,7 @@ impl<S: QpSolver + 'static> LinearForm for LinearMpc<S> {
 
 impl<S: QpSolver + 'static> LinearForm for CondensedLinearMpc<S> {
     fn make(
-        model: Box<dyn RobotModel>,
+        model: Arc<dyn RobotModel>,
         settings: MpcSettings,
         qp: QpSettings,
     ) -> Result<Self, MpcError> {
@@ -489,7 +490,7 @@ impl<S: QpSolver + 'static> LinearForm for CondensedLinearMpc<S> {
 }
 
 fn linear<T: LinearForm>(
-    model: Box<dyn RobotModel>,
+    model: Arc<dyn RobotModel>,
     settings: MpcSettings,
     qp: QpSettings,
     name: &'static str,
@@ -501,7 +502,7 @@ fn linear<T: LinearForm>(
 }
 
 fn nonlinear<B: NlpSolver + 'static>(
-    model: Box<dyn RobotModel>,
+    model: Arc<dyn RobotModel>,
     settings: MpcSettings,
     solver: B,
     formulation: Formulation,

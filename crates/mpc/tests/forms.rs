@@ -8,6 +8,7 @@ use sidestep_mpc::{
 };
 use sidestep_robot::{Humanoid, RobotModel, Unicycle};
 use sidestep_solvers::{ClarabelQp, Sqp, SqpSettings};
+use std::sync::Arc;
 
 #[test]
 fn lmpc_one_step_closed_form() {
@@ -21,7 +22,7 @@ fn lmpc_one_step_closed_form() {
         u: vec![1.0, 0.0, 0.0],
         input_dim: 3,
     };
-    let mut mpc = LinearMpc::<ClarabelQp>::new(Box::new(robot), s).unwrap();
+    let mut mpc = LinearMpc::<ClarabelQp>::new(Arc::new(robot), s).unwrap();
     let sol = mpc.solve(&[0.0; 3], &reference, &[]).unwrap();
     let (q, c, r) = (10.0, 0.0625, 0.1);
     assert!((sol.u[0] - q * c / (q * c + r)).abs() < 1e-7, "{:?}", sol.u);
@@ -59,10 +60,10 @@ fn feasible_reference(
 fn exactly_feasible_reference_is_tracked_at_zero_cost() {
     for (model, u) in [
         (
-            Box::new(Humanoid::new()) as Box<dyn RobotModel>,
+            Arc::new(Humanoid::new()) as Arc<dyn RobotModel>,
             [0.8, 0.1, 0.3],
         ),
-        (Box::new(Unicycle::new()), [0.8, 0.3, 0.0]),
+        (Arc::new(Unicycle::new()), [0.8, 0.3, 0.0]),
     ] {
         let m = model.input_dim();
         let n = 8;
@@ -76,9 +77,9 @@ fn exactly_feasible_reference_is_tracked_at_zero_cost() {
         s.r = vec![0.0; m];
         for backend in [Backend::CLARABEL, Backend::SQP] {
             let model = if m == 3 {
-                Box::new(Humanoid::new()) as Box<dyn RobotModel>
+                Arc::new(Humanoid::new()) as Arc<dyn RobotModel>
             } else {
-                Box::new(Unicycle::new())
+                Arc::new(Unicycle::new())
             };
             let mut t = backend.build(model, s.clone()).unwrap();
             let sol = t.solve(&x0, &reference, &[]).unwrap();
@@ -108,7 +109,7 @@ fn reference_through_an_obstacle_is_pushed_out() {
     let obstacles = [Obstacle::new(Point2::new(1.5, 0.05), 0.3).unwrap()];
     let rr = 0.3 + robot.radius();
     for backend in [Backend::CLARABEL, Backend::SQP, Backend::PANOC] {
-        let mut t = backend.build(Box::new(Humanoid::new()), s.clone()).unwrap();
+        let mut t = backend.build(Arc::new(Humanoid::new()), s.clone()).unwrap();
         let sol = t
             .solve(&[0.0, 0.0, 0.0], &reference, &obstacles)
             .unwrap()
@@ -155,7 +156,7 @@ fn nmpc_states_satisfy_the_dynamics() {
     let obstacles = [Obstacle::new(Point2::new(1.0, 1.1), 0.2).unwrap()];
     let sqp = Sqp::<ClarabelQp>::new(SqpSettings::default()).unwrap();
     let mut mpc = NonlinearMpc::new(
-        Box::new(Unicycle::new()),
+        Arc::new(Unicycle::new()),
         s,
         sqp,
         Formulation::Sparse,
@@ -195,8 +196,8 @@ fn clarabel_and_osqp_agree_on_lmpc() {
         Obstacle::new(Point2::new(1.5, 0.6), 0.3).unwrap(),
         Obstacle::new(Point2::new(2.5, 0.7), 0.2).unwrap(),
     ];
-    let mut a = LinearMpc::<ClarabelQp>::new(Box::new(Humanoid::new()), s.clone()).unwrap();
-    let mut b = LinearMpc::<OsqpQp>::new(Box::new(Humanoid::new()), s).unwrap();
+    let mut a = LinearMpc::<ClarabelQp>::new(Arc::new(Humanoid::new()), s.clone()).unwrap();
+    let mut b = LinearMpc::<OsqpQp>::new(Arc::new(Humanoid::new()), s).unwrap();
     let sa = a
         .solve(&[0.1, -0.1, 0.2], &reference, &obstacles)
         .unwrap()
@@ -251,7 +252,7 @@ fn moving_obstacles_are_predicted_at_constant_velocity() {
         .unwrap();
     let rr = 0.2 + robot.radius();
     let mut t = Backend::CLARABEL
-        .build(Box::new(Humanoid::new()), s.clone())
+        .build(Arc::new(Humanoid::new()), s.clone())
         .unwrap();
     let sol = t.solve(&[0.0, 0.0, 0.0], &reference, &[crossing]).unwrap();
     assert!(sol.status.is_success());

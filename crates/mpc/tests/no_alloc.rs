@@ -9,6 +9,7 @@ use sidestep_robot::{Humanoid, RobotModel};
 use sidestep_solvers::DenseQp;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
+use std::sync::Arc;
 
 struct Counting;
 thread_local! {
@@ -56,7 +57,7 @@ fn warm_dense_lmpc_ticks_do_not_allocate() {
         None,
         0.0,
     );
-    let mut mpc = CondensedLinearMpc::<DenseQp>::new(Box::new(robot), settings.clone()).unwrap();
+    let mut mpc = CondensedLinearMpc::<DenseQp>::new(Arc::new(robot), settings.clone()).unwrap();
     let mut reference = Reference::default();
     let mut x = [0.0, 0.0, 0.0];
     let mut next = [0.0; 3];

@@ -9,6 +9,7 @@ use sidestep_geometry::{Obstacle, Point2, Vector2};
 use sidestep_mpc::{CondensedLinearMpc, LinearMpc, MpcSettings, Reference, Tracker};
 use sidestep_robot::{Bounds, RobotModel, model_by_name};
 use sidestep_solvers::{ClarabelQp, DenseQp, QpSolver};
+use std::sync::Arc;
 
 struct Case {
     name: String,
@@ -112,7 +113,7 @@ fn check_linear<S: QpSolver + 'static>() {
     check_linear_with(|robot, settings| Box::new(LinearMpc::<S>::new(robot, settings).unwrap()));
 }
 
-fn check_linear_with(build: impl Fn(Box<dyn RobotModel>, MpcSettings) -> Box<dyn Tracker>) {
+fn check_linear_with(build: impl Fn(Arc<dyn RobotModel>, MpcSettings) -> Box<dyn Tracker>) {
     let mut failures = vec![];
     for c in cases().into_iter().filter(|c| c.form == "linear") {
         let robot = model_by_name(&c.model, Some(c.radius)).unwrap();

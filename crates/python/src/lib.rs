@@ -24,6 +24,7 @@ use sidestep::graph::{PlanError, PlannerKind, PlannerSettings, Query};
 use sidestep::mpc::{Backend, MpcSettings, Reference as RustReference};
 use sidestep::robot::{Bounds, RobotModel};
 use sidestep::sim::{Perception, Stack, monte_carlo as rust_monte_carlo, random_match};
+use std::sync::Arc;
 use std::sync::Mutex;
 
 create_exception!(
@@ -346,7 +347,7 @@ fn poisoned() -> PyErr {
     PyRuntimeError::new_err("a previous call panicked while holding this object")
 }
 
-fn model(py: Python<'_>, name: &str, radius: Option<f64>) -> PyResult<Box<dyn RobotModel>> {
+fn model(py: Python<'_>, name: &str, radius: Option<f64>) -> PyResult<Arc<dyn RobotModel>> {
     sidestep::robot::model_by_name(name, radius)
         .map_err(|e| input_error(py, &RustInputError::from_robot(&e)))
 }

@@ -51,6 +51,7 @@
 #![deny(missing_docs)]
 
 use nalgebra::DMatrix;
+use std::sync::Arc;
 
 /// Dimension of the state `X = (x, y, θ)` shared by every model.
 pub const STATE_DIM: usize = 3;
@@ -366,13 +367,13 @@ impl RobotModel for Unicycle {
 ///
 /// # Errors
 /// [`RobotError::UnknownModel`] or [`RobotError::Radius`].
-pub fn model_by_name(name: &str, radius: Option<f64>) -> Result<Box<dyn RobotModel>, RobotError> {
+pub fn model_by_name(name: &str, radius: Option<f64>) -> Result<Arc<dyn RobotModel>, RobotError> {
     match name {
-        "humanoid" => Ok(Box::new(match radius {
+        "humanoid" => Ok(Arc::new(match radius {
             Some(r) => Humanoid::with_radius(r)?,
             None => Humanoid::new(),
         })),
-        "unicycle" => Ok(Box::new(match radius {
+        "unicycle" => Ok(Arc::new(match radius {
             Some(r) => Unicycle::with_radius(r)?,
             None => Unicycle::new(),
         })),
@@ -491,16 +492,16 @@ mod tests {
     #[test]
     fn analytic_weighted_hessians_match_finite_differences() {
         let (x, dt, w) = ([0.4, -1.0, 2.1], 0.25, [0.7, -1.3, 0.4]);
-        type Case = (Box<dyn RobotModel>, Box<dyn RobotModel>, Vec<f64>);
+        type Case = (Arc<dyn RobotModel>, Arc<dyn RobotModel>, Vec<f64>);
         let cases: [Case; 2] = [
             (
-                Box::new(Humanoid::new()),
-                Box::new(FdOnly(Humanoid::new())),
+                Arc::new(Humanoid::new()),
+                Arc::new(FdOnly(Humanoid::new())),
                 vec![1.1, -0.2, 0.6],
             ),
             (
-                Box::new(Unicycle::new()),
-                Box::new(FdOnly(Unicycle::new())),
+                Arc::new(Unicycle::new()),
+                Arc::new(FdOnly(Unicycle::new())),
                 vec![0.9, -0.8],
             ),
         ];
@@ -518,10 +519,10 @@ mod tests {
     fn full_turn_in_place_comes_back() {
         for (model, u) in [
             (
-                Box::new(Humanoid::new()) as Box<dyn RobotModel>,
+                Arc::new(Humanoid::new()) as Arc<dyn RobotModel>,
                 vec![0.0, 0.0, 1.0],
             ),
-            (Box::new(Unicycle::new()), vec![0.0, 1.0]),
+            (Arc::new(Unicycle::new()), vec![0.0, 1.0]),
         ] {
             let mut x = [1.0, -2.0, 0.3];
             let steps = 100;

@@ -30,6 +30,7 @@ use sidestep_geometry::{GeometryError, Obstacle, Path, Point2, Pose, Vector2};
 use sidestep_graph::{GraphStats, PlanError, Planner, PlannerKind, PlannerSettings, Query};
 use sidestep_mpc::{Backend, Form, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
 use sidestep_robot::{Bounds, RobotError, RobotModel, model_by_name};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Bad input, with the field it is about (SPEC §6: `obstacles[2].radius`,
@@ -259,7 +260,7 @@ impl Model {
     ///
     /// # Errors
     /// [`InputError`] naming `robot.radius`.
-    pub fn build(self, radius: f64) -> Result<Box<dyn RobotModel>, InputError> {
+    pub fn build(self, radius: f64) -> Result<Arc<dyn RobotModel>, InputError> {
         model_by_name(self.name(), Some(radius)).map_err(|e| InputError::from_robot(&e))
     }
 }

@@ -20,6 +20,7 @@
 //!
 //! ```
 //! use sidestep::prelude::*;
+//! use std::sync::Arc;
 //!
 //! let obstacles = [Obstacle::new(Point2::new(0.0, 0.1), 0.4)?];
 //! let query = Query::new(Pose::new(-3.0, 0.0, 0.0)?, Point2::new(3.0, 0.0), None)?;
@@ -30,7 +31,7 @@
 //! let robot = Humanoid::new();
 //! let settings = MpcSettings::defaults_for(&robot);
 //! let reference = Reference::along_path(&path, None, 0.0, 1.0, settings.dt, settings.horizon, 3);
-//! let mut mpc = Backend::DENSE.build(Box::new(robot), settings)?;
+//! let mut mpc = Backend::DENSE.build(Arc::new(robot), settings)?;
 //! let solution = mpc.solve(&[-3.0, 0.0, 0.0], &reference, &obstacles)?;
 //! assert!(solution.status.is_success());
 //! # Ok::<(), Box<dyn std::error::Error>>(())

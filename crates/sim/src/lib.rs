@@ -36,6 +36,7 @@ use sidestep_geometry::{Obstacle, Path, Point2, Pose, Vector2};
 use sidestep_graph::{PlannerKind, PlannerSettings, Query};
 use sidestep_mpc::{Backend, Fallback, MpcSettings, Reference, Tracker};
 use sidestep_robot::{Humanoid, RobotModel};
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Errors of the simulator: bad configuration, named.
@@ -318,7 +319,7 @@ pub fn run_episode(
     observer: &mut dyn Observer,
 ) -> Result<EpisodeReport, SimError> {
     let robot = Humanoid::new();
-    let tracker = stack.tracker.build(Box::new(robot), stack.mpc.clone())?;
+    let tracker = stack.tracker.build(Arc::new(robot), stack.mpc.clone())?;
     run_with_tracker(scenario, stack, perception, seed, tracker, observer)
 }
 

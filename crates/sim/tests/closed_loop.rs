@@ -3,6 +3,7 @@
 #![allow(clippy::unwrap_used)]
 
 use sidestep_sim::{Opponent, Perception, Scenario, Stack, run_episode};
+use std::sync::Arc;
 
 #[test]
 fn static_scene_reaches_the_goal_without_collision() {
@@ -115,7 +116,7 @@ impl Tracker for Flaky {
 fn injected_solver_failures_are_survived_by_the_fallback() {
     let stack = Stack::default();
     let inner = Backend::CLARABEL
-        .build(Box::new(Humanoid::new()), stack.mpc.clone())
+        .build(Arc::new(Humanoid::new()), stack.mpc.clone())
         .unwrap();
     let mut failed = a_solution();
     failed.status = sidestep_solvers::SolveStatus::MaxIterations;
@@ -135,7 +136,7 @@ fn injected_solver_failures_are_survived_by_the_fallback() {
 fn a_solution() -> MpcSolution {
     let stack = Stack::default();
     let mut t = Backend::CLARABEL
-        .build(Box::new(Humanoid::new()), stack.mpc.clone())
+        .build(Arc::new(Humanoid::new()), stack.mpc.clone())
         .unwrap();
     let path = sidestep_geometry::Path::from_points(
         [Point2::new(0.0, 0.0), Point2::new(1.0, 0.0)],
