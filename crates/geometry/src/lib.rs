@@ -204,6 +204,20 @@ impl Obstacle {
     }
 }
 
+/// The side of `v` seen from `s` relative to the line from `s` towards
+/// `center`: `1` left, `-1` right, `0` within a relative [`EPS`] of it.
+/// The planners' hysteresis and the simulator's flip count use this one
+/// rule ("passes the obstacle on the other side").
+#[must_use]
+pub fn side_of(center: Point2<f64>, s: Point2<f64>, v: Point2<f64>) -> f64 {
+    let x = (center - s).perp(&(v - s));
+    if x.abs() <= EPS * (center - s).norm() * (v - s).norm() {
+        0.0
+    } else {
+        x.signum()
+    }
+}
+
 /// Signed area test: positive when `c` is left of the directed line `a → b`,
 /// scaled to a distance (metres) so that it compares directly with [`EPS`].
 /// Returns 0 when `a` and `b` coincide.

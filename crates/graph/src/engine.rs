@@ -107,18 +107,6 @@ pub(crate) struct Side {
     pub(crate) penalty: f64,
 }
 
-impl Side {
-    /// The side of `v` seen from `s` relative to the line to the centre.
-    pub(crate) fn of(center: Point2<f64>, s: Point2<f64>, v: Point2<f64>) -> f64 {
-        let x = (center - s).perp(&(v - s));
-        if x.abs() <= EPS * (center - s).norm() * (v - s).norm() {
-            0.0
-        } else {
-            x.signum()
-        }
-    }
-}
-
 /// Reusable workspace: every buffer is cleared, never freed, between calls.
 #[derive(Default)]
 pub(crate) struct Engine {
@@ -1057,7 +1045,7 @@ impl Engine {
                 let (s, v) = (self.pos[START as usize], self.pos[id as usize]);
                 self.first_bend = Some(Side {
                     center: poly.center(),
-                    sign: Side::of(poly.center(), s, v),
+                    sign: sidestep_geometry::side_of(poly.center(), s, v),
                     penalty: 0.0,
                 });
             }
@@ -1203,7 +1191,7 @@ impl Engine {
             let mut g2 = g + self.e_len[nx] + w * wrap_angle(self.e_head[nx] - head).abs();
             if let Some(side) = flip {
                 let (s, v) = (self.pos[START as usize], self.pos[t as usize]);
-                let now = Side::of(side.center, s, v);
+                let now = sidestep_geometry::side_of(side.center, s, v);
                 if now != 0.0 && now != side.sign {
                     g2 += side.penalty;
                 }

@@ -28,16 +28,18 @@ mod world;
 pub use world::{Behaviour, Field, Opponent, Perception, Rng};
 
 mod monte_carlo;
+mod pipeline;
 mod record;
 pub use monte_carlo::{Summary, monte_carlo, random_match};
+pub use pipeline::Pipeline;
 pub use record::{OpponentFrame, Recorder};
 
-use sidestep_geometry::{Obstacle, Path, Point2, Pose, Vector2};
-use sidestep_graph::{PlannerKind, PlannerSettings, Query};
-use sidestep_mpc::{Backend, Fallback, MpcSettings, Reference, Tracker};
+use sidestep_geometry::{Path, Point2, Pose};
+use sidestep_graph::{PlannerKind, PlannerSettings};
+use sidestep_mpc::{Backend, MpcSettings, Reference, Tracker};
 use sidestep_robot::{Humanoid, RobotModel};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Errors of the simulator: bad configuration, named.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -226,7 +228,7 @@ pub struct Timing {
 }
 
 impl Timing {
-    fn of(mut v: Vec<Duration>) -> Self {
+    pub(crate) fn of(mut v: Vec<Duration>) -> Self {
         if v.is_empty() {
             return Self::default();
         }
@@ -285,28 +287,6 @@ impl EpisodeReport {
     }
 }
 
-/// When and where an opponent was last seen: time, position, velocity.
-type Sighting = (f64, Point2<f64>, Vector2<f64>);
-
-/// `o` with its radius grown by `by` (m; negative shrinks), itself if that
-/// is not a valid disc.
-fn grow(o: &Obstacle, by: f64) -> Obstacle {
-    Obstacle::new(o.center(), o.radius() + by)
-        .and_then(|x| x.with_velocity(o.velocity()))
-        .unwrap_or(*o)
-}
-
-/// The side of `v` seen from `s` relative to the line towards `c`: ±1, or
-/// 0 on the line.
-fn side_of(c: Point2<f64>, s: Point2<f64>, v: Point2<f64>) -> f64 {
-    let x = (c - s).perp(&(v - s));
-    if x.abs() <= 1e-9 * (c - s).norm() * (v - s).norm() {
-        0.0
-    } else {
-        x.signum()
-    }
-}
-
 /// Runs one episode of `scenario` with `stack` and `perception` from `seed`.
 ///
 /// # Errors
@@ -318,258 +298,34 @@ pub fn run_episode(
     seed: u64,
     observer: &mut dyn Observer,
 ) -> Result<EpisodeReport, SimError> {
-    let robot = Humanoid::new();
-    let tracker = stack.tracker.build(Arc::new(robot), stack.mpc.clone())?;
-    run_with_tracker(scenario, stack, perception, seed, tracker, observer)
+    let robot = Arc::new(Humanoid::new());
+    let tracker = stack.tracker.build(robot.clone(), stack.mpc.clone())?;
+    run_with_tracker(
+        scenario,
+        stack,
+        perception,
+        seed,
+        robot.as_ref(),
+        tracker,
+        observer,
+    )
 }
 
-/// As [`run_episode`] with a tracker of your own (a test double, a model of
-/// your robot's), which must accept the humanoid's three inputs.
+/// As [`run_episode`] with a robot `model` and a tracker of your own (a
+/// test double, an MPC built for your robot): the model moves the true
+/// state, the tracker must be built for the same model.
 ///
 /// # Errors
-/// Invalid planner settings.
+/// Invalid planner settings, a non-positive tick, or a tracker whose input
+/// dimension is not the model's.
 pub fn run_with_tracker(
     scenario: &Scenario,
     stack: &Stack,
     perception: &Perception,
     seed: u64,
-    mut tracker: Box<dyn Tracker>,
+    model: &dyn RobotModel,
+    tracker: Box<dyn Tracker>,
     observer: &mut dyn Observer,
 ) -> Result<EpisodeReport, SimError> {
-    if !(scenario.tick > 0.0 && scenario.tick.is_finite()) {
-        return Err(SimError::Scenario("tick must be > 0"));
-    }
-    let model = Humanoid::new();
-    let m = model.input_dim();
-    let mut planner = match stack.planner {
-        Some(kind) => Some(kind.build(PlannerSettings {
-            robot_radius: model.radius(),
-            ..stack.planner_settings
-        })?),
-        None => None,
-    };
-    let mut rng = Rng::new(seed);
-    let mut opponents = scenario.opponents.clone();
-    for o in &mut opponents {
-        if let Behaviour::Flasher { period, .. } = o.behaviour {
-            o.phase = rng.uniform(0.0, period);
-        }
-        if let Behaviour::RandomWalk { speed, .. } = o.behaviour {
-            let a = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
-            o.velocity = Vector2::new(a.cos(), a.sin()) * speed;
-        }
-    }
-    let mut fallback = Fallback::new(&stack.mpc.bounds, stack.mpc.dt);
-    let mut since_good = f64::INFINITY;
-    let mut x = [
-        scenario.start.position.x,
-        scenario.start.position.y,
-        scenario.start.theta,
-    ];
-    let mut next = [0.0; 3];
-    let (mut plan_times, mut solve_times) = (Vec::new(), Vec::new());
-    let mut path = Path::default();
-    let mut reference = Reference::default();
-    let mut seen: Vec<Obstacle> = Vec::new();
-    // Per perceived opponent: which opponent it is and the margin (and
-    // memory growth) added to it; then the obstacles handed to the planner.
-    let mut seen_of: Vec<(usize, f64)> = Vec::new();
-    let mut planned_obstacles: Vec<Obstacle> = Vec::new();
-    let radius = model.radius();
-    let mut report = EpisodeReport {
-        reached: false,
-        time: scenario.max_time,
-        path_length: 0.0,
-        min_clearance: f64::INFINITY,
-        collisions: 0,
-        solver_failures: 0,
-        fallbacks: 0,
-        flips: 0,
-        plan_time: Timing::default(),
-        solve_time: Timing::default(),
-        final_state: x,
-    };
-    let mut in_contact = vec![false; opponents.len()];
-    // Per opponent: until when the planner sees it grown (slack feedback).
-    let mut squeezed = vec![f64::NEG_INFINITY; opponents.len()];
-    // Per opponent: its last sighting. Identities are known (perfect data
-    // association).
-    let mut tracks: Vec<Option<Sighting>> = vec![None; opponents.len()];
-    let mut last_first: Option<(Point2<f64>, f64)> = None;
-    let steps = (scenario.max_time / scenario.tick).ceil() as usize;
-    let mut u = vec![0.0; m];
-    for step in 0..steps {
-        let t = step as f64 * scenario.tick;
-        if (Point2::new(x[0], x[1]) - scenario.goal).norm() <= scenario.goal_tolerance {
-            report.reached = true;
-            report.time = t;
-            break;
-        }
-        // Perception.
-        let est = [
-            x[0] + perception.pose_sigma * rng.gaussian(),
-            x[1] + perception.pose_sigma * rng.gaussian(),
-            x[2] + perception.heading_sigma * rng.gaussian(),
-        ];
-        seen.clear();
-        seen_of.clear();
-        for (id, (o, track)) in opponents.iter().zip(tracks.iter_mut()).enumerate() {
-            let noise = Vector2::new(rng.gaussian(), rng.gaussian()) * perception.obstacle_sigma;
-            let dropped = rng.uniform(0.0, 1.0) < perception.dropout;
-            if o.present(t) && !dropped && perception.in_view(&x, o.position) {
-                *track = Some((t, o.position + noise, o.velocity));
-            }
-            // Seen now, or remembered: predicted from the last sighting.
-            if let Some((t_seen, p, v)) = *track {
-                let age = t - t_seen;
-                if age > stack.memory.max(0.0) + 1e-9 {
-                    *track = None;
-                    continue;
-                }
-                let extra = stack.margin.max(0.0) + stack.memory_growth.max(0.0) * age;
-                let mut grown = *o;
-                grown.radius += extra;
-                if let Some(obs) = grown.as_obstacle(p + v * age, v) {
-                    seen.push(obs);
-                    seen_of.push((id, extra));
-                }
-            }
-        }
-        // Plan.
-        let start = Pose {
-            position: Point2::new(est[0], est[1]),
-            theta: sidestep_geometry::wrap_angle(est[2]),
-        };
-        let t0 = Instant::now();
-        let planned = match (&mut planner, Query::new(start, scenario.goal, None)) {
-            (Some(p), Ok(q)) => {
-                // The margin is the MPC's to enforce: an opponent whose
-                // margin already holds the estimate is planned around
-                // without that part of it (so the SPEC §2.4 escape is kept
-                // for true overlaps, and the plan does not run along the
-                // opponent to an escape vertex ahead).
-                let inside =
-                    |o: &Obstacle| (o.center() - start.position).norm() < o.radius() + radius;
-                planned_obstacles.clear();
-                planned_obstacles.extend(seen.iter().zip(&seen_of).map(|(o, &(id, extra))| {
-                    // An opponent that squeezed the robot is planned round
-                    // wider, and the margin rule below keeps that extra: a
-                    // robot within it escapes by SPEC §2.4 (shrinking the
-                    // extra too measured 0.33 % against 0.2 % collisions).
-                    let o = &match stack.squeeze {
-                        Some(sq) if t < squeezed[id] => grow(o, sq.extra.max(0.0)),
-                        _ => *o,
-                    };
-                    if !inside(o) {
-                        return *o;
-                    }
-                    let d = (o.center() - start.position).norm();
-                    let r = (d - radius - 0.01).clamp(o.radius() - extra, o.radius());
-                    grow(o, r - o.radius())
-                }));
-                p.plan_into(&planned_obstacles, &q, &mut path).is_ok()
-            }
-            _ => false,
-        };
-        if !planned {
-            path.set_points([start.position, scenario.goal], start.theta, None, 0.0);
-        }
-        plan_times.push(t0.elapsed());
-        // A flip: the first leg passes the previous plan's first obstacle
-        // on the other side (the rule the planner's hysteresis penalises).
-        if path.points.len() >= 2 {
-            let (a, b) = (path.points[0], path.points[1]);
-            if let Some((c, sign)) = last_first {
-                let now = side_of(c, a, b);
-                if now != 0.0 && now != sign {
-                    report.flips += 1;
-                }
-            }
-            // The first bend's obstacle: the perceived disc it lies on.
-            last_first = (path.points.len() >= 3)
-                .then(|| {
-                    seen.iter()
-                        .map(|o| (((b - o.center()).norm() - o.radius()).abs(), o.center()))
-                        .min_by(|x, y| x.0.total_cmp(&y.0))
-                })
-                .flatten()
-                .map(|(_, c)| (c, side_of(c, a, b)));
-        }
-        // Track.
-        reference.fill_along_path(
-            &path,
-            None,
-            est[2],
-            stack.v_nom,
-            stack.mpc.dt,
-            stack.mpc.horizon,
-            m,
-        );
-        let obstacles: &[Obstacle] = if stack.constraints { &seen } else { &[] };
-        let plan_time = *plan_times.last().unwrap_or(&Duration::ZERO);
-        let t0 = Instant::now();
-        let result = tracker.solve(&est, &reference, obstacles);
-        let solve_time = t0.elapsed();
-        solve_times.push(solve_time);
-        let mut record = TickRecord {
-            t,
-            state: &x,
-            opponents: &opponents,
-            plan: &path,
-            reference: &reference,
-            prediction: &[],
-            slack: 0.0,
-            fallback: false,
-            plan_time,
-            solve_time,
-        };
-        match result {
-            Ok(sol) if sol.status.is_success() => {
-                if let Some(sq) = stack.squeeze.filter(|_| stack.constraints) {
-                    for (&d, &(id, _)) in sol.slack.iter().zip(&seen_of) {
-                        if d > sq.threshold {
-                            squeezed[id] = t + sq.hold;
-                        }
-                    }
-                }
-                u.copy_from_slice(&sol.u[..m]);
-                fallback.remember(&sol.u, m);
-                since_good = 0.0;
-                record.prediction = &sol.x;
-                record.slack = sol.slack.iter().fold(0.0, |a: f64, &b| a.max(b));
-                observer.tick(&record);
-            }
-            _ => {
-                report.solver_failures += 1;
-                report.fallbacks += 1;
-                u.copy_from_slice(fallback.input(since_good));
-                record.fallback = true;
-                observer.tick(&record);
-            }
-        }
-        since_good += scenario.tick;
-        // Advance the world.
-        model.step(&x, &u, scenario.tick, &mut next);
-        report.path_length += ((next[0] - x[0]).powi(2) + (next[1] - x[1]).powi(2)).sqrt();
-        x = next;
-        let p = Point2::new(x[0], x[1]);
-        for (o, contact) in opponents.iter_mut().zip(in_contact.iter_mut()) {
-            o.step(scenario.tick, p, scenario.goal, &scenario.field, &mut rng);
-            if !o.present(t + scenario.tick) {
-                *contact = false;
-                continue;
-            }
-            let clearance = (o.position - p).norm() - o.radius - model.radius();
-            report.min_clearance = report.min_clearance.min(clearance);
-            let now = clearance < 0.0;
-            if now && !*contact {
-                report.collisions += 1;
-            }
-            *contact = now;
-        }
-    }
-    report.final_state = x;
-    report.plan_time = Timing::of(plan_times);
-    report.solve_time = Timing::of(solve_times);
-    Ok(report)
+    Ok(Pipeline::new(scenario, stack, perception, model, tracker, seed)?.run(observer))
 }

@@ -1,7 +1,6 @@
 //! The world: opponents and their behaviours, perception, a seeded RNG.
 
 use sidestep_geometry::{Obstacle, Point2, Vector2};
-use sidestep_graph::scenes::SplitMix64;
 use std::f64::consts::PI;
 
 /// The field rectangle (m).
@@ -206,30 +205,38 @@ impl Perception {
     }
 }
 
-/// The simulator's seeded random numbers (SplitMix64 + Box–Muller).
+/// The simulator's own seeded random numbers: SplitMix64 (Steele, Lea and
+/// Flood 2014; the same bits on every platform) with Box–Muller normals.
 #[derive(Debug, Clone)]
 pub struct Rng {
-    inner: SplitMix64,
+    state: u64,
 }
 
 impl Rng {
     /// A generator from `seed`.
     #[must_use]
     pub fn new(seed: u64) -> Self {
-        Self {
-            inner: SplitMix64::new(seed),
-        }
+        Self { state: seed }
     }
 
-    /// Uniform in `[lo, hi)`.
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.state = self.state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let z = self.state;
+        let z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        let z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in `[lo, hi)` (53 random bits).
     pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        self.inner.uniform(lo, hi)
+        lo + (hi - lo) * (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
     }
 
     /// A standard normal sample.
     pub fn gaussian(&mut self) -> f64 {
-        let u1 = self.inner.uniform(f64::MIN_POSITIVE, 1.0);
-        let u2 = self.inner.uniform(0.0, 1.0);
+        let u1 = self.uniform(f64::MIN_POSITIVE, 1.0);
+        let u2 = self.uniform(0.0, 1.0);
         (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
     }
 }

@@ -126,7 +126,17 @@ fn injected_solver_failures_are_survived_by_the_fallback() {
         failed,
     });
     let scenario = Scenario::crossing(vec![Opponent::fixed(0.0, 0.1, 0.3)]);
-    let r = run_with_tracker(&scenario, &stack, &Perception::perfect(), 5, flaky, &mut ()).unwrap();
+    let robot = Humanoid::new();
+    let r = run_with_tracker(
+        &scenario,
+        &stack,
+        &Perception::perfect(),
+        5,
+        &robot,
+        flaky,
+        &mut (),
+    )
+    .unwrap();
     assert!(r.solver_failures > 100, "{r:?}");
     assert_eq!(r.fallbacks, r.solver_failures);
     assert!(r.reached && r.collisions == 0, "{r:?}");
@@ -315,4 +325,48 @@ fn slack_feedback_stops_threading_closing_gaps() {
         with <= 1 && without >= 4,
         "{with} with vs {without} without"
     );
+}
+
+/// The robot model is a parameter: a unicycle (two inputs) with an LMPC
+/// built for it crosses a static field; a tracker built for the humanoid
+/// is refused for it by name.
+#[test]
+fn the_robot_model_is_a_parameter() {
+    use sidestep_robot::{RobotModel, Unicycle};
+    let unicycle = Arc::new(Unicycle::new());
+    let mut stack = Stack::default();
+    stack.mpc = MpcSettings::defaults_for(unicycle.as_ref());
+    let tracker = Backend::DENSE
+        .build(unicycle.clone(), stack.mpc.clone())
+        .unwrap();
+    let scenario = Scenario::crossing(vec![Opponent::fixed(0.0, 0.1, 0.3)]);
+    let r = run_with_tracker(
+        &scenario,
+        &stack,
+        &Perception::perfect(),
+        3,
+        unicycle.as_ref(),
+        tracker,
+        &mut (),
+    )
+    .unwrap();
+    assert!(r.reached && r.collisions == 0, "{r:?}");
+    // A unicycle never moves sideways: the distance travelled is at least
+    // the straight line, and the final heading is finite.
+    assert!(r.path_length >= 11.0 - 0.2 && r.final_state[2].is_finite());
+    assert_eq!(unicycle.input_dim(), 2);
+    let humanoid_tracker = Backend::DENSE
+        .build(Arc::new(Humanoid::new()), Stack::default().mpc)
+        .unwrap();
+    let err = run_with_tracker(
+        &scenario,
+        &stack,
+        &Perception::perfect(),
+        3,
+        unicycle.as_ref(),
+        humanoid_tracker,
+        &mut (),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("input dimension"), "{err}");
 }

@@ -1,0 +1,416 @@
+//! The closed loop as a pipeline of named stages — perception → memory →
+//! planner → reference → tracker → world — holding their scratch memory
+//! between ticks (rapier's `step` shape: settings and data in, a reusable
+//! pipeline, hooks as `&mut dyn Observer`).
+
+use crate::world::Rng;
+use crate::{
+    Behaviour, EpisodeReport, Observer, Opponent, Perception, Scenario, SimError, Stack,
+    TickRecord, Timing,
+};
+use sidestep_geometry::{Obstacle, Path, Point2, Pose, Vector2, side_of, wrap_angle};
+use sidestep_graph::{Planner, PlannerSettings, Query};
+use sidestep_mpc::{Fallback, Reference, Tracker};
+use sidestep_robot::RobotModel;
+use std::time::{Duration, Instant};
+
+/// When and where an opponent was last seen: time, position, velocity.
+type Sighting = (f64, Point2<f64>, Vector2<f64>);
+
+/// `o` with its radius grown by `by` (m; negative shrinks), itself if that
+/// is not a valid disc.
+fn grow(o: &Obstacle, by: f64) -> Obstacle {
+    Obstacle::new(o.center(), o.radius() + by)
+        .and_then(|x| x.with_velocity(o.velocity()))
+        .unwrap_or(*o)
+}
+
+/// One episode's closed loop: the stack's planner and tracker, the robot
+/// model that moves the true state, the world, and every buffer the stages
+/// reuse from tick to tick.
+pub struct Pipeline<'a> {
+    scenario: &'a Scenario,
+    stack: &'a Stack,
+    perception: &'a Perception,
+    model: &'a dyn RobotModel,
+    planner: Option<Box<dyn Planner + Send>>,
+    tracker: Box<dyn Tracker>,
+    rng: Rng,
+    /// True robot state and the opponents.
+    x: [f64; 3],
+    opponents: Vec<Opponent>,
+    /// Perception: per opponent its last sighting (identities are known:
+    /// perfect data association).
+    tracks: Vec<Option<Sighting>>,
+    /// Memory: the obstacles handed on this tick, and per entry which
+    /// opponent it is and the margin (and memory growth) added to it.
+    seen: Vec<Obstacle>,
+    seen_of: Vec<(usize, f64)>,
+    /// Planner: its obstacles, the plan, per opponent until when it is
+    /// planned round wider (slack feedback), the last first bend's side.
+    planned: Vec<Obstacle>,
+    path: Path,
+    squeezed: Vec<f64>,
+    last_first: Option<(Point2<f64>, f64)>,
+    /// Reference and tracker.
+    reference: Reference,
+    fallback: Fallback,
+    since_good: f64,
+    u: Vec<f64>,
+    /// World: per opponent whether it touches the robot.
+    in_contact: Vec<bool>,
+    plan_times: Vec<Duration>,
+    solve_times: Vec<Duration>,
+    report: EpisodeReport,
+}
+
+impl<'a> Pipeline<'a> {
+    /// The loop of `scenario` with `stack`, `perception` and the robot
+    /// `model` (which moves the true state; `tracker` should be built for
+    /// the same model), random numbers from `seed`.
+    ///
+    /// # Errors
+    /// A non-positive tick, invalid planner settings, or a tracker whose
+    /// input dimension is not the model's.
+    pub fn new(
+        scenario: &'a Scenario,
+        stack: &'a Stack,
+        perception: &'a Perception,
+        model: &'a dyn RobotModel,
+        tracker: Box<dyn Tracker>,
+        seed: u64,
+    ) -> Result<Self, SimError> {
+        if !(scenario.tick > 0.0 && scenario.tick.is_finite()) {
+            return Err(SimError::Scenario("tick must be > 0"));
+        }
+        if tracker.settings().r.len() != model.input_dim() {
+            return Err(SimError::Scenario(
+                "tracker: its input dimension is not the robot model's",
+            ));
+        }
+        let planner = match stack.planner {
+            Some(kind) => Some(kind.build(PlannerSettings {
+                robot_radius: model.radius(),
+                ..stack.planner_settings
+            })?),
+            None => None,
+        };
+        let mut rng = Rng::new(seed);
+        let mut opponents = scenario.opponents.clone();
+        for o in &mut opponents {
+            if let Behaviour::Flasher { period, .. } = o.behaviour {
+                o.phase = rng.uniform(0.0, period);
+            }
+            if let Behaviour::RandomWalk { speed, .. } = o.behaviour {
+                let a = rng.uniform(-std::f64::consts::PI, std::f64::consts::PI);
+                o.velocity = Vector2::new(a.cos(), a.sin()) * speed;
+            }
+        }
+        let x = [
+            scenario.start.position.x,
+            scenario.start.position.y,
+            scenario.start.theta,
+        ];
+        let n = opponents.len();
+        Ok(Self {
+            scenario,
+            stack,
+            perception,
+            model,
+            planner,
+            tracker,
+            rng,
+            x,
+            opponents,
+            tracks: vec![None; n],
+            seen: Vec::new(),
+            seen_of: Vec::new(),
+            planned: Vec::new(),
+            path: Path::default(),
+            squeezed: vec![f64::NEG_INFINITY; n],
+            last_first: None,
+            reference: Reference::default(),
+            fallback: Fallback::new(&stack.mpc.bounds, stack.mpc.dt),
+            since_good: f64::INFINITY,
+            u: vec![0.0; model.input_dim()],
+            in_contact: vec![false; n],
+            plan_times: Vec::new(),
+            solve_times: Vec::new(),
+            report: EpisodeReport {
+                reached: false,
+                time: scenario.max_time,
+                path_length: 0.0,
+                min_clearance: f64::INFINITY,
+                collisions: 0,
+                solver_failures: 0,
+                fallbacks: 0,
+                flips: 0,
+                plan_time: Timing::default(),
+                solve_time: Timing::default(),
+                final_state: x,
+            },
+        })
+    }
+
+    /// Runs the episode to the goal or the time limit.
+    pub fn run(mut self, observer: &mut dyn Observer) -> EpisodeReport {
+        let steps = (self.scenario.max_time / self.scenario.tick).ceil() as usize;
+        for step in 0..steps {
+            let t = step as f64 * self.scenario.tick;
+            let here = Point2::new(self.x[0], self.x[1]);
+            if (here - self.scenario.goal).norm() <= self.scenario.goal_tolerance {
+                self.report.reached = true;
+                self.report.time = t;
+                break;
+            }
+            let estimate = self.perceive(t);
+            self.remember(t);
+            let start = Pose {
+                position: Point2::new(estimate[0], estimate[1]),
+                theta: wrap_angle(estimate[2]),
+            };
+            let plan_time = self.plan(t, start);
+            self.count_flip();
+            self.make_reference(estimate[2]);
+            self.track(t, &estimate, plan_time, observer);
+            self.step_world(t);
+        }
+        self.report.final_state = self.x;
+        self.report.plan_time = Timing::of(self.plan_times);
+        self.report.solve_time = Timing::of(self.solve_times);
+        self.report
+    }
+
+    /// Perception: the noisy pose estimate, and this tick's sightings of
+    /// the opponents in view (noise, dropouts, field of view).
+    fn perceive(&mut self, t: f64) -> [f64; 3] {
+        let (p, rng, x) = (self.perception, &mut self.rng, &self.x);
+        let estimate = [
+            x[0] + p.pose_sigma * rng.gaussian(),
+            x[1] + p.pose_sigma * rng.gaussian(),
+            x[2] + p.heading_sigma * rng.gaussian(),
+        ];
+        for (o, track) in self.opponents.iter().zip(self.tracks.iter_mut()) {
+            let noise = Vector2::new(rng.gaussian(), rng.gaussian()) * p.obstacle_sigma;
+            let dropped = rng.uniform(0.0, 1.0) < p.dropout;
+            if o.present(t) && !dropped && p.in_view(x, o.position) {
+                *track = Some((t, o.position + noise, o.velocity));
+            }
+        }
+        estimate
+    }
+
+    /// Memory: every opponent seen within [`Stack::memory`], predicted from
+    /// its last sighting at its last velocity and grown by the margin and
+    /// the memory growth; older sightings are forgotten.
+    fn remember(&mut self, t: f64) {
+        let stack = self.stack;
+        self.seen.clear();
+        self.seen_of.clear();
+        for (id, (o, track)) in self
+            .opponents
+            .iter()
+            .zip(self.tracks.iter_mut())
+            .enumerate()
+        {
+            let Some((t_seen, p, v)) = *track else {
+                continue;
+            };
+            let age = t - t_seen;
+            if age > stack.memory.max(0.0) + 1e-9 {
+                *track = None;
+                continue;
+            }
+            let extra = stack.margin.max(0.0) + stack.memory_growth.max(0.0) * age;
+            let mut grown = *o;
+            grown.radius += extra;
+            if let Some(obs) = grown.as_obstacle(p + v * age, v) {
+                self.seen.push(obs);
+                self.seen_of.push((id, extra));
+            }
+        }
+    }
+
+    /// Planner: plans from the estimate round the remembered opponents (the
+    /// straight line when there is no planner or no path); returns the
+    /// compute time.
+    fn plan(&mut self, t: f64, start: Pose) -> Duration {
+        let radius = self.model.radius();
+        let t0 = Instant::now();
+        let planned = match (
+            &mut self.planner,
+            Query::new(start, self.scenario.goal, None),
+        ) {
+            (Some(p), Ok(q)) => {
+                let (stack, squeezed) = (self.stack, &self.squeezed);
+                // The margin is the MPC's to enforce: an opponent whose
+                // margin already holds the estimate is planned around
+                // without that part of it (so the SPEC §2.4 escape is kept
+                // for true overlaps, and the plan does not run along the
+                // opponent to an escape vertex ahead).
+                let inside =
+                    |o: &Obstacle| (o.center() - start.position).norm() < o.radius() + radius;
+                self.planned.clear();
+                self.planned.extend(self.seen.iter().zip(&self.seen_of).map(
+                    |(o, &(id, extra))| {
+                        // An opponent that squeezed the robot is planned
+                        // round wider, and the margin rule below keeps that
+                        // extra: a robot within it escapes by SPEC §2.4
+                        // (shrinking the extra too measured 0.33 % against
+                        // 0.2 % collisions).
+                        let o = &match stack.squeeze {
+                            Some(sq) if t < squeezed[id] => grow(o, sq.extra.max(0.0)),
+                            _ => *o,
+                        };
+                        if !inside(o) {
+                            return *o;
+                        }
+                        let d = (o.center() - start.position).norm();
+                        let r = (d - radius - 0.01).clamp(o.radius() - extra, o.radius());
+                        grow(o, r - o.radius())
+                    },
+                ));
+                p.plan_into(&self.planned, &q, &mut self.path).is_ok()
+            }
+            _ => false,
+        };
+        if !planned {
+            self.path
+                .set_points([start.position, self.scenario.goal], start.theta, None, 0.0);
+        }
+        let elapsed = t0.elapsed();
+        self.plan_times.push(elapsed);
+        elapsed
+    }
+
+    /// A flip: the first leg passes the previous plan's first obstacle on
+    /// the other side (the rule the planner's hysteresis penalises).
+    fn count_flip(&mut self) {
+        let points = &self.path.points;
+        if points.len() < 2 {
+            return;
+        }
+        let (a, b) = (points[0], points[1]);
+        if let Some((c, sign)) = self.last_first {
+            let now = side_of(c, a, b);
+            if now != 0.0 && now != sign {
+                self.report.flips += 1;
+            }
+        }
+        // The first bend's obstacle: the perceived disc it lies on.
+        self.last_first = (points.len() >= 3)
+            .then(|| {
+                self.seen
+                    .iter()
+                    .map(|o| (((b - o.center()).norm() - o.radius()).abs(), o.center()))
+                    .min_by(|x, y| x.0.total_cmp(&y.0))
+            })
+            .flatten()
+            .map(|(_, c)| (c, side_of(c, a, b)));
+    }
+
+    /// Reference: SPEC §3 along the plan from the estimated heading.
+    fn make_reference(&mut self, theta: f64) {
+        let s = self.stack;
+        self.reference.fill_along_path(
+            &self.path,
+            None,
+            theta,
+            s.v_nom,
+            s.mpc.dt,
+            s.mpc.horizon,
+            self.model.input_dim(),
+        );
+    }
+
+    /// Tracker: one MPC solve; on success its first input (and slack
+    /// feedback to the planner), on failure the SPEC §5 fallback.
+    fn track(
+        &mut self,
+        t: f64,
+        estimate: &[f64; 3],
+        plan_time: Duration,
+        observer: &mut dyn Observer,
+    ) {
+        let m = self.u.len();
+        let obstacles: &[Obstacle] = if self.stack.constraints {
+            &self.seen
+        } else {
+            &[]
+        };
+        let t0 = Instant::now();
+        let result = self.tracker.solve(estimate, &self.reference, obstacles);
+        let solve_time = t0.elapsed();
+        self.solve_times.push(solve_time);
+        let mut record = TickRecord {
+            t,
+            state: &self.x,
+            opponents: &self.opponents,
+            plan: &self.path,
+            reference: &self.reference,
+            prediction: &[],
+            slack: 0.0,
+            fallback: false,
+            plan_time,
+            solve_time,
+        };
+        match result {
+            Ok(sol) if sol.status.is_success() => {
+                if let Some(sq) = self.stack.squeeze.filter(|_| self.stack.constraints) {
+                    for (&d, &(id, _)) in sol.slack.iter().zip(&self.seen_of) {
+                        if d > sq.threshold {
+                            self.squeezed[id] = t + sq.hold;
+                        }
+                    }
+                }
+                self.u.copy_from_slice(&sol.u[..m]);
+                self.fallback.remember(&sol.u, m);
+                self.since_good = 0.0;
+                record.prediction = &sol.x;
+                record.slack = sol.slack.iter().fold(0.0, |a: f64, &b| a.max(b));
+                observer.tick(&record);
+            }
+            _ => {
+                self.report.solver_failures += 1;
+                self.report.fallbacks += 1;
+                self.u.copy_from_slice(self.fallback.input(self.since_good));
+                record.fallback = true;
+                observer.tick(&record);
+            }
+        }
+        self.since_good += self.scenario.tick;
+    }
+
+    /// World: the robot moves by the model, the opponents by their
+    /// behaviours; contacts are counted when they begin.
+    fn step_world(&mut self, t: f64) {
+        let tick = self.scenario.tick;
+        let mut next = [0.0; 3];
+        self.model.step(&self.x, &self.u, tick, &mut next);
+        self.report.path_length +=
+            ((next[0] - self.x[0]).powi(2) + (next[1] - self.x[1]).powi(2)).sqrt();
+        self.x = next;
+        let p = Point2::new(self.x[0], self.x[1]);
+        let radius = self.model.radius();
+        for (o, contact) in self.opponents.iter_mut().zip(self.in_contact.iter_mut()) {
+            o.step(
+                tick,
+                p,
+                self.scenario.goal,
+                &self.scenario.field,
+                &mut self.rng,
+            );
+            if !o.present(t + tick) {
+                *contact = false;
+                continue;
+            }
+            let clearance = (o.position - p).norm() - o.radius - radius;
+            self.report.min_clearance = self.report.min_clearance.min(clearance);
+            let now = clearance < 0.0;
+            if now && !*contact {
+                self.report.collisions += 1;
+            }
+            *contact = now;
+        }
+    }
+}
