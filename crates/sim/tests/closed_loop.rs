@@ -334,8 +334,10 @@ fn slack_feedback_stops_threading_closing_gaps() {
 fn the_robot_model_is_a_parameter() {
     use sidestep_robot::{RobotModel, Unicycle};
     let unicycle = Arc::new(Unicycle::new());
-    let mut stack = Stack::default();
-    stack.mpc = MpcSettings::defaults_for(unicycle.as_ref());
+    let stack = Stack {
+        mpc: MpcSettings::defaults_for(unicycle.as_ref()),
+        ..Stack::default()
+    };
     let tracker = Backend::DENSE
         .build(unicycle.clone(), stack.mpc.clone())
         .unwrap();
