@@ -8,7 +8,7 @@
 //! inputs and of size `m·N`: tens of variables, where a dense solver beats
 //! a sparse one.
 
-use nalgebra::DMatrix;
+use nalgebra::Matrix3;
 
 /// Sensitivities `S_k`, k = 1..N, each 3 × (m·N) row-major; `S_k` is zero
 /// beyond column `m·k`.
@@ -39,17 +39,16 @@ impl Sensitivities {
         &self.s[3 * nu * (k - 1)..3 * nu * k]
     }
 
-    /// Fills `S_1..S_N`; `jacobians(k, A, B)` writes the Jacobians of step k.
+    /// Fills `S_1..S_N`; `jacobians(k)` gives the Jacobians `(A, B)` of
+    /// step k.
     pub(crate) fn fill(
         &mut self,
-        a: &mut DMatrix<f64>,
-        b: &mut DMatrix<f64>,
-        mut jacobians: impl FnMut(usize, &mut DMatrix<f64>, &mut DMatrix<f64>),
+        mut jacobians: impl FnMut(usize) -> (Matrix3<f64>, Matrix3<f64>),
     ) {
         let (n, m) = (self.n, self.m);
         let nu = m * n;
         for k in 0..n {
-            jacobians(k, a, b);
+            let (a, b) = jacobians(k);
             let (prev, cur) = self.s.split_at_mut(3 * nu * k);
             let cur = &mut cur[..3 * nu];
             cur.fill(0.0);
@@ -167,13 +166,11 @@ mod tests {
         // Scalar-like check: A = 2I, B = [1 0; 0 1; 0 0] (m = 2), N = 3:
         // S_1 = [B 0 0], S_2 = [2B B 0], S_3 = [4B 2B B].
         let mut s = Sensitivities::new(3, 2);
-        let (mut a, mut b) = (DMatrix::zeros(3, 3), DMatrix::zeros(3, 2));
-        s.fill(&mut a, &mut b, |_, a, b| {
-            a.fill_with_identity();
-            *a *= 2.0;
-            b.fill(0.0);
+        s.fill(|_| {
+            let mut b = Matrix3::zeros();
             b[(0, 0)] = 1.0;
             b[(1, 1)] = 1.0;
+            (Matrix3::identity() * 2.0, b)
         });
         let s3 = s.at(3);
         assert_eq!(&s3[0..6], &[4.0, 0.0, 2.0, 0.0, 1.0, 0.0]);

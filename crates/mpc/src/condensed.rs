@@ -5,7 +5,6 @@ use crate::qp_buffers::QpBuffers;
 use crate::{
     MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick, half_plane_normal,
 };
-use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{QpProblem, QpSettings, QpSolver, csc_from_pattern};
@@ -51,8 +50,6 @@ pub(crate) struct Core<S: QpSolver> {
     xbar: Vec<[f64; 3]>,
     p_values: Vec<f64>,
     qp: QpBuffers,
-    a_k: DMatrix<f64>,
-    b_k: DMatrix<f64>,
     active: Vec<f64>,
     inputs: TickInputs,
     solution: MpcSolution,
@@ -103,7 +100,7 @@ impl<S: QpSolver> CondensedLinearMpc<S> {
     /// Wrong dimensions or non-finite input; solver statuses are data.
     pub fn solve(
         &mut self,
-        x0: &[f64],
+        x0: &[f64; 3],
         reference: &Reference,
         obstacles: &[Obstacle],
     ) -> Result<&MpcSolution, MpcError> {
@@ -165,8 +162,6 @@ impl<S: QpSolver> Core<S> {
             xbar: vec![[0.0; 3]; n + 1],
             p_values: p.nzval,
             qp: buffers,
-            a_k: DMatrix::zeros(3, 3),
-            b_k: DMatrix::zeros(3, m),
             active: Vec::new(),
             inputs: TickInputs::default(),
             solution: MpcSolution::empty(),
@@ -176,7 +171,7 @@ impl<S: QpSolver> Core<S> {
     pub(crate) fn solve(
         &mut self,
         model: &dyn RobotModel,
-        x0: &[f64],
+        x0: &[f64; 3],
         reference: &Reference,
         obstacles: &[Obstacle],
     ) -> Result<&MpcSolution, MpcError> {
@@ -194,12 +189,10 @@ impl<S: QpSolver> Core<S> {
         // X_{k+1} = f_d(r_k) + A_k (X_k − X_r,k) + B_k (u_k − u_r,k).
         self.xbar[0] = [x0[0], x0[1], x0[2]];
         let xbar = &mut self.xbar;
-        self.sens.fill(&mut self.a_k, &mut self.b_k, |k, a, b| {
+        self.sens.fill(|k| {
             let (xr, ur) = (&reference.x[k], reference.u_at(k));
-            model.jacobians(xr, ur, dt, a, b);
-            let mut f = [0.0; 3];
-            model.step(xr, ur, dt, &mut f);
-            let mut next = f;
+            let (a, b) = model.jacobians(xr, ur, dt);
+            let mut next = model.step(xr, ur, dt);
             for (i, v) in next.iter_mut().enumerate() {
                 for c in 0..3 {
                     *v += a[(i, c)] * (xbar[k][c] - xr[c]);
@@ -209,6 +202,7 @@ impl<S: QpSolver> Core<S> {
                 }
             }
             xbar[k + 1] = next;
+            (a, b)
         });
 
         // Cost: Hessian and gradient 2 Σ S_kᵀ Q (X̄_k − X_r,k).

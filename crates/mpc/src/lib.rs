@@ -232,6 +232,12 @@ impl MpcSettings {
             }
         }
         let m = model.input_dim();
+        if m == 0 || m > sidestep_robot::MAX_INPUTS {
+            return bad(
+                "model.input_dim".into(),
+                "must be between 1 and 3 (MAX_INPUTS)",
+            );
+        }
         if self.r.len() != m {
             return Err(MpcError::Dimension {
                 field: "r",
@@ -328,7 +334,7 @@ pub fn objective(
 fn check_inputs(
     settings: &MpcSettings,
     m: usize,
-    x0: &[f64],
+    x0: &[f64; 3],
     reference: &Reference,
 ) -> Result<(), MpcError> {
     let n = settings.horizon;
@@ -343,7 +349,6 @@ fn check_inputs(
             })
         }
     };
-    dim("x0", 3, x0.len())?;
     dim("reference.x", n + 1, reference.x.len())?;
     dim("reference.u", n * m, reference.u.len())?;
     if !x0.iter().all(|v| v.is_finite()) {
@@ -376,7 +381,7 @@ impl TickInputs {
         settings: &MpcSettings,
         m: usize,
         radius: f64,
-        x0: &[f64],
+        x0: &[f64; 3],
         reference: &Reference,
         obstacles: &[Obstacle],
     ) -> Result<(), MpcError> {

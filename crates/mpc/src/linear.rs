@@ -5,7 +5,6 @@ use crate::{
     Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick,
     half_plane_normal,
 };
-use nalgebra::DMatrix;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{CscMatrix, QpProblem, QpSettings, QpSolver, csc_from_pattern};
@@ -28,8 +27,6 @@ pub struct LinearMpc<S: QpSolver> {
     layout: Layout,
     solver: S,
     qp: QpBuffers,
-    a_k: DMatrix<f64>,
-    b_k: DMatrix<f64>,
     active: Vec<f64>,
     inputs: TickInputs,
     solution: MpcSolution,
@@ -62,8 +59,6 @@ impl<S: QpSolver> LinearMpc<S> {
             layout,
             solver: S::setup(&placeholder(), &qp)?,
             qp: QpBuffers::new(layout.vars(), layout.rows()),
-            a_k: DMatrix::zeros(3, 3),
-            b_k: DMatrix::zeros(3, m),
             active: Vec::new(),
             inputs: TickInputs::default(),
             solution: MpcSolution::empty(),
@@ -142,7 +137,7 @@ impl<S: QpSolver> LinearMpc<S> {
     /// the same call serves for the pattern and for the values.
     fn assemble(
         &mut self,
-        x0: &[f64],
+        x0: &[f64; 3],
         reference: &Reference,
         obstacles: &[Obstacle],
         selected: &[(f64, usize)],
@@ -150,31 +145,29 @@ impl<S: QpSolver> LinearMpc<S> {
     ) {
         let lay = self.layout;
         let (n, m, dt) = (lay.n, lay.m, self.settings.dt);
-        let mut f = [0.0; 3];
         // Dynamics: X_{k+1} − A_k X_k − B_k u_k = f_d(r_k) − A_k X_r,k − B_k u_r,k
         // (for k = 0 the known X_0 moves to the right-hand side).
         for k in 0..n {
             let (xr, ur) = (&reference.x[k], reference.u_at(k));
-            self.model
-                .jacobians(xr, ur, dt, &mut self.a_k, &mut self.b_k);
-            self.model.step(xr, ur, dt, &mut f);
+            let (a, b) = self.model.jacobians(xr, ur, dt);
+            let f = self.model.step(xr, ur, dt);
             for i in 0..3 {
                 sink(3 * k + i, lay.x(k + 1) + i, 1.0);
                 if k >= 1 {
                     for c in 0..3 {
-                        sink(3 * k + i, lay.x(k) + c, -self.a_k[(i, c)]);
+                        sink(3 * k + i, lay.x(k) + c, -a[(i, c)]);
                     }
                 }
                 for c in 0..m {
-                    sink(3 * k + i, lay.u(k) + c, -self.b_k[(i, c)]);
+                    sink(3 * k + i, lay.u(k) + c, -b[(i, c)]);
                 }
                 let mut rhs = f[i];
                 for c in 0..m {
-                    rhs -= self.b_k[(i, c)] * ur[c];
+                    rhs -= b[(i, c)] * ur[c];
                 }
                 for c in 0..3 {
                     let base = if k == 0 { x0[c] - xr[c] } else { -xr[c] };
-                    rhs += self.a_k[(i, c)] * base;
+                    rhs += a[(i, c)] * base;
                 }
                 self.qp.l[3 * k + i] = rhs;
                 self.qp.u[3 * k + i] = rhs;
@@ -239,7 +232,7 @@ impl<S: QpSolver> LinearMpc<S> {
     /// Wrong dimensions or non-finite input; solver statuses are data.
     pub fn solve(
         &mut self,
-        x0: &[f64],
+        x0: &[f64; 3],
         reference: &Reference,
         obstacles: &[Obstacle],
     ) -> Result<&MpcSolution, MpcError> {

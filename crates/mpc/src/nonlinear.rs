@@ -28,7 +28,6 @@ pub struct NonlinearMpc<B: NlpSolver> {
     first_guess: FirstGuess,
     /// Per (step, slot): centre and R², or None when the slot is empty.
     table: Vec<Option<(f64, f64, f64)>>,
-    scratch: RefCell<(DMatrix<f64>, DMatrix<f64>)>,
     z0: Vec<f64>,
     warm: Option<(Vec<f64>, Vec<usize>)>,
     condensed: RefCell<CondensedWork>,
@@ -59,7 +58,6 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         let m = model.input_dim();
         let layout = Layout::new(&settings, m);
         Ok(Self {
-            scratch: RefCell::new((DMatrix::zeros(3, 3), DMatrix::zeros(3, m))),
             model,
             layout,
             backend,
@@ -102,7 +100,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
     /// Wrong dimensions, non-finite input, or an NLP setup failure.
     pub fn solve(
         &mut self,
-        x0: &[f64],
+        x0: &[f64; 3],
         reference: &Reference,
         obstacles: &[Obstacle],
     ) -> Result<&MpcSolution, MpcError> {
@@ -188,7 +186,6 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             x0,
             reference,
             table: &self.table,
-            scratch: &self.scratch,
         };
         // Inputs and slacks are the tail of z: the condensed form's variables.
         let tail = lay.u(0);
@@ -245,16 +242,19 @@ impl<B: NlpSolver> NonlinearMpc<B> {
     }
 }
 
+/// The state stored at the front of `s`.
+fn state3(s: &[f64]) -> [f64; 3] {
+    [s[0], s[1], s[2]]
+}
+
 /// Appends the states `X_1..N` reached from `x0` under the inputs `u`
 /// (`m` per step, `N = u.len() / m`) through the model.
-fn rollout(model: &dyn RobotModel, x0: &[f64], u: &[f64], dt: f64, out: &mut Vec<[f64; 3]>) {
+fn rollout(model: &dyn RobotModel, x0: &[f64; 3], u: &[f64], dt: f64, out: &mut Vec<[f64; 3]>) {
     let m = model.input_dim();
-    let mut state = [x0[0], x0[1], x0[2]];
-    let mut next = [0.0; 3];
+    let mut state = *x0;
     for uk in u.chunks_exact(m) {
-        model.step(&state, uk, dt, &mut next);
-        out.push(next);
-        state = next;
+        state = model.step(&state, uk, dt);
+        out.push(state);
     }
 }
 
@@ -263,18 +263,17 @@ struct Nmpc<'a> {
     model: &'a dyn RobotModel,
     settings: &'a MpcSettings,
     lay: Layout,
-    x0: &'a [f64],
+    x0: &'a [f64; 3],
     reference: &'a Reference,
     table: &'a [Option<(f64, f64, f64)>],
-    scratch: &'a RefCell<(DMatrix<f64>, DMatrix<f64>)>,
 }
 
 impl Nmpc<'_> {
-    fn state<'z>(&'z self, z: &'z [f64], k: usize) -> &'z [f64] {
+    fn state(&self, z: &[f64], k: usize) -> [f64; 3] {
         if k == 0 {
-            self.x0
+            *self.x0
         } else {
-            &z[self.lay.x(k)..self.lay.x(k) + 3]
+            state3(&z[self.lay.x(k)..])
         }
     }
 }
@@ -351,11 +350,9 @@ impl NlpProblem for Nmpc<'_> {
 
     fn constraints(&self, z: &[f64], c: &mut [f64]) {
         let lay = self.lay;
-        let mut next = [0.0; 3];
         for k in 0..lay.n {
             let u = &z[lay.u(k)..lay.u(k) + lay.m];
-            self.model
-                .step(self.state(z, k), u, self.settings.dt, &mut next);
+            let next = self.model.step(&self.state(z, k), u, self.settings.dt);
             for i in 0..3 {
                 c[3 * k + i] = z[lay.x(k + 1) + i] - next[i];
             }
@@ -404,12 +401,9 @@ impl NlpProblem for Nmpc<'_> {
             v[t] = x;
             t += 1;
         };
-        let mut guard = self.scratch.borrow_mut();
-        let (a, b) = &mut *guard;
         for k in 0..lay.n {
             let u = &z[lay.u(k)..lay.u(k) + lay.m];
-            self.model
-                .jacobians(self.state(z, k), u, self.settings.dt, a, b);
+            let (a, b) = self.model.jacobians(&self.state(z, k), u, self.settings.dt);
             for i in 0..3 {
                 put(1.0);
                 if k >= 1 {
@@ -461,7 +455,6 @@ impl NlpProblem for Nmpc<'_> {
         let n3 = 3 * lay.n;
         let mut t = 0;
         let mut block = DMatrix::zeros(3 + m, 3 + m);
-        let mut curv = DMatrix::zeros(3 + m, 3 + m);
         for k in 0..=lay.n {
             // Local variables: X_k (k ≥ 1) then u_k (k < N).
             let has_x = k >= 1;
@@ -486,8 +479,7 @@ impl NlpProblem for Nmpc<'_> {
                 // Dynamics rows 3k..3k+3: c = X_{k+1} − f_d(X_k, u_k).
                 let w = [-y[3 * k], -y[3 * k + 1], -y[3 * k + 2]];
                 let u = &z[lay.u(k)..lay.u(k) + m];
-                self.model
-                    .weighted_hessian(self.state(z, k), u, dt, &w, &mut curv);
+                let curv = self.model.weighted_hessian(&self.state(z, k), u, dt, &w);
                 for a in 0..3 + m {
                     for b in 0..3 + m {
                         if !has_x && (a < 3 || b < 3) {
@@ -594,15 +586,11 @@ impl Condensed<'_, '_> {
         work.w.extend_from_slice(w);
         work.z.resize(lay.vars(), 0.0);
         work.z[lay.u(0)..].copy_from_slice(w);
-        let mut state = [self.full.x0[0], self.full.x0[1], self.full.x0[2]];
-        let mut next = [0.0; 3];
+        let mut state = *self.full.x0;
         for k in 0..lay.n {
             let u = &w[k * lay.m..(k + 1) * lay.m];
-            self.full
-                .model
-                .step(&state, u, self.full.settings.dt, &mut next);
-            work.z[lay.x(k + 1)..lay.x(k + 1) + 3].copy_from_slice(&next);
-            state = next;
+            state = self.full.model.step(&state, u, self.full.settings.dt);
+            work.z[lay.x(k + 1)..lay.x(k + 1) + 3].copy_from_slice(&state);
         }
         work.sens_valid = false;
         work
@@ -614,19 +602,13 @@ impl Condensed<'_, '_> {
         if !work.sens_valid {
             let lay = self.full.lay;
             let (model, dt, x0) = (self.full.model, self.full.settings.dt, self.full.x0);
-            let mut guard = self.full.scratch.borrow_mut();
-            let (a, b) = &mut *guard;
             let CondensedWork { z, sens, .. } = &mut *work;
             if sens.inputs() != lay.m * lay.n {
                 *sens = Sensitivities::new(lay.n, lay.m);
             }
-            sens.fill(a, b, |k, a, b| {
-                let state = if k == 0 {
-                    x0
-                } else {
-                    &z[lay.x(k)..lay.x(k) + 3]
-                };
-                model.jacobians(state, &z[lay.u(k)..lay.u(k) + lay.m], dt, a, b);
+            sens.fill(|k| {
+                let state = if k == 0 { *x0 } else { state3(&z[lay.x(k)..]) };
+                model.jacobians(&state, &z[lay.u(k)..lay.u(k) + lay.m], dt)
             });
             work.sens_valid = true;
         }
@@ -773,19 +755,11 @@ impl NlpProblem for Condensed<'_, '_> {
             }
             (g, curv)
         };
-        let mut guard = self.full.scratch.borrow_mut();
-        let (a, b) = &mut *guard;
         mu.resize(3 * (n + 1), 0.0);
         let (g_n, _) = grad(n);
         mu[3 * n..3 * n + 3].copy_from_slice(&g_n);
         for k in (1..n).rev() {
-            model.jacobians(
-                &z[lay.x(k)..lay.x(k) + 3],
-                &z[lay.u(k)..lay.u(k) + m],
-                dt,
-                a,
-                b,
-            );
+            let (a, _) = model.jacobians(&state3(&z[lay.x(k)..]), &z[lay.u(k)..lay.u(k) + m], dt);
             let (g, _) = grad(k);
             for i in 0..3 {
                 mu[3 * k + i] = g[i] + (0..3).map(|r| a[(r, i)] * mu[3 * (k + 1) + r]).sum::<f64>();
@@ -794,7 +768,6 @@ impl NlpProblem for Condensed<'_, '_> {
         v[..nu * (nu + 1) / 2].fill(0.0);
         let nv = 3 + m;
         let mut block = DMatrix::zeros(nv, nv);
-        let mut curvm = DMatrix::zeros(nv, nv);
         let mut t = vec![0.0; nu];
         for k in 0..=n {
             block.fill(0.0);
@@ -810,19 +783,14 @@ impl NlpProblem for Condensed<'_, '_> {
                 for i in 0..m {
                     block[(3 + i, 3 + i)] = 2.0 * settings.r[i];
                 }
-                let state = if k == 0 {
-                    x0
-                } else {
-                    &z[lay.x(k)..lay.x(k) + 3]
-                };
-                model.weighted_hessian(
-                    state,
-                    &z[lay.u(k)..lay.u(k) + m],
-                    dt,
-                    &mu[3 * (k + 1)..3 * (k + 1) + 3],
-                    &mut curvm,
-                );
-                block += &curvm;
+                let state = if k == 0 { *x0 } else { state3(&z[lay.x(k)..]) };
+                let w = state3(&mu[3 * (k + 1)..]);
+                let curv = model.weighted_hessian(&state, &z[lay.u(k)..lay.u(k) + m], dt, &w);
+                for a in 0..nv {
+                    for b in 0..nv {
+                        block[(a, b)] += curv[(a, b)];
+                    }
+                }
             }
             // Rows of T_k that exist: X_k for k ≥ 1, u_k for k < N.
             let lo = if k == 0 { 3 } else { 0 };

@@ -530,7 +530,7 @@ impl<T: Tracker> Tracker for Named<T> {
     }
     fn solve(
         &mut self,
-        x0: &[f64],
+        x0: &[f64; 3],
         reference: &Reference,
         obstacles: &[Obstacle],
     ) -> Result<&MpcSolution, MpcError> {
@@ -577,7 +577,7 @@ pub trait Tracker: Send {
     /// Bad input or a solver setup failure.
     fn solve(
         &mut self,
-        x0: &[f64],
+        x0: &[f64; 3],
         reference: &Reference,
         obstacles: &[Obstacle],
     ) -> Result<&MpcSolution, MpcError>;
@@ -602,7 +602,7 @@ macro_rules! tracker_impl {
             }
             fn solve(
                 &mut self,
-                x0: &[f64],
+                x0: &[f64; 3],
                 reference: &Reference,
                 obstacles: &[Obstacle],
             ) -> Result<&MpcSolution, MpcError> {

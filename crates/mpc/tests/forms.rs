@@ -44,9 +44,8 @@ fn feasible_reference(
 ) -> Reference {
     let m = model.input_dim();
     let mut x = vec![x0];
-    let mut next = [0.0; 3];
     for k in 0..n {
-        model.step(&x[k], &u[k * m..(k + 1) * m], dt, &mut next);
+        let next = model.step(&x[k], &u[k * m..(k + 1) * m], dt);
         x.push(next);
     }
     Reference {
@@ -165,9 +164,8 @@ fn nmpc_states_satisfy_the_dynamics() {
     .unwrap();
     let sol = mpc.solve(&[0.0, 0.0, 0.3], &reference, &obstacles).unwrap();
     let mut x = [0.0, 0.0, 0.3];
-    let mut next = [0.0; 3];
     for (k, p) in sol.x.iter().enumerate() {
-        robot.step(&x, &sol.u[2 * k..2 * k + 2], 0.25, &mut next);
+        let next = robot.step(&x, &sol.u[2 * k..2 * k + 2], 0.25);
         for i in 0..3 {
             assert!((next[i] - p[i]).abs() < 1e-9);
         }

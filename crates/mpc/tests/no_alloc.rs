@@ -60,7 +60,6 @@ fn warm_dense_lmpc_ticks_do_not_allocate() {
     let mut mpc = CondensedLinearMpc::<DenseQp>::new(Arc::new(robot), settings.clone()).unwrap();
     let mut reference = Reference::default();
     let mut x = [0.0, 0.0, 0.0];
-    let mut next = [0.0; 3];
     let mut tick = |x: &mut [f64; 3], counted: bool| {
         reference.fill_along_path(&path, None, x[2], 1.0, settings.dt, settings.horizon, 3);
         let before = allocs();
@@ -71,8 +70,7 @@ fn warm_dense_lmpc_ticks_do_not_allocate() {
         if counted {
             assert_eq!(allocated, 0, "a warm tick allocated {allocated} times");
         }
-        Humanoid::new().step(x, &u, 0.05, &mut next);
-        *x = next;
+        *x = Humanoid::new().step(x, &u, 0.05);
     };
     for _ in 0..10 {
         tick(&mut x, false);

@@ -17,7 +17,7 @@ struct Case {
     model: String,
     radius: f64,
     settings: MpcSettings,
-    x0: Vec<f64>,
+    x0: [f64; 3],
     reference: Reference,
     obstacles: Vec<Obstacle>,
     expected: Value,
@@ -96,7 +96,10 @@ fn cases() -> Vec<Case> {
                 model,
                 radius,
                 settings,
-                x0: nums(&d["x0"]),
+                x0: {
+                    let v = nums(&d["x0"]);
+                    [v[0], v[1], v[2]]
+                },
                 reference: Reference {
                     x: xs,
                     u: us,

@@ -6,8 +6,8 @@
 //! implementing it. Here a differential drive whose wheel speeds are inputs:
 //!
 //! ```
-//! use nalgebra::{DMatrix, DVector};
-//! use sidestep_robot::{Bounds, RobotModel};
+//! use nalgebra::Matrix3;
+//! use sidestep_robot::{Bounds, RobotModel, State};
 //!
 //! /// Differential drive, inputs = left and right wheel speeds (m/s).
 //! struct DiffDrive { track: f64 }
@@ -19,42 +19,48 @@
 //!     fn default_bounds(&self) -> Bounds {
 //!         Bounds::new(vec![-1.0, -1.0], vec![1.0, 1.0]).expect("ordered")
 //!     }
-//!     fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]) {
+//!     fn step(&self, x: &State, u: &[f64], dt: f64) -> State {
 //!         let (v, w) = ((u[0] + u[1]) / 2.0, (u[1] - u[0]) / self.track);
-//!         out[0] = x[0] + v * x[2].cos() * dt;
-//!         out[1] = x[1] + v * x[2].sin() * dt;
-//!         out[2] = x[2] + w * dt;
+//!         [x[0] + v * x[2].cos() * dt, x[1] + v * x[2].sin() * dt, x[2] + w * dt]
 //!     }
-//!     fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+//!     fn jacobians(&self, x: &State, u: &[f64], dt: f64) -> (Matrix3<f64>, Matrix3<f64>) {
 //!         let v = (u[0] + u[1]) / 2.0;
 //!         let (s, c) = x[2].sin_cos();
-//!         a.fill_with_identity();
+//!         let mut a = Matrix3::identity();
 //!         a[(0, 2)] = -v * s * dt;
 //!         a[(1, 2)] = v * c * dt;
-//!         b.fill(0.0);
+//!         let mut b = Matrix3::zeros(); // third column unused: two inputs
 //!         for j in 0..2 {
 //!             b[(0, j)] = 0.5 * c * dt;
 //!             b[(1, j)] = 0.5 * s * dt;
 //!         }
 //!         b[(2, 0)] = -dt / self.track;
 //!         b[(2, 1)] = dt / self.track;
+//!         (a, b)
 //!     }
 //! }
 //!
 //! let robot = DiffDrive { track: 0.4 };
-//! let mut next = [0.0; 3];
-//! robot.step(&[0.0, 0.0, 0.0], &[1.0, 1.0], 0.5, &mut next);
-//! assert_eq!(next, [0.5, 0.0, 0.0]);
+//! assert_eq!(robot.step(&[0.0, 0.0, 0.0], &[1.0, 1.0], 0.5), [0.5, 0.0, 0.0]);
 //! // The library checks any model's Jacobians against finite differences:
 //! assert!(sidestep_robot::jacobian_error(&robot, &[0.1, 0.2, 0.3], &[0.4, 0.7], 0.25) < 1e-7);
 //! ```
 #![deny(missing_docs)]
 
-use nalgebra::DMatrix;
+use nalgebra::{Matrix3, Matrix6};
 use std::sync::Arc;
 
 /// Dimension of the state `X = (x, y, θ)` shared by every model.
 pub const STATE_DIM: usize = 3;
+
+/// The most inputs a model may have: a planar robot has three degrees of
+/// freedom, so three velocity inputs span every motion it can make. The
+/// Jacobian `B` is a 3 × 3 matrix whose columns past
+/// [`RobotModel::input_dim`] are zero.
+pub const MAX_INPUTS: usize = 3;
+
+/// The state `X = (x, y, θ)`.
+pub type State = [f64; STATE_DIM];
 
 /// Errors of the model constructors, naming the bad field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -170,28 +176,26 @@ pub trait RobotModel: Send + Sync {
     /// Default input bounds.
     fn default_bounds(&self) -> Bounds;
 
-    /// `out = f_d(x, u)` over one sample time `dt`.
-    fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]);
+    /// `f_d(x, u)` over one sample time `dt`.
+    fn step(&self, x: &State, u: &[f64], dt: f64) -> State;
 
-    /// `a = ∂f_d/∂X` (3 × 3) and `b = ∂f_d/∂u` (3 × input_dim) at `(x, u)`.
-    fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>);
+    /// `A = ∂f_d/∂X` (3 × 3) and `B = ∂f_d/∂u` (3 × [`MAX_INPUTS`], the
+    /// columns past `input_dim` zero) at `(x, u)`.
+    fn jacobians(&self, x: &State, u: &[f64], dt: f64) -> (Matrix3<f64>, Matrix3<f64>);
 
-    /// `out = Σ_i w_i ∇²f_d,i(x, u)` over `v = (X, u)` ((3 + m) square): the
+    /// `Σ_i w_i ∇²f_d,i(x, u)` over `v = (X, u)`, in the top-left
+    /// `(3 + input_dim)` square of a 6 × 6 matrix (zero elsewhere): the
     /// curvature an exact-Hessian SQP needs. The default differentiates
     /// [`RobotModel::jacobians`] by central differences (error ~1e-8).
-    fn weighted_hessian(&self, x: &[f64], u: &[f64], dt: f64, w: &[f64], out: &mut DMatrix<f64>) {
+    fn weighted_hessian(&self, x: &State, u: &[f64], dt: f64, w: &[f64; 3]) -> Matrix6<f64> {
         let m = self.input_dim();
         let nv = STATE_DIM + m;
         let h = 1e-5;
-        let (mut ap, mut bp) = (
-            DMatrix::zeros(STATE_DIM, STATE_DIM),
-            DMatrix::zeros(STATE_DIM, m),
-        );
-        let (mut am, mut bm) = (ap.clone(), bp.clone());
-        let (mut xv, mut uv) = (x.to_vec(), u.to_vec());
-        out.fill(0.0);
+        let mut out = Matrix6::zeros();
+        let (mut xv, mut uv) = (*x, [0.0; MAX_INPUTS]);
+        uv[..m].copy_from_slice(&u[..m]);
         for b in 0..nv {
-            let bump = |xv: &mut Vec<f64>, uv: &mut Vec<f64>, d: f64| {
+            let bump = |xv: &mut State, uv: &mut [f64; MAX_INPUTS], d: f64| {
                 if b < STATE_DIM {
                     xv[b] += d
                 } else {
@@ -199,9 +203,9 @@ pub trait RobotModel: Send + Sync {
                 }
             };
             bump(&mut xv, &mut uv, h);
-            self.jacobians(&xv, &uv, dt, &mut ap, &mut bp);
+            let (ap, bp) = self.jacobians(&xv, &uv[..m], dt);
             bump(&mut xv, &mut uv, -2.0 * h);
-            self.jacobians(&xv, &uv, dt, &mut am, &mut bm);
+            let (am, bm) = self.jacobians(&xv, &uv[..m], dt);
             bump(&mut xv, &mut uv, h);
             for a in 0..nv {
                 let mut acc = 0.0;
@@ -224,6 +228,7 @@ pub trait RobotModel: Send + Sync {
                 out[(b, a)] = v;
             }
         }
+        out
     }
 }
 
@@ -288,28 +293,31 @@ impl RobotModel for Humanoid {
             max: vec![2.0, 0.3, 1.5],
         }
     }
-    fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]) {
+    fn step(&self, x: &State, u: &[f64], dt: f64) -> State {
         let (s, c) = x[2].sin_cos();
-        out[0] = x[0] + (c * u[0] - s * u[1]) * dt;
-        out[1] = x[1] + (s * u[0] + c * u[1]) * dt;
-        out[2] = x[2] + u[2] * dt;
+        [
+            x[0] + (c * u[0] - s * u[1]) * dt,
+            x[1] + (s * u[0] + c * u[1]) * dt,
+            x[2] + u[2] * dt,
+        ]
     }
-    fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+    fn jacobians(&self, x: &State, u: &[f64], dt: f64) -> (Matrix3<f64>, Matrix3<f64>) {
         let (s, c) = x[2].sin_cos();
-        a.fill_with_identity();
+        let mut a = Matrix3::identity();
         a[(0, 2)] = (-s * u[0] - c * u[1]) * dt;
         a[(1, 2)] = (c * u[0] - s * u[1]) * dt;
-        b.fill(0.0);
+        let mut b = Matrix3::zeros();
         b[(0, 0)] = c * dt;
         b[(0, 1)] = -s * dt;
         b[(1, 0)] = s * dt;
         b[(1, 1)] = c * dt;
         b[(2, 2)] = dt;
+        (a, b)
     }
     /// Analytic: only θ couples, with itself and with `v_x`, `v_y`.
-    fn weighted_hessian(&self, x: &[f64], u: &[f64], dt: f64, w: &[f64], out: &mut DMatrix<f64>) {
+    fn weighted_hessian(&self, x: &State, u: &[f64], dt: f64, w: &[f64; 3]) -> Matrix6<f64> {
         let (s, c) = x[2].sin_cos();
-        out.fill(0.0);
+        let mut out = Matrix6::zeros();
         out[(2, 2)] = (w[0] * (-c * u[0] + s * u[1]) + w[1] * (-s * u[0] - c * u[1])) * dt;
         let tvx = (-w[0] * s + w[1] * c) * dt;
         let tvy = (-w[0] * c - w[1] * s) * dt;
@@ -317,6 +325,7 @@ impl RobotModel for Humanoid {
         out[(3, 2)] = tvx;
         out[(2, 4)] = tvy;
         out[(4, 2)] = tvy;
+        out
     }
 }
 
@@ -336,30 +345,30 @@ impl RobotModel for Unicycle {
             max: vec![2.0, 1.5],
         }
     }
-    fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]) {
+    fn step(&self, x: &State, u: &[f64], dt: f64) -> State {
         let (s, c) = x[2].sin_cos();
-        out[0] = x[0] + c * u[0] * dt;
-        out[1] = x[1] + s * u[0] * dt;
-        out[2] = x[2] + u[1] * dt;
+        [x[0] + c * u[0] * dt, x[1] + s * u[0] * dt, x[2] + u[1] * dt]
     }
-    fn jacobians(&self, x: &[f64], u: &[f64], dt: f64, a: &mut DMatrix<f64>, b: &mut DMatrix<f64>) {
+    fn jacobians(&self, x: &State, u: &[f64], dt: f64) -> (Matrix3<f64>, Matrix3<f64>) {
         let (s, c) = x[2].sin_cos();
-        a.fill_with_identity();
+        let mut a = Matrix3::identity();
         a[(0, 2)] = -s * u[0] * dt;
         a[(1, 2)] = c * u[0] * dt;
-        b.fill(0.0);
+        let mut b = Matrix3::zeros();
         b[(0, 0)] = c * dt;
         b[(1, 0)] = s * dt;
         b[(2, 1)] = dt;
+        (a, b)
     }
     /// Analytic: only θ couples, with itself and with `v`.
-    fn weighted_hessian(&self, x: &[f64], u: &[f64], dt: f64, w: &[f64], out: &mut DMatrix<f64>) {
+    fn weighted_hessian(&self, x: &State, u: &[f64], dt: f64, w: &[f64; 3]) -> Matrix6<f64> {
         let (s, c) = x[2].sin_cos();
-        out.fill(0.0);
+        let mut out = Matrix6::zeros();
         out[(2, 2)] = (-w[0] * c - w[1] * s) * u[0] * dt;
         let tv = (-w[0] * s + w[1] * c) * dt;
         out[(2, 3)] = tv;
         out[(3, 2)] = tv;
+        out
     }
 }
 
@@ -385,20 +394,16 @@ pub fn model_by_name(name: &str, radius: Option<f64>) -> Result<Arc<dyn RobotMod
 /// central finite differences (step 1e-6) of its `step` at `(x, u)`: a check
 /// for models written by users.
 #[must_use]
-pub fn jacobian_error(model: &dyn RobotModel, x: &[f64], u: &[f64], dt: f64) -> f64 {
+pub fn jacobian_error(model: &dyn RobotModel, x: &State, u: &[f64], dt: f64) -> f64 {
     let m = model.input_dim();
-    let mut a = DMatrix::zeros(STATE_DIM, STATE_DIM);
-    let mut b = DMatrix::zeros(STATE_DIM, m);
-    model.jacobians(x, u, dt, &mut a, &mut b);
+    let (a, b) = model.jacobians(x, u, dt);
     let h = 1e-6;
     let mut worst = 0.0f64;
-    let (mut plus, mut minus) = ([0.0; STATE_DIM], [0.0; STATE_DIM]);
     for j in 0..STATE_DIM {
-        let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+        let (mut xp, mut xm) = (*x, *x);
         xp[j] += h;
         xm[j] -= h;
-        model.step(&xp, u, dt, &mut plus);
-        model.step(&xm, u, dt, &mut minus);
+        let (plus, minus) = (model.step(&xp, u, dt), model.step(&xm, u, dt));
         for i in 0..STATE_DIM {
             worst = worst.max(((plus[i] - minus[i]) / (2.0 * h) - a[(i, j)]).abs());
         }
@@ -407,10 +412,15 @@ pub fn jacobian_error(model: &dyn RobotModel, x: &[f64], u: &[f64], dt: f64) -> 
         let (mut up, mut um) = (u.to_vec(), u.to_vec());
         up[j] += h;
         um[j] -= h;
-        model.step(x, &up, dt, &mut plus);
-        model.step(x, &um, dt, &mut minus);
+        let (plus, minus) = (model.step(x, &up, dt), model.step(x, &um, dt));
         for i in 0..STATE_DIM {
             worst = worst.max(((plus[i] - minus[i]) / (2.0 * h) - b[(i, j)]).abs());
+        }
+    }
+    // Columns past the inputs must be zero.
+    for j in m..MAX_INPUTS {
+        for i in 0..STATE_DIM {
+            worst = worst.max(b[(i, j)].abs());
         }
     }
     worst
@@ -438,8 +448,7 @@ mod tests {
             x in proptest::array::uniform3(-5.0..5.0f64),
             u in proptest::array::uniform2(-2.0..2.0f64),
         ) {
-            let mut next = [0.0; 3];
-            Unicycle::new().step(&x, &u, 0.25, &mut next);
+            let next = Unicycle::new().step(&x, &u, 0.25);
             // Displacement is along the heading: its body-frame y component is zero.
             let (dx, dy) = (next[0] - x[0], next[1] - x[1]);
             prop_assert!((-x[2].sin() * dx + x[2].cos() * dy).abs() < 1e-12);
@@ -450,8 +459,7 @@ mod tests {
     fn weighted_hessian_by_hand() {
         // Humanoid: ∂²x⁺/∂θ² = (−cos θ v_x + sin θ v_y) dt, ∂²x⁺/∂θ∂v_x = −sin θ dt.
         let (x, u, dt) = ([0.0, 0.0, 0.7], [1.2, -0.4, 0.3], 0.25);
-        let mut h = DMatrix::zeros(6, 6);
-        Humanoid::new().weighted_hessian(&x, &u, dt, &[1.0, 0.0, 0.0], &mut h);
+        let h = Humanoid::new().weighted_hessian(&x, &u, dt, &[1.0, 0.0, 0.0]);
         let (s, c) = 0.7f64.sin_cos();
         assert!((h[(2, 2)] - (-c * 1.2 + s * -0.4) * dt).abs() < 1e-7);
         assert!((h[(2, 3)] + s * dt).abs() < 1e-7 && (h[(3, 2)] + s * dt).abs() < 1e-7);
@@ -474,18 +482,11 @@ mod tests {
         fn default_bounds(&self) -> Bounds {
             self.0.default_bounds()
         }
-        fn step(&self, x: &[f64], u: &[f64], dt: f64, out: &mut [f64]) {
-            self.0.step(x, u, dt, out);
+        fn step(&self, x: &State, u: &[f64], dt: f64) -> State {
+            self.0.step(x, u, dt)
         }
-        fn jacobians(
-            &self,
-            x: &[f64],
-            u: &[f64],
-            dt: f64,
-            a: &mut DMatrix<f64>,
-            b: &mut DMatrix<f64>,
-        ) {
-            self.0.jacobians(x, u, dt, a, b);
+        fn jacobians(&self, x: &State, u: &[f64], dt: f64) -> (Matrix3<f64>, Matrix3<f64>) {
+            self.0.jacobians(x, u, dt)
         }
     }
 
@@ -506,11 +507,9 @@ mod tests {
             ),
         ];
         for (exact, fd, u) in cases {
-            let nv = 3 + u.len();
-            let (mut h1, mut h2) = (DMatrix::zeros(nv, nv), DMatrix::zeros(nv, nv));
-            exact.weighted_hessian(&x, &u, dt, &w, &mut h1);
-            fd.weighted_hessian(&x, &u, dt, &w, &mut h2);
-            assert!((&h1 - &h2).amax() < 1e-7, "{h1} vs {h2}");
+            let h1 = exact.weighted_hessian(&x, &u, dt, &w);
+            let h2 = fd.weighted_hessian(&x, &u, dt, &w);
+            assert!((h1 - h2).amax() < 1e-7, "{h1} vs {h2}");
             assert!(h1.amax() > 0.1);
         }
     }
@@ -527,10 +526,8 @@ mod tests {
             let mut x = [1.0, -2.0, 0.3];
             let steps = 100;
             let dt = 2.0 * PI / steps as f64;
-            let mut next = [0.0; 3];
             for _ in 0..steps {
-                model.step(&x, &u, dt, &mut next);
-                x = next;
+                x = model.step(&x, &u, dt);
             }
             assert!((x[0] - 1.0).abs() < 1e-12 && (x[1] + 2.0).abs() < 1e-12);
             assert!((x[2] - (0.3 + 2.0 * PI)).abs() < 1e-12);
@@ -539,8 +536,7 @@ mod tests {
 
     #[test]
     fn humanoid_moves_in_the_body_frame() {
-        let mut next = [0.0; 3];
-        Humanoid::new().step(&[0.0, 0.0, PI / 2.0], &[1.0, 0.5, 0.0], 2.0, &mut next);
+        let next = Humanoid::new().step(&[0.0, 0.0, PI / 2.0], &[1.0, 0.5, 0.0], 2.0);
         // Facing +y: forward is +y, left is −x.
         assert!((next[0] + 1.0).abs() < 1e-12 && (next[1] - 2.0).abs() < 1e-12);
     }

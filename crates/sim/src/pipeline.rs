@@ -385,8 +385,7 @@ impl<'a> Pipeline<'a> {
     /// behaviours; contacts are counted when they begin.
     fn step_world(&mut self, t: f64) {
         let tick = self.scenario.tick;
-        let mut next = [0.0; 3];
-        self.model.step(&self.x, &self.u, tick, &mut next);
+        let next = self.model.step(&self.x, &self.u, tick);
         self.report.path_length +=
             ((next[0] - self.x[0]).powi(2) + (next[1] - self.x[1]).powi(2)).sqrt();
         self.x = next;

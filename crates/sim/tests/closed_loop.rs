@@ -100,7 +100,7 @@ impl Tracker for Flaky {
     }
     fn solve(
         &mut self,
-        x0: &[f64],
+        x0: &[f64; 3],
         r: &Reference,
         o: &[Obstacle],
     ) -> Result<&MpcSolution, MpcError> {
