@@ -1,18 +1,14 @@
 //! LMPC in condensed form: the QP of SPEC §5 with the states eliminated.
 
 use crate::condense::{Sensitivities, dense_upper_pattern};
+use crate::obstacles::{ABSENT, Disc};
 use crate::qp_buffers::QpBuffers;
-use crate::{
-    MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick, half_plane_normal,
-};
+use crate::{MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{QpProblem, QpSettings, QpSolver, csc_from_pattern};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
-const ABSENT: f64 = 1e30;
 
 /// Ridge added to the inputs' Hessian diagonal (see [`CondensedLinearMpc`]).
 pub const RIDGE: f64 = 1e-9;
@@ -235,17 +231,15 @@ impl<S: QpSolver> Core<S> {
             for slot in 0..kk {
                 let row = nu + kk + (step - 1) * kk + slot;
                 let width = m * step;
-                match selected.get(slot) {
-                    Some(&(_, j)) => {
-                        let o = &obstacles[j];
-                        let c = o.center_at(step as f64 * dt).coords;
-                        let nrm = half_plane_normal(reference.x[step], x0, c, o.center().coords);
+                match Disc::of_slot(obstacles, selected, slot, radius, step, dt) {
+                    Some(disc) => {
+                        let (nrm, bound) = disc.half_plane(reference.x[step], x0);
                         for col in 0..width {
                             self.qp.emitted[t + col] = nrm.x * sk[col] + nrm.y * sk[nu + col];
                         }
                         self.qp.emitted[t + width] = 1.0;
                         let free = nrm.x * xbar[step][0] + nrm.y * xbar[step][1];
-                        self.qp.l[row] = o.radius() + radius + nrm.dot(&c) - free;
+                        self.qp.l[row] = bound - free;
                         self.qp.u[row] = f64::INFINITY;
                     }
                     None => {

@@ -45,6 +45,7 @@ mod condensed;
 mod fallback;
 mod linear;
 mod nonlinear;
+mod obstacles;
 mod qp_buffers;
 mod reference;
 mod tracker;
@@ -59,7 +60,7 @@ pub use tracker::{
     UnknownBackend,
 };
 
-use sidestep_geometry::{EPS, Obstacle, Vector2};
+use sidestep_geometry::Obstacle;
 use sidestep_robot::{Bounds, RobotModel};
 use sidestep_solvers::{SolveStatus, SolverError};
 use std::time::Duration;
@@ -105,8 +106,23 @@ impl Layout {
     pub(crate) fn vars(&self) -> usize {
         3 * self.n + self.m * self.n + self.k
     }
+    /// Rows of the sparse LMPC, in this order: dynamics (3 per step),
+    /// input bounds (m per step), slack signs (one per slot), obstacle
+    /// half-planes (one per step and slot).
     pub(crate) fn rows(&self) -> usize {
-        3 * self.n + self.m * self.n + self.k + self.n * self.k
+        self.row_obstacle(self.n + 1, 0)
+    }
+    /// Row of input `i`'s bound at step `k`.
+    pub(crate) fn row_bound(&self, k: usize, i: usize) -> usize {
+        3 * self.n + self.m * k + i
+    }
+    /// Row of slot `slot`'s slack sign.
+    pub(crate) fn row_slack(&self, slot: usize) -> usize {
+        self.row_bound(self.n, 0) + slot
+    }
+    /// Row of slot `slot`'s half-plane at step `k` (1..=N).
+    pub(crate) fn row_obstacle(&self, k: usize, slot: usize) -> usize {
+        self.row_slack(self.k) + (k - 1) * self.k + slot
     }
 }
 
@@ -388,7 +404,7 @@ impl TickInputs {
         check_inputs(settings, m, x0, reference)?;
         self.reference.copy_from(reference);
         self.reference.unwrap_headings(x0[2]);
-        select_obstacles(
+        obstacles::select(
             settings,
             radius,
             &self.reference,
@@ -420,57 +436,4 @@ fn finish_tick(
         active.push(sol.slack[j]);
     }
     sol.objective = objective(settings, reference, &sol.x, &sol.u, active);
-}
-
-/// Obstacles that enter the problem (SPEC §5): clearance from the reference
-/// at most `obstacle_range` at some step `k = 0..N`. Beyond `max_obstacles`
-/// the closest are kept. Writes input indices, ascending.
-fn select_obstacles(
-    settings: &MpcSettings,
-    radius: f64,
-    reference: &Reference,
-    obstacles: &[Obstacle],
-    out: &mut Vec<(f64, usize)>,
-) {
-    out.clear();
-    for (j, o) in obstacles.iter().enumerate() {
-        let rj = o.radius() + radius;
-        let clearance = reference
-            .x
-            .iter()
-            .enumerate()
-            .map(|(k, s)| {
-                let c = o.center_at(k as f64 * settings.dt);
-                (Vector2::new(s[0] - c.x, s[1] - c.y)).norm() - rj
-            })
-            .fold(f64::INFINITY, f64::min);
-        if clearance <= settings.obstacle_range {
-            out.push((clearance, j));
-        }
-    }
-    if out.len() > settings.max_obstacles {
-        out.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        out.truncate(settings.max_obstacles);
-    }
-    out.sort_by_key(|e| e.1);
-}
-
-/// The unit normal of the half-plane for obstacle centre `c` at step `k`
-/// (SPEC §5): from the centre to the reference point, else to the robot, else
-/// the left normal of the reference heading.
-fn half_plane_normal(
-    p_ref: [f64; 3],
-    p0: &[f64],
-    c: Vector2<f64>,
-    c0: Vector2<f64>,
-) -> Vector2<f64> {
-    let v = Vector2::new(p_ref[0], p_ref[1]) - c;
-    if v.norm() >= EPS {
-        return v / v.norm();
-    }
-    let v = Vector2::new(p0[0], p0[1]) - c0;
-    if v.norm() >= EPS {
-        return v / v.norm();
-    }
-    Vector2::new(-p_ref[2].sin(), p_ref[2].cos())
 }

@@ -1,18 +1,13 @@
 //! LMPC: the QP of SPEC §5 with a sparsity pattern fixed at construction.
 
+use crate::obstacles::{ABSENT, Disc};
 use crate::qp_buffers::QpBuffers;
-use crate::{
-    Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick,
-    half_plane_normal,
-};
+use crate::{Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{CscMatrix, QpProblem, QpSettings, QpSolver, csc_from_pattern};
 use std::sync::Arc;
 use std::time::Instant;
-
-/// Bound standing in for "absent" on a reserved obstacle row (SPEC §5).
-const ABSENT: f64 = 1e30;
 
 /// Linear cf-MPC on a QP backend `S` (SPEC §5 "LMPC").
 ///
@@ -83,8 +78,7 @@ impl<S: QpSolver> LinearMpc<S> {
         me.qp.emitted = vec![0.0; triplets.len()];
         me.qp.a_values = a.nzval.clone();
         // Obstacle rows are one-sided (finite lower bound) in the structure.
-        let row_o = 3 * layout.n + layout.m * layout.n + layout.k;
-        for r in row_o..layout.rows() {
+        for r in layout.row_obstacle(1, 0)..layout.rows() {
             me.qp.l[r] = 0.0;
             me.qp.u[r] = f64::INFINITY;
         }
@@ -174,37 +168,33 @@ impl<S: QpSolver> LinearMpc<S> {
             }
         }
         // Input bounds.
-        let row_b = 3 * n;
         for k in 0..n {
             for i in 0..m {
-                sink(row_b + m * k + i, lay.u(k) + i, 1.0);
-                self.qp.l[row_b + m * k + i] = self.settings.bounds.min()[i];
-                self.qp.u[row_b + m * k + i] = self.settings.bounds.max()[i];
+                let row = lay.row_bound(k, i);
+                sink(row, lay.u(k) + i, 1.0);
+                self.qp.l[row] = self.settings.bounds.min()[i];
+                self.qp.u[row] = self.settings.bounds.max()[i];
             }
         }
         // Slacks are non-negative.
-        let row_s = row_b + m * n;
         for j in 0..lay.k {
-            sink(row_s + j, lay.d(j), 1.0);
-            self.qp.l[row_s + j] = 0.0;
-            self.qp.u[row_s + j] = f64::INFINITY;
+            let row = lay.row_slack(j);
+            sink(row, lay.d(j), 1.0);
+            self.qp.l[row] = 0.0;
+            self.qp.u[row] = f64::INFINITY;
         }
         // Obstacle half-planes n·p_k + δ_j ≥ R_j + n·c_j(k), k = 1..N.
-        let row_o = row_s + lay.k;
         let radius = self.model.radius();
         for k in 1..=n {
             for slot in 0..lay.k {
-                let row = row_o + (k - 1) * lay.k + slot;
-                match selected.get(slot) {
-                    Some(&(_, j)) => {
-                        let o = &obstacles[j];
-                        let c = o.center_at(k as f64 * dt).coords;
-                        let c0 = o.center().coords;
-                        let nrm = half_plane_normal(reference.x[k], x0, c, c0);
+                let row = lay.row_obstacle(k, slot);
+                match Disc::of_slot(obstacles, selected, slot, radius, k, dt) {
+                    Some(disc) => {
+                        let (nrm, bound) = disc.half_plane(reference.x[k], x0);
                         sink(row, lay.x(k), nrm.x);
                         sink(row, lay.x(k) + 1, nrm.y);
                         sink(row, lay.d(slot), 1.0);
-                        self.qp.l[row] = o.radius() + radius + nrm.dot(&c);
+                        self.qp.l[row] = bound;
                         self.qp.u[row] = f64::INFINITY;
                     }
                     None => {

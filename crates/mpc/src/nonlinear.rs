@@ -2,6 +2,7 @@
 
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::condensed;
+use crate::obstacles::Disc;
 use crate::{
     FirstGuess, Formulation, Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs,
     finish_tick,
@@ -113,12 +114,9 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         let (reference, selected) = (&inputs.reference, &inputs.selected);
         for k in 1..=lay.n {
             for slot in 0..lay.k {
-                self.table[(k - 1) * lay.k + slot] = selected.get(slot).map(|&(_, j)| {
-                    let o = &obstacles[j];
-                    let c = o.center_at(k as f64 * self.settings.dt);
-                    let r = o.radius() + radius;
-                    (c.x, c.y, r * r)
-                });
+                self.table[(k - 1) * lay.k + slot] =
+                    Disc::of_slot(obstacles, selected, slot, radius, k, self.settings.dt)
+                        .map(|d| (d.center.x, d.center.y, d.radius * d.radius));
             }
         }
         // First guess.
