@@ -17,14 +17,20 @@ use std::time::Instant;
 /// the same feasible set, better scaled). Rows for `max_obstacles` obstacles
 /// are reserved; absent ones are zero with bounds ±1e30.
 pub struct LinearMpc<S: QpSolver> {
-    model: Arc<dyn RobotModel>,
-    settings: MpcSettings,
-    layout: Layout,
+    asm: Assembly,
     solver: S,
-    qp: QpBuffers,
     active: Vec<f64>,
     inputs: TickInputs,
     solution: MpcSolution,
+}
+
+/// The QP's data and its assembly: everything but the solver, so that the
+/// structure exists before the solver is set up (once) on it.
+struct Assembly {
+    model: Arc<dyn RobotModel>,
+    settings: MpcSettings,
+    layout: Layout,
+    qp: QpBuffers,
 }
 
 impl<S: QpSolver> LinearMpc<S> {
@@ -49,14 +55,10 @@ impl<S: QpSolver> LinearMpc<S> {
         settings.validate(model.as_ref())?;
         let m = model.input_dim();
         let layout = Layout::new(&settings, m);
-        let mut me = Self {
+        let mut asm = Assembly {
             model,
             layout,
-            solver: S::setup(&placeholder(), &qp)?,
             qp: QpBuffers::new(layout.vars(), layout.rows()),
-            active: Vec::new(),
-            inputs: TickInputs::default(),
-            solution: MpcSolution::empty(),
             settings,
         };
         // The structure, from a neutral tick: zero state and reference.
@@ -66,7 +68,7 @@ impl<S: QpSolver> LinearMpc<S> {
             input_dim: m,
         };
         let mut triplets = Vec::new();
-        me.assemble(&[0.0; 3], &reference, &[], &[], &mut |r, c, v| {
+        asm.assemble(&[0.0; 3], &reference, &[], &[], &mut |r, c, v| {
             triplets.push((r, c, v))
         });
         let pattern: Vec<(usize, usize)> = triplets.iter().map(|&(r, c, _)| (r, c)).collect();
@@ -74,35 +76,41 @@ impl<S: QpSolver> LinearMpc<S> {
         for (t, &(_, _, v)) in triplets.iter().enumerate() {
             a.nzval[perm[t]] = v;
         }
-        me.qp.perm = perm;
-        me.qp.emitted = vec![0.0; triplets.len()];
-        me.qp.a_values = a.nzval.clone();
+        asm.qp.perm = perm;
+        asm.qp.emitted = vec![0.0; triplets.len()];
+        asm.qp.a_values = a.nzval.clone();
         // Obstacle rows are one-sided (finite lower bound) in the structure.
         for r in layout.row_obstacle(1, 0)..layout.rows() {
-            me.qp.l[r] = 0.0;
-            me.qp.u[r] = f64::INFINITY;
+            asm.qp.l[r] = 0.0;
+            asm.qp.u[r] = f64::INFINITY;
         }
-        let (q, l, u) = (me.qp.q.clone(), me.qp.l.clone(), me.qp.u.clone());
-        let problem = QpProblem::new(me.hessian(), q, a, l, u)?;
-        me.solver = S::setup(&problem, &qp)?;
-        Ok(me)
+        let (q, l, u) = (asm.qp.q.clone(), asm.qp.l.clone(), asm.qp.u.clone());
+        let problem = QpProblem::new(asm.hessian(), q, a, l, u)?;
+        let solver = S::setup(&problem, &qp)?;
+        Ok(Self {
+            asm,
+            solver,
+            active: Vec::new(),
+            inputs: TickInputs::default(),
+            solution: MpcSolution::empty(),
+        })
     }
 
     /// The settings.
     #[must_use]
     pub fn settings(&self) -> &MpcSettings {
-        &self.settings
+        &self.asm.settings
     }
 
     /// Drops the warm start: the next solve starts from the reference.
     pub fn forget_warm_start(&mut self) {
-        self.qp.forget_warm_start();
+        self.asm.qp.forget_warm_start();
     }
 
     /// The robot model.
     #[must_use]
     pub fn model(&self) -> &dyn RobotModel {
-        self.model.as_ref()
+        self.asm.model.as_ref()
     }
 
     /// The QP backend.
@@ -111,6 +119,63 @@ impl<S: QpSolver> LinearMpc<S> {
         &self.solver
     }
 
+    /// Solves one tick from state `x0` along `reference` among `obstacles`
+    /// (radii not inflated; the model's radius is added).
+    ///
+    /// # Errors
+    /// Wrong dimensions or non-finite input; solver statuses are data.
+    pub fn solve(
+        &mut self,
+        x0: &[f64; 3],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        let t0 = Instant::now();
+        let l = self.asm.layout;
+        let radius = self.asm.model.radius();
+        self.inputs
+            .begin(&self.asm.settings, l.m, radius, x0, reference, obstacles)?;
+        let inputs = std::mem::take(&mut self.inputs);
+        let (reference, selected) = (&inputs.reference, &inputs.selected);
+        let mut emitted = std::mem::take(&mut self.asm.qp.emitted);
+        let mut t = 0;
+        self.asm
+            .assemble(x0, reference, obstacles, selected, &mut |_, _, v| {
+                emitted[t] = v;
+                t += 1;
+            });
+        self.asm.qp.emitted = emitted;
+        let qp = self.asm.qp.solve(&mut self.solver)?;
+        let sol = &mut self.solution;
+        sol.status = qp.status;
+        sol.iterations = qp.iterations;
+        sol.x.clear();
+        sol.x.extend((1..=l.n).map(|k| {
+            let i = l.x(k);
+            [qp.x[i], qp.x[i + 1], qp.x[i + 2]]
+        }));
+        sol.u.clear();
+        sol.u.extend_from_slice(&qp.x[l.u(0)..l.u(0) + l.m * l.n]);
+        finish_tick(
+            &self.asm.settings,
+            reference,
+            selected,
+            obstacles.len(),
+            |slot| qp.x[l.d(slot)],
+            &mut self.active,
+            sol,
+        );
+        // Warm start for the next tick: the primal shifted by one step.
+        self.asm
+            .qp
+            .keep_warm(&qp.x, &qp.y, sol.status.is_success(), |x, _| l.shift(x));
+        self.inputs = inputs;
+        sol.solve_time = t0.elapsed();
+        Ok(&self.solution)
+    }
+}
+
+impl Assembly {
     /// Diagonal Hessian `2·diag(Q…, R…, ρ…)`, upper triangular CSC.
     fn hessian(&self) -> CscMatrix<f64> {
         let l = self.layout;
@@ -213,71 +278,5 @@ impl<S: QpSolver> LinearMpc<S> {
                 self.qp.q[lay.x(k) + i] = -2.0 * self.settings.q[i] * reference.x[k][i];
             }
         }
-    }
-
-    /// Solves one tick from state `x0` along `reference` among `obstacles`
-    /// (radii not inflated; the model's radius is added).
-    ///
-    /// # Errors
-    /// Wrong dimensions or non-finite input; solver statuses are data.
-    pub fn solve(
-        &mut self,
-        x0: &[f64; 3],
-        reference: &Reference,
-        obstacles: &[Obstacle],
-    ) -> Result<&MpcSolution, MpcError> {
-        let t0 = Instant::now();
-        let l = self.layout;
-        let radius = self.model.radius();
-        self.inputs
-            .begin(&self.settings, l.m, radius, x0, reference, obstacles)?;
-        let inputs = std::mem::take(&mut self.inputs);
-        let (reference, selected) = (&inputs.reference, &inputs.selected);
-        let mut emitted = std::mem::take(&mut self.qp.emitted);
-        let mut t = 0;
-        self.assemble(x0, reference, obstacles, selected, &mut |_, _, v| {
-            emitted[t] = v;
-            t += 1;
-        });
-        self.qp.emitted = emitted;
-        let qp = self.qp.solve(&mut self.solver)?;
-        let sol = &mut self.solution;
-        sol.status = qp.status;
-        sol.iterations = qp.iterations;
-        sol.x.clear();
-        sol.x.extend((1..=l.n).map(|k| {
-            let i = l.x(k);
-            [qp.x[i], qp.x[i + 1], qp.x[i + 2]]
-        }));
-        sol.u.clear();
-        sol.u.extend_from_slice(&qp.x[l.u(0)..l.u(0) + l.m * l.n]);
-        finish_tick(
-            &self.settings,
-            reference,
-            selected,
-            obstacles.len(),
-            |slot| qp.x[l.d(slot)],
-            &mut self.active,
-            sol,
-        );
-        // Warm start for the next tick: the primal shifted by one step.
-        self.qp
-            .keep_warm(&qp.x, &qp.y, sol.status.is_success(), |x, _| l.shift(x));
-        self.inputs = inputs;
-        sol.solve_time = t0.elapsed();
-        Ok(&self.solution)
-    }
-}
-
-/// A one-variable QP to set a backend up before the real structure exists.
-fn placeholder() -> QpProblem {
-    let p = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
-    let a = CscMatrix::new(1, 1, vec![0, 1], vec![0], vec![1.0]);
-    QpProblem {
-        p,
-        q: vec![0.0],
-        a,
-        l: vec![-1.0],
-        u: vec![1.0],
     }
 }
