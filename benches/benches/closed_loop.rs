@@ -6,7 +6,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use sidestep_geometry::{Obstacle, Path, Point2, Pose};
 use sidestep_graph::{PlannerKind, PlannerSettings, Query};
-use sidestep_mpc::{Backend, MpcSettings, Reference};
+use sidestep_mpc::{Backend, MpcSettings, Reference, Sampling};
 use sidestep_robot::{Humanoid, RobotModel};
 use sidestep_sim::{Perception, Recorder, Stack, random_match, run_episode};
 use std::hint::black_box;
@@ -70,7 +70,18 @@ fn tick(c: &mut Criterion) {
                         path.set_points([start.position, scenario.goal], start.theta, None, 0.0);
                     }
                 }
-                reference.fill_along_path(&path, None, x[2], 1.0, 0.25, 10, 3);
+                reference.fill_along_path(
+                    &path,
+                    None,
+                    x[2],
+                    &Sampling {
+                        v_nom: 1.0,
+                        dt: 0.25,
+                        horizon: 10,
+                        input_dim: 3,
+                    },
+                    0.0,
+                );
                 black_box(tracker.solve(x, &reference, obs).ok().map(|s| s.objective));
             });
         });

@@ -1,7 +1,7 @@
 //! Shared set-ups of the sidestep benches.
 
 use sidestep_geometry::{Obstacle, Path, Point2};
-use sidestep_mpc::{Backend, MpcSettings, Reference};
+use sidestep_mpc::{Backend, MpcSettings, Reference, Sampling};
 use sidestep_robot::Humanoid;
 use std::sync::Arc;
 
@@ -48,7 +48,17 @@ pub fn mpc_ticks(n: usize, count: usize) -> Vec<Tick> {
         let t = (Point2::new(x[0], x[1]) - a).dot(&d).max(0.0);
         let start = a + d * t;
         let rest = Path::from_points([start, b], x[2], None, 0.0);
-        let reference = Reference::along_path(&rest, None, x[2], 1.0, s.dt, n, 3);
+        let reference = Reference::along_path(
+            &rest,
+            None,
+            x[2],
+            &Sampling {
+                v_nom: 1.0,
+                dt: s.dt,
+                horizon: n,
+                input_dim: 3,
+            },
+        );
         let next = match tracker.solve(&x, &reference, &obstacles) {
             Ok(sol) if sol.status.is_success() => sol.x[0],
             _ => x,

@@ -3,7 +3,7 @@
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::obstacles::{ABSENT, Disc};
 use crate::qp_buffers::QpBuffers;
-use crate::{MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick};
+use crate::{MpcError, MpcSettings, MpcSolution, Reference, TickInputs, WarmStart, finish_tick};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{QpProblem, QpSettings, QpSolver, csc_from_pattern};
@@ -277,13 +277,21 @@ impl<S: QpSolver> Core<S> {
         // and the duals too (rows: input bounds, slacks, obstacle rows
         // step-major), the last step repeated: the active set one tick on,
         // the guess DenseQp tries first.
+        // Or kept as they are, or none (`MpcSettings::warm_start`).
         let rows_o = nu + kk;
-        self.qp
-            .keep_warm(&qp.x, &qp.y, sol.status.is_success(), |x, y| {
-                x.copy_within(m..nu, 0);
-                y.copy_within(m..nu, 0);
-                y.copy_within(rows_o + kk..rows_o + n * kk, rows_o);
-            });
+        let warm = self.settings.warm_start;
+        self.qp.keep_warm(
+            &qp.x,
+            &qp.y,
+            sol.status.is_success() && warm != WarmStart::Off,
+            |x, y| {
+                if warm == WarmStart::Shift {
+                    x.copy_within(m..nu, 0);
+                    y.copy_within(m..nu, 0);
+                    y.copy_within(rows_o + kk..rows_o + n * kk, rows_o);
+                }
+            },
+        );
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)

@@ -18,7 +18,7 @@
 //!
 //! ```
 //! use sidestep_geometry::{Obstacle, Path, Point2};
-//! use sidestep_mpc::{CondensedLinearMpc, LinearMpc, MpcSettings, Reference};
+//! use sidestep_mpc::{CondensedLinearMpc, LinearMpc, MpcSettings, Reference, Sampling};
 //! use sidestep_robot::{Humanoid, RobotModel};
 //! use sidestep_solvers::{ClarabelQp, DenseQp};
 //! use std::sync::Arc;
@@ -26,7 +26,7 @@
 //! let robot = Humanoid::new();
 //! let settings = MpcSettings::defaults_for(&robot);
 //! let path = Path::from_points([Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)], 0.0, None, 0.0);
-//! let reference = Reference::along_path(&path, None, 0.0, 1.0, settings.dt, settings.horizon, 3);
+//! let reference = Reference::along_path(&path, None, 0.0, &Sampling { v_nom: 1.0, dt: settings.dt, horizon: settings.horizon, input_dim: 3 });
 //! let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3)?];
 //! let mut mpc = LinearMpc::<ClarabelQp>::new(Arc::new(robot), settings.clone())?;
 //! let sol = mpc.solve(&[0.0, 0.0, 0.0], &reference, &obstacles)?;
@@ -54,7 +54,7 @@ pub use condensed::{CondensedLinearMpc, RIDGE};
 pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;
-pub use reference::{Reference, nearest_branch};
+pub use reference::{Reference, Sampling, nearest_branch};
 pub use tracker::{
     Backend, Form, NlpKind, OSQP_MPC, PANOC_MPC, QP_MPC, QpKind, SQP, SQP_DENSE, SQP_RTI, Tracker,
     UnknownBackend,
@@ -138,6 +138,21 @@ pub enum Formulation {
     Condensed,
 }
 
+/// What a solve keeps of the last solution for the next one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum WarmStart {
+    /// The last solution shifted one step (the last step repeated): the
+    /// guess for the next tick of a loop whose ticks are `dt` apart.
+    #[default]
+    Shift,
+    /// The last solution as it is: for re-solving the same tick (a changed
+    /// state or obstacle at the same time), or repeated real-time
+    /// iterations on one tick, which then converge instead of drifting.
+    Keep,
+    /// None: every solve starts cold.
+    Off,
+}
+
 /// Where a nonlinear solve starts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum FirstGuess {
@@ -209,13 +224,19 @@ pub struct MpcSettings {
     /// An obstacle enters when its clearance from the reference is at most
     /// this (m) at some step.
     pub obstacle_range: f64,
-    /// Obstacles the problem reserves room for; beyond it the closest are kept.
+    /// Obstacles the problem reserves room for; beyond it the closest are
+    /// kept. It sizes every QP (one slack and N half-plane rows each,
+    /// present or not), so set it to what the robot will really see:
+    /// [`MpcSettings::defaults_for`] reserves 8.
     pub max_obstacles: usize,
+    /// What a solve keeps for the next one ([`WarmStart::Shift`] in a loop).
+    pub warm_start: WarmStart,
 }
 
 impl MpcSettings {
     /// The paper's defaults for `model`: N = 10, dt = 0.25 s, q = (10, 10, 1),
-    /// r = 0.1, ρ = 1000, range 3 m, the model's bounds, room for 8 obstacles.
+    /// r = 0.1, ρ = 1000, range 3 m, the model's bounds, room for 8 obstacles,
+    /// the warm start shifted one step.
     #[must_use]
     pub fn defaults_for(model: &dyn RobotModel) -> Self {
         Self {
@@ -227,6 +248,7 @@ impl MpcSettings {
             bounds: model.default_bounds(),
             obstacle_range: 3.0,
             max_obstacles: 8,
+            warm_start: WarmStart::Shift,
         }
     }
 
@@ -289,7 +311,8 @@ pub struct MpcSolution {
     /// The solver's status; anything but solved / almost solved is a failure
     /// for the closed loop.
     pub status: SolveStatus,
-    /// Inputs `u_0..N−1`, step-major (`input_dim` per step).
+    /// Inputs `u_0..N−1`, step-major ([`MpcSolution::input_dim`] per step;
+    /// [`MpcSolution::inputs`] iterates them per step).
     pub u: Vec<f64>,
     /// Predicted states `X_1..N`, headings continuous from θ_0.
     pub x: Vec<[f64; 3]>,
@@ -316,10 +339,23 @@ impl MpcSolution {
         }
     }
 
-    /// Input of step `k`.
+    /// Inputs per step (0 before the first solve).
     #[must_use]
-    pub fn u_at(&self, k: usize, input_dim: usize) -> &[f64] {
-        &self.u[k * input_dim..(k + 1) * input_dim]
+    pub fn input_dim(&self) -> usize {
+        self.u.len().checked_div(self.x.len()).unwrap_or(0)
+    }
+
+    /// Input `u_k` of step `k` (`k < N`).
+    #[must_use]
+    pub fn u_at(&self, k: usize) -> &[f64] {
+        let m = self.input_dim();
+        &self.u[k * m..(k + 1) * m]
+    }
+
+    /// Inputs `u_0..N−1`, one slice per step (as `x` holds one state per
+    /// step).
+    pub fn inputs(&self) -> std::slice::ChunksExact<'_, f64> {
+        self.u.chunks_exact(self.input_dim().max(1))
     }
 }
 
@@ -382,7 +418,9 @@ fn check_inputs(
 /// What every form derives from a tick's inputs: the reference with its
 /// headings unwrapped from the state's, and the obstacles that enter the
 /// problem (`(clearance, input index)`, ascending by index). Kept between
-/// ticks so that a warm tick allocates nothing.
+/// ticks so that these two allocate nothing once warm. (A warm tick of the
+/// LMPC forms allocates nothing at all, tested; the NMPC's SQP and PANOC
+/// still allocate per tick.)
 #[derive(Default)]
 struct TickInputs {
     reference: Reference,

@@ -2,7 +2,9 @@
 
 use crate::obstacles::{ABSENT, Disc};
 use crate::qp_buffers::QpBuffers;
-use crate::{Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick};
+use crate::{
+    Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, WarmStart, finish_tick,
+};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{CscMatrix, QpProblem, QpSettings, QpSolver, csc_from_pattern};
@@ -165,10 +167,19 @@ impl<S: QpSolver> LinearMpc<S> {
             &mut self.active,
             sol,
         );
-        // Warm start for the next tick: the primal shifted by one step.
-        self.asm
-            .qp
-            .keep_warm(&qp.x, &qp.y, sol.status.is_success(), |x, _| l.shift(x));
+        // Warm start for the next solve: the primal, shifted by one step
+        // unless the settings keep it as it is.
+        let warm = self.asm.settings.warm_start;
+        self.asm.qp.keep_warm(
+            &qp.x,
+            &qp.y,
+            sol.status.is_success() && warm != WarmStart::Off,
+            |x, _| {
+                if warm == WarmStart::Shift {
+                    l.shift(x);
+                }
+            },
+        );
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)

@@ -1,5 +1,6 @@
 //! NMPC: the NLP of SPEC §5 over any [`NlpSolver`].
 
+use crate::WarmStart;
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::condensed;
 use crate::obstacles::Disc;
@@ -225,15 +226,19 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             &mut self.active,
             sol,
         );
-        // Warm start: shifted by one step.
+        // Warm start: shifted by one step, or kept, or none
+        // (`MpcSettings::warm_start`).
         let mut w = self.z0.clone();
         for k in 1..=lay.n {
             w[lay.x(k)..lay.x(k) + 3].copy_from_slice(&sol.x[k - 1]);
         }
         w[tail..tail + lay.m * lay.n].copy_from_slice(&sol.u);
         w[tail + lay.m * lay.n..].copy_from_slice(slacks);
-        lay.shift(&mut w);
-        self.warm = sol.status.is_success().then_some((w, ids));
+        let warm = self.settings.warm_start;
+        if warm == WarmStart::Shift {
+            lay.shift(&mut w);
+        }
+        self.warm = (sol.status.is_success() && warm != WarmStart::Off).then_some((w, ids));
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)

@@ -47,40 +47,41 @@ impl Reference {
         }
     }
 
-    /// The reference of SPEC §3 along `path` at speed `v_nom` sampled every
-    /// `dt` for `horizon` steps, with headings unwrapped against the robot's
+    /// The reference of SPEC §3 along `path`, sampled as `sampling` says,
+    /// from the path's start, with headings unwrapped against the robot's
     /// `theta`. The forward input (the first) is `v_nom` while moving; the
     /// others are 0. At the end it holds the goal with the last segment's
     /// heading (`goal_heading` when given) and zero input. A single-point
     /// path holds the point with `goal_heading` or `theta`.
     #[must_use]
-    #[allow(clippy::too_many_arguments)]
     pub fn along_path(
         path: &Path,
         goal_heading: Option<f64>,
         theta: f64,
-        v_nom: f64,
-        dt: f64,
-        horizon: usize,
-        input_dim: usize,
+        sampling: &Sampling,
     ) -> Self {
         let mut r = Self::default();
-        r.fill_along_path(path, goal_heading, theta, v_nom, dt, horizon, input_dim);
+        r.fill_along_path(path, goal_heading, theta, sampling, 0.0);
         r
     }
 
-    /// As [`Reference::along_path`], reusing this reference's buffers.
-    #[allow(clippy::too_many_arguments)]
+    /// As [`Reference::along_path`] from `elapsed` seconds along the path
+    /// (`t_k = elapsed + k·dt`: a loop that keeps one plan passes the time
+    /// since it was made), reusing this reference's buffers.
     pub fn fill_along_path(
         &mut self,
         path: &Path,
         goal_heading: Option<f64>,
         theta: f64,
-        v_nom: f64,
-        dt: f64,
-        horizon: usize,
-        input_dim: usize,
+        sampling: &Sampling,
+        elapsed: f64,
     ) {
+        let Sampling {
+            v_nom,
+            dt,
+            horizon,
+            input_dim,
+        } = *sampling;
         self.x.clear();
         self.u.clear();
         self.input_dim = input_dim;
@@ -92,7 +93,7 @@ impl Reference {
         let mut seg = 0;
         let mut seg_start_t = 0.0;
         for k in 0..=horizon {
-            let t = k as f64 * dt;
+            let t = elapsed + k as f64 * dt;
             // Advance to the segment containing t (at a vertex: the one starting there).
             while seg + 1 < pts.len() {
                 let len = (pts[seg + 1] - pts[seg]).norm() / v_nom;
@@ -120,6 +121,20 @@ impl Reference {
     }
 }
 
+/// How a reference samples its path (SPEC §3): speed, sample time, steps
+/// and the robot's input dimension.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sampling {
+    /// Nominal speed along the path (m/s).
+    pub v_nom: f64,
+    /// Sample time (s).
+    pub dt: f64,
+    /// Steps N (N + 1 states).
+    pub horizon: usize,
+    /// Inputs per step.
+    pub input_dim: usize,
+}
+
 /// `a + 2πm` closest to `reference` (within π of it).
 #[must_use]
 pub fn nearest_branch(a: f64, reference: f64) -> f64 {
@@ -138,7 +153,17 @@ mod tests {
             None,
             0.0,
         );
-        let r = Reference::along_path(&path, None, 0.0, 1.0, 0.25, 6, 3);
+        let r = Reference::along_path(
+            &path,
+            None,
+            0.0,
+            &Sampling {
+                v_nom: 1.0,
+                dt: 0.25,
+                horizon: 6,
+                input_dim: 3,
+            },
+        );
         assert_eq!(r.x.len(), 7);
         assert_eq!(r.x[2], [0.5, 0.0, 0.0]);
         // t = 1.0 is the end: hold the goal with zero input from there on.
@@ -160,7 +185,17 @@ mod tests {
             None,
             0.0,
         );
-        let r = Reference::along_path(&path, Some(PI), 2.5 * PI, 1.0, 0.5, 6, 2);
+        let r = Reference::along_path(
+            &path,
+            Some(PI),
+            2.5 * PI,
+            &Sampling {
+                v_nom: 1.0,
+                dt: 0.5,
+                horizon: 6,
+                input_dim: 2,
+            },
+        );
         // Robot heading 2.5π: the first reference heading 0 becomes 2π.
         assert!((r.x[0][2] - 2.0 * PI).abs() < 1e-12);
         assert!((r.x[2][2] - 2.5 * PI).abs() < 1e-12);
@@ -173,8 +208,45 @@ mod tests {
     #[test]
     fn single_point_holds() {
         let path = Path::from_points([Point2::new(2.0, 1.0)], 0.3, None, 0.0);
-        let r = Reference::along_path(&path, None, 0.3, 1.0, 0.25, 3, 3);
+        let r = Reference::along_path(
+            &path,
+            None,
+            0.3,
+            &Sampling {
+                v_nom: 1.0,
+                dt: 0.25,
+                horizon: 3,
+                input_dim: 3,
+            },
+        );
         assert!(r.x.iter().all(|s| *s == [2.0, 1.0, 0.3]));
         assert!(r.u.iter().all(|&u| u == 0.0));
+    }
+
+    #[test]
+    fn elapsed_time_starts_the_reference_further_along() {
+        // A 4 m straight path at 1 m/s: 1.5 s in, the reference starts at
+        // x = 1.5 and reaches the goal after 2.5 s more.
+        let path = Path::from_points(
+            [Point2::new(0.0, 0.0), Point2::new(4.0, 0.0)],
+            0.0,
+            None,
+            0.0,
+        );
+        let sampling = Sampling {
+            v_nom: 1.0,
+            dt: 0.5,
+            horizon: 6,
+            input_dim: 3,
+        };
+        let mut r = Reference::default();
+        r.fill_along_path(&path, None, 0.0, &sampling, 1.5);
+        let xs: Vec<f64> = r.x.iter().map(|s| s[0]).collect();
+        assert_eq!(xs, vec![1.5, 2.0, 2.5, 3.0, 3.5, 4.0, 4.0]);
+        assert_eq!(r.u_at(4), &[1.0, 0.0, 0.0]);
+        assert_eq!(r.u_at(5), &[0.0, 0.0, 0.0]);
+        // Elapsed 0 is along_path.
+        r.fill_along_path(&path, None, 0.0, &sampling, 0.0);
+        assert_eq!(r, Reference::along_path(&path, None, 0.0, &sampling));
     }
 }

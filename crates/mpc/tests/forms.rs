@@ -5,6 +5,7 @@
 use sidestep_geometry::{Obstacle, Path, Point2};
 use sidestep_mpc::{
     Backend, Fallback, FirstGuess, Formulation, LinearMpc, MpcSettings, NonlinearMpc, Reference,
+    Sampling,
 };
 use sidestep_robot::{Humanoid, RobotModel, Unicycle};
 use sidestep_solvers::{ClarabelQp, Sqp, SqpSettings};
@@ -104,7 +105,17 @@ fn reference_through_an_obstacle_is_pushed_out() {
         None,
         0.0,
     );
-    let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 3);
+    let reference = Reference::along_path(
+        &path,
+        None,
+        0.0,
+        &Sampling {
+            v_nom: 1.0,
+            dt: s.dt,
+            horizon: s.horizon,
+            input_dim: 3,
+        },
+    );
     let obstacles = [Obstacle::new(Point2::new(1.5, 0.05), 0.3).unwrap()];
     let rr = 0.3 + robot.radius();
     for backend in [Backend::CLARABEL, Backend::SQP, Backend::PANOC] {
@@ -151,7 +162,17 @@ fn nmpc_states_satisfy_the_dynamics() {
         None,
         0.0,
     );
-    let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 2);
+    let reference = Reference::along_path(
+        &path,
+        None,
+        0.0,
+        &Sampling {
+            v_nom: 1.0,
+            dt: s.dt,
+            horizon: s.horizon,
+            input_dim: 2,
+        },
+    );
     let obstacles = [Obstacle::new(Point2::new(1.0, 1.1), 0.2).unwrap()];
     let sqp = Sqp::<ClarabelQp>::new(SqpSettings::default()).unwrap();
     let mut mpc = NonlinearMpc::new(
@@ -189,7 +210,17 @@ fn clarabel_and_osqp_agree_on_lmpc() {
         None,
         0.0,
     );
-    let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 3);
+    let reference = Reference::along_path(
+        &path,
+        None,
+        0.0,
+        &Sampling {
+            v_nom: 1.0,
+            dt: s.dt,
+            horizon: s.horizon,
+            input_dim: 3,
+        },
+    );
     let obstacles = [
         Obstacle::new(Point2::new(1.5, 0.6), 0.3).unwrap(),
         Obstacle::new(Point2::new(2.5, 0.7), 0.2).unwrap(),
@@ -243,7 +274,17 @@ fn moving_obstacles_are_predicted_at_constant_velocity() {
         None,
         0.0,
     );
-    let reference = Reference::along_path(&path, None, 0.0, 1.0, s.dt, s.horizon, 3);
+    let reference = Reference::along_path(
+        &path,
+        None,
+        0.0,
+        &Sampling {
+            v_nom: 1.0,
+            dt: s.dt,
+            horizon: s.horizon,
+            input_dim: 3,
+        },
+    );
     let crossing = Obstacle::new(Point2::new(1.0, 1.0), 0.2)
         .unwrap()
         .with_velocity(sidestep_geometry::Vector2::new(0.0, -1.0))
@@ -284,4 +325,104 @@ fn public_types_are_send() {
     send::<Box<dyn sidestep_mpc::Tracker>>();
     send::<Fallback>();
     send::<sidestep_mpc::MpcSolution>();
+}
+
+/// `WarmStart::Keep`: real-time iterations repeated on one tick are the SQP
+/// without a line search, so they settle on a KKT point (here one at least
+/// as good as the full SQP's, which stops at J 8.1709 while the repeated
+/// iterations reach 8.1546), while with the loop's `Shift` each iteration
+/// starts from a guess one step ahead and the same repetition wanders
+/// (8.3–9.9 over 300 iterations). Re-solving one LMPC tick with `Keep`
+/// gives the same optimum again.
+#[test]
+fn a_kept_warm_start_converges_on_one_tick() {
+    use sidestep_mpc::WarmStart;
+    let robot = Arc::new(Humanoid::new());
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap()];
+    let keep = MpcSettings {
+        warm_start: WarmStart::Keep,
+        ..MpcSettings::defaults_for(robot.as_ref())
+    };
+    let reference = Reference::along_path(
+        &path,
+        None,
+        0.0,
+        &Sampling {
+            v_nom: 1.0,
+            dt: keep.dt,
+            horizon: keep.horizon,
+            input_dim: 3,
+        },
+    );
+    let x0 = [0.0, 0.0, 0.0];
+    let full = Backend::SQP_DENSE
+        .build(robot.clone(), keep.clone())
+        .unwrap()
+        .solve(&x0, &reference, &obstacles)
+        .unwrap()
+        .objective;
+    // The last 50 of 300 repeated real-time iterations.
+    let repeat = |settings: MpcSettings| {
+        let mut rti = Backend::SQP_RTI_DENSE
+            .build(robot.clone(), settings)
+            .unwrap();
+        (0..300)
+            .map(|_| rti.solve(&x0, &reference, &obstacles).unwrap().objective)
+            .skip(250)
+            .collect::<Vec<f64>>()
+    };
+    let spread = |j: &[f64]| {
+        let (lo, hi) = j
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &v| (a.min(v), b.max(v)));
+        hi - lo
+    };
+    let kept = repeat(keep.clone());
+    assert!(spread(&kept) < 1e-10 * full, "{kept:?}");
+    assert!(kept[49] <= full + 1e-9, "{} vs {full}", kept[49]);
+    let shifted = repeat(MpcSettings {
+        warm_start: WarmStart::Shift,
+        ..keep.clone()
+    });
+    assert!(spread(&shifted) > 1e-2 * full, "{shifted:?}");
+
+    let mut lmpc = Backend::DENSE.build(robot.clone(), keep).unwrap();
+    let first = lmpc.solve(&x0, &reference, &obstacles).unwrap().clone();
+    let again = lmpc.solve(&x0, &reference, &obstacles).unwrap().clone();
+    assert!((again.objective - first.objective).abs() <= 1e-9 * first.objective);
+    assert!(again.iterations <= first.iterations);
+}
+
+/// The solution's inputs per step match its flat vector and its states.
+#[test]
+fn solution_inputs_come_per_step() {
+    let robot = Arc::new(Unicycle::new());
+    let s = MpcSettings::defaults_for(robot.as_ref());
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(3.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let sampling = Sampling {
+        v_nom: 1.0,
+        dt: s.dt,
+        horizon: s.horizon,
+        input_dim: 2,
+    };
+    let reference = Reference::along_path(&path, None, 0.0, &sampling);
+    let mut t = Backend::DENSE.build(robot, s).unwrap();
+    let sol = t.solve(&[0.0, 0.0, 0.0], &reference, &[]).unwrap();
+    assert_eq!(sol.input_dim(), 2);
+    assert_eq!(sol.inputs().len(), sol.x.len());
+    for (k, u) in sol.inputs().enumerate() {
+        assert_eq!(u, &sol.u[2 * k..2 * k + 2]);
+        assert_eq!(u, sol.u_at(k));
+    }
 }

@@ -89,6 +89,7 @@ fn cases() -> Vec<Case> {
                 bounds: Bounds::new(nums(&d["u_min"]), nums(&d["u_max"])).unwrap(),
                 obstacle_range: d.get("obstacle_range").map_or(3.0, num),
                 max_obstacles: obstacles.len().max(1),
+                warm_start: sidestep_mpc::WarmStart::Shift,
             };
             Case {
                 name,

@@ -21,7 +21,7 @@ use serde_json::Value;
 use sidestep::files::{self, InputError as RustInputError, MpcProblem, Scenario};
 use sidestep::geometry::{Obstacle, Point2, Pose, Vector2};
 use sidestep::graph::{PlanError, PlannerKind, PlannerSettings, Query};
-use sidestep::mpc::{Backend, MpcSettings, Reference as RustReference};
+use sidestep::mpc::{Backend, MpcSettings, Reference as RustReference, Sampling, WarmStart};
 use sidestep::robot::{Bounds, RobotModel};
 use sidestep::sim::{Perception, Stack, monte_carlo as rust_monte_carlo, random_match};
 use std::sync::Arc;
@@ -449,10 +449,12 @@ fn reference(
             &path.inner,
             path.goal_heading,
             theta,
-            v_nom,
-            dt,
-            horizon,
-            m,
+            &Sampling {
+                v_nom,
+                dt,
+                horizon,
+                input_dim: m,
+            },
         ),
     })
 }
@@ -530,7 +532,7 @@ impl Tracker {
     #[new]
     #[pyo3(signature = (backend = "dense", *, model = "humanoid", radius = None, horizon = 10, dt = 0.25,
                         q = (10.0, 10.0, 1.0), r = None, rho = 1000.0, u_min = None, u_max = None,
-                        obstacle_range = 3.0, max_obstacles = 8))]
+                        obstacle_range = 3.0, max_obstacles = 8, warm_start = "shift"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -546,6 +548,7 @@ impl Tracker {
         u_max: Option<Vec<f64>>,
         obstacle_range: f64,
         max_obstacles: usize,
+        warm_start: &str,
     ) -> PyResult<Self> {
         let backend: Backend = backend.parse().map_err(|e| bad(py, "backend", e))?;
         let robot = self::model(py, model, radius)?;
@@ -565,6 +568,18 @@ impl Tracker {
             bounds,
             obstacle_range,
             max_obstacles,
+            warm_start: match warm_start {
+                "shift" => WarmStart::Shift,
+                "keep" => WarmStart::Keep,
+                "off" => WarmStart::Off,
+                other => {
+                    return Err(bad(
+                        py,
+                        "warm_start",
+                        format!("unknown {other:?} (expected shift, keep or off)"),
+                    ));
+                }
+            },
         };
         let mpc_error = |e: &sidestep::mpc::MpcError| input_error(py, &RustInputError::from_mpc(e));
         settings

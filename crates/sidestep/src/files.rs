@@ -641,6 +641,7 @@ impl MpcProblem {
             bounds,
             obstacle_range: f.obstacle_range.unwrap_or(3.0),
             max_obstacles: obstacles.len().max(8),
+            warm_start: sidestep_mpc::WarmStart::Shift,
         };
         settings
             .validate(robot.as_ref())
@@ -746,7 +747,7 @@ impl MpcReport {
             "solver": self.backend.name(),
             "status": sol.status.name(),
             "objective": sol.objective,
-            "u": sol.u.chunks(self.input_dim).collect::<Vec<_>>(),
+            "u": sol.inputs().collect::<Vec<_>>(),
             "x": sol.x,
             "slack": sol.slack,
             "iterations": sol.iterations,

@@ -30,7 +30,7 @@
 //!
 //! let robot = Humanoid::new();
 //! let settings = MpcSettings::defaults_for(&robot);
-//! let reference = Reference::along_path(&path, None, 0.0, 1.0, settings.dt, settings.horizon, 3);
+//! let reference = Reference::along_path(&path, None, 0.0, &Sampling { v_nom: 1.0, dt: settings.dt, horizon: settings.horizon, input_dim: 3 });
 //! let mut mpc = Backend::DENSE.build(Arc::new(robot), settings)?;
 //! let solution = mpc.solve(&[-3.0, 0.0, 0.0], &reference, &obstacles)?;
 //! assert!(solution.status.is_success());
@@ -54,7 +54,9 @@ pub mod prelude {
     pub use sidestep_graph::{
         Avg, Davg, PlanError, Planner, PlannerKind, PlannerSettings, Query, Vg,
     };
-    pub use sidestep_mpc::{Backend, Form, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
+    pub use sidestep_mpc::{
+        Backend, Form, MpcError, MpcSettings, MpcSolution, Reference, Sampling, Tracker, WarmStart,
+    };
     pub use sidestep_robot::{Humanoid, RobotModel, Unicycle};
     pub use sidestep_solvers::SolveStatus;
 }

@@ -28,7 +28,7 @@ fn static_scene_reaches_the_goal_without_collision() {
 }
 
 use sidestep_geometry::{Obstacle, Point2, Pose};
-use sidestep_mpc::{Backend, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
+use sidestep_mpc::{Backend, MpcError, MpcSettings, MpcSolution, Reference, Sampling, Tracker};
 use sidestep_robot::Humanoid;
 use sidestep_sim::{Behaviour, run_with_tracker};
 
@@ -154,7 +154,17 @@ fn a_solution() -> MpcSolution {
         None,
         0.0,
     );
-    let r = Reference::along_path(&path, None, 0.0, 1.0, 0.25, stack.mpc.horizon, 3);
+    let r = Reference::along_path(
+        &path,
+        None,
+        0.0,
+        &Sampling {
+            v_nom: 1.0,
+            dt: 0.25,
+            horizon: stack.mpc.horizon,
+            input_dim: 3,
+        },
+    );
     t.solve(&[0.0, 0.0, 0.0], &r, &[]).unwrap().clone()
 }
 

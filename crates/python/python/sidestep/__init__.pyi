@@ -139,7 +139,9 @@ class Tracker:
         u_max: Optional[Sequence[float]] = None,
         obstacle_range: float = 3.0,
         max_obstacles: int = 8,
-    ) -> None: ...
+        warm_start: Literal["shift", "keep", "off"] = "shift",
+    ) -> None:
+        """``warm_start``: the last solution shifted one step (a loop), kept (re-solving one tick) or none."""
     def solve(self, x0: Sequence[float], reference: Reference, obstacles: ObstacleRows) -> Solution:
         """One tick; a solver failure is a status, not an exception."""
     def forget_warm_start(self) -> None: ...
