@@ -56,7 +56,7 @@ enum Command {
         /// Scenario JSON file.
         file: PathBuf,
         /// Planner, overriding the file's `planner.kind`.
-        #[arg(long, value_parser = ["vg", "avg", "davg"])]
+        #[arg(long)]
         planner: Option<String>,
         /// Print one JSON object instead of the summary.
         #[arg(long)]
@@ -87,7 +87,7 @@ enum Command {
         #[arg(long)]
         planner: Option<String>,
         /// Tracker form: lmpc or nmpc.
-        #[arg(long, default_value = "lmpc", value_parser = ["lmpc", "nmpc"])]
+        #[arg(long, default_value = "lmpc")]
         tracker: String,
         /// Backend: dense (default), clarabel, osqp (LMPC); sqp (default), sqp-rti, sqp-dense, sqp-rti-dense, panoc (NMPC).
         #[arg(long)]

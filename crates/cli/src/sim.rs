@@ -28,10 +28,14 @@ fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
                 .map_err(|e| CliError::input(format!("--planner: {e}")))?,
         );
     }
-    let form = if a.tracker == "nmpc" {
-        Form::Nonlinear
-    } else {
-        Form::Linear
+    let form = match a.tracker {
+        "lmpc" => Form::Linear,
+        "nmpc" => Form::Nonlinear,
+        other => {
+            return Err(CliError::input(format!(
+                "--tracker: unknown tracker {other:?} (expected lmpc or nmpc)"
+            )));
+        }
     };
     s.tracker = sidestep::files::backend_for(form, "--solver", a.solver)?;
     Ok(s)

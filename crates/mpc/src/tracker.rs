@@ -283,6 +283,45 @@ impl Backend {
         }
     }
 
+    /// This backend with its solver's tolerance (QP: `eps_abs` and
+    /// `eps_rel`; NLP: `tolerance`), iteration limit (QP `max_iter`, NLP
+    /// outer iterations) and time limit replaced where given. The settings
+    /// are validated when the tracker is built.
+    #[must_use]
+    pub fn with_limits(
+        mut self,
+        tolerance: Option<f64>,
+        max_iter: Option<u32>,
+        time_limit: Option<std::time::Duration>,
+    ) -> Self {
+        let nlp = |s: &mut NlpSettings| {
+            s.tolerance = tolerance.unwrap_or(s.tolerance);
+            s.max_iter = max_iter.unwrap_or(s.max_iter);
+            s.time_limit = time_limit.or(s.time_limit);
+        };
+        match &mut self {
+            Self::Linear { settings, .. } => {
+                settings.eps_abs = tolerance.unwrap_or(settings.eps_abs);
+                settings.eps_rel = tolerance.unwrap_or(settings.eps_rel);
+                settings.max_iter = max_iter.unwrap_or(settings.max_iter);
+                settings.time_limit = time_limit.or(settings.time_limit);
+            }
+            Self::Nonlinear {
+                solver: NlpKind::Sqp { settings, .. },
+                ..
+            } => nlp(&mut settings.nlp),
+            Self::Nonlinear {
+                solver: NlpKind::Panoc(settings),
+                ..
+            } => nlp(settings),
+            Self::Nonlinear {
+                solver: NlpKind::Ipopt,
+                ..
+            } => {}
+        }
+        self
+    }
+
     /// The form it solves.
     #[must_use]
     pub fn form(self) -> Form {

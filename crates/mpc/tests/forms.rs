@@ -426,3 +426,39 @@ fn solution_inputs_come_per_step() {
         assert_eq!(u, sol.u_at(k));
     }
 }
+
+/// A backend's limits replace its preset's: one outer iteration is a
+/// `MaxIterations` status with the iterate (data, not an error), and an
+/// out-of-range tolerance is refused when the tracker is built.
+#[test]
+fn backend_limits_are_statuses_and_validated() {
+    let robot = Arc::new(Humanoid::new());
+    let s = MpcSettings::defaults_for(robot.as_ref());
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let sampling = Sampling {
+        v_nom: 1.0,
+        dt: s.dt,
+        horizon: s.horizon,
+        input_dim: 3,
+    };
+    let reference = Reference::along_path(&path, None, 0.0, &sampling);
+    let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap()];
+    let one = Backend::SQP.with_limits(None, Some(1), None);
+    assert_eq!(one.name(), "sqp");
+    let mut one = one.build(robot.clone(), s.clone()).unwrap();
+    let sol = one.solve(&[0.0, 0.0, 0.0], &reference, &obstacles).unwrap();
+    assert_eq!(sol.status, sidestep_solvers::SolveStatus::MaxIterations);
+    assert_eq!(sol.x.len(), s.horizon);
+    let bad = Backend::DENSE.with_limits(Some(0.0), None, None);
+    assert!(matches!(
+        bad.build(robot, s),
+        Err(sidestep_mpc::MpcError::Solver(
+            sidestep_solvers::SolverError::Setting("eps_abs")
+        ))
+    ));
+}

@@ -532,7 +532,8 @@ impl Tracker {
     #[new]
     #[pyo3(signature = (backend = "dense", *, model = "humanoid", radius = None, horizon = 10, dt = 0.25,
                         q = (10.0, 10.0, 1.0), r = None, rho = 1000.0, u_min = None, u_max = None,
-                        obstacle_range = 3.0, max_obstacles = 8, warm_start = "shift"))]
+                        obstacle_range = 3.0, max_obstacles = 8, warm_start = "shift",
+                        tolerance = None, max_iter = None, time_limit = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -549,8 +550,35 @@ impl Tracker {
         obstacle_range: f64,
         max_obstacles: usize,
         warm_start: &str,
+        tolerance: Option<f64>,
+        max_iter: Option<u32>,
+        time_limit: Option<f64>,
     ) -> PyResult<Self> {
-        let backend: Backend = backend.parse().map_err(|e| bad(py, "backend", e))?;
+        if let Some(t) = tolerance.filter(|t| !(t.is_finite() && *t > 0.0)) {
+            return Err(bad(
+                py,
+                "tolerance",
+                format!("must be finite and > 0, got {t}"),
+            ));
+        }
+        if max_iter == Some(0) {
+            return Err(bad(py, "max_iter", "must be >= 1"));
+        }
+        let time_limit = time_limit
+            .map(|s| {
+                std::time::Duration::try_from_secs_f64(s).map_err(|_| {
+                    bad(
+                        py,
+                        "time_limit",
+                        format!("must be finite and >= 0, got {s}"),
+                    )
+                })
+            })
+            .transpose()?;
+        let backend: Backend = backend
+            .parse::<Backend>()
+            .map_err(|e| bad(py, "backend", e))?
+            .with_limits(tolerance, max_iter, time_limit);
         let robot = self::model(py, model, radius)?;
         let m = robot.input_dim();
         let defaults = robot.default_bounds();

@@ -57,6 +57,22 @@ def test_every_backend_tracks(backend):
     assert sol.objective > 0 and sol.x.shape == (8, 3)
 
 
+def test_solver_limits_and_warm_start():
+    """One outer iteration is a status with the iterate, not an exception;
+    with a kept warm start a re-solve of the same tick gives the same J."""
+    obstacles = [(2.0, 0.1, 0.3)]
+    path = sidestep.Planner().plan(obstacles, (0.0, 0.0, 0.0), (5.0, 0.0))
+    ref = sidestep.reference(path)
+    sol = sidestep.Tracker("sqp", max_iter=1).solve((0.0, 0.0, 0.0), ref, obstacles)
+    assert sol.status == "MaxIterations" and not sol.success
+    assert sol.x.shape == (10, 3)
+    keep = sidestep.Tracker("dense", warm_start="keep")
+    first = keep.solve((0.0, 0.0, 0.0), ref, obstacles)
+    again = keep.solve((0.0, 0.0, 0.0), ref, obstacles)
+    assert again.objective == pytest.approx(first.objective, rel=1e-9)
+    assert again.iterations <= first.iterations
+
+
 def test_unicycle_has_two_inputs():
     path = sidestep.Planner().plan([], (0.0, 0.0), (3.0, 0.0))
     ref = sidestep.reference(path, model="unicycle", horizon=5)
@@ -82,6 +98,10 @@ def test_unicycle_has_two_inputs():
         (lambda: sidestep.Tracker(r=[0.1, 0.1]), "r"),
         (lambda: sidestep.Tracker(u_min=[3.0, -0.3, -1.5]), "u_min[0]"),
         (lambda: sidestep.Reference([[0, 0, 0]], [[1, 0, 0]]), "x"),
+        (lambda: sidestep.Tracker(tolerance=0.0), "tolerance"),
+        (lambda: sidestep.Tracker(max_iter=0), "max_iter"),
+        (lambda: sidestep.Tracker(time_limit=-1.0), "time_limit"),
+        (lambda: sidestep.Tracker(warm_start="sometimes"), "warm_start"),
         (lambda: sidestep.run_episode(1, backend="gurobi"), "backend"),
     ],
 )

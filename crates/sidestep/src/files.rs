@@ -101,6 +101,9 @@ impl InputError {
             MpcError::BadSetting { field, .. } => Self::new(field.clone(), e.to_string()),
             MpcError::Dimension { field, .. } => Self::new(*field, e.to_string()),
             MpcError::NotFinite(field) => Self::new(*field, e.to_string()),
+            MpcError::Solver(sidestep_solvers::SolverError::Setting(field)) => {
+                Self::new(*field, format!("solver setting {field} is out of range"))
+            }
             _ => Self::at("solver", e),
         }
     }

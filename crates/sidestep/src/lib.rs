@@ -24,21 +24,49 @@
 //!
 //! let obstacles = [Obstacle::new(Point2::new(0.0, 0.1), 0.4)?];
 //! let query = Query::new(Pose::new(-3.0, 0.0, 0.0)?, Point2::new(3.0, 0.0), None)?;
-//! let mut planner = Davg::new(PlannerSettings { turn_weight: 0.3, ..Default::default() })?;
+//! let robot = Arc::new(Humanoid::new());
+//! let settings = PlannerSettings { turn_weight: 0.3, ..Default::default() };
+//! let mut planner = Davg::new(sidestep::planner_settings_for(robot.as_ref(), settings))?;
 //! let path = planner.plan(&obstacles, &query)?;
 //! assert!(path.length > 6.0 && path.points.len() > 2);
 //!
-//! let robot = Humanoid::new();
-//! let settings = MpcSettings::defaults_for(&robot);
-//! let reference = Reference::along_path(&path, None, 0.0, &Sampling { v_nom: 1.0, dt: settings.dt, horizon: settings.horizon, input_dim: 3 });
-//! let mut mpc = Backend::DENSE.build(Arc::new(robot), settings)?;
+//! let settings = MpcSettings::defaults_for(robot.as_ref());
+//! let sampling = Sampling { v_nom: 1.0, dt: settings.dt, horizon: settings.horizon, input_dim: 3 };
+//! let reference = Reference::along_path(&path, None, 0.0, &sampling);
+//! // Form × formulation × solver: the `dense` preset, with a 1 ms budget.
+//! let backend = Backend::DENSE.with_limits(None, None, Some(std::time::Duration::from_millis(1)));
+//! let mut mpc = backend.build(robot.clone(), settings)?;
 //! let solution = mpc.solve(&[-3.0, 0.0, 0.0], &reference, &obstacles)?;
 //! assert!(solution.status.is_success());
+//! assert_eq!(solution.inputs().len(), 10);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 #![deny(missing_docs)]
 
 pub mod files;
+
+use sidestep_graph::PlannerSettings;
+use sidestep_robot::RobotModel;
+
+/// `settings` for the robot `model`: the planner inflates obstacles by the
+/// model's radius, the radius the MPC adds too. The planner crate does not
+/// know robot models, so this is where the two radii are tied; the
+/// simulator and the file loaders do the same.
+///
+/// ```
+/// use sidestep::prelude::*;
+/// let robot = Humanoid::with_radius(0.25)?;
+/// let settings = sidestep::planner_settings_for(&robot, PlannerSettings::default());
+/// assert_eq!(settings.robot_radius, 0.25);
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
+#[must_use]
+pub fn planner_settings_for(model: &dyn RobotModel, settings: PlannerSettings) -> PlannerSettings {
+    PlannerSettings {
+        robot_radius: model.radius(),
+        ..settings
+    }
+}
 
 pub use sidestep_geometry as geometry;
 pub use sidestep_graph as graph;

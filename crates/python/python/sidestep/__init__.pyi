@@ -140,8 +140,17 @@ class Tracker:
         obstacle_range: float = 3.0,
         max_obstacles: int = 8,
         warm_start: Literal["shift", "keep", "off"] = "shift",
+        tolerance: Optional[float] = None,
+        max_iter: Optional[int] = None,
+        time_limit: Optional[float] = None,
     ) -> None:
-        """``warm_start``: the last solution shifted one step (a loop), kept (re-solving one tick) or none."""
+        """A tracker of ``backend``'s preset (SPEC §6 names) for ``model``.
+
+        ``warm_start``: the last solution shifted one step (a loop), kept
+        (re-solving one tick) or none. ``tolerance``, ``max_iter`` and
+        ``time_limit`` (s) replace the backend's solver settings (QP
+        tolerances and iterations for the LMPC, outer iterations for the NMPC).
+        """
     def solve(self, x0: Sequence[float], reference: Reference, obstacles: ObstacleRows) -> Solution:
         """One tick; a solver failure is a status, not an exception."""
     def forget_warm_start(self) -> None: ...
