@@ -45,6 +45,11 @@
 
 pub mod files;
 
+/// The README's Rust example, compiled and run as a doctest.
+#[doc = include_str!("../../../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;
+
 use sidestep_graph::PlannerSettings;
 use sidestep_robot::RobotModel;
 

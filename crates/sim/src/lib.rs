@@ -4,7 +4,7 @@
 //! ([`Perception`]), re-plans with a [`Planner`](sidestep_graph::Planner),
 //! builds the SPEC §3 reference, tracks it with a
 //! [`Tracker`], applies the first input (or the
-//! [`Fallback`] after a failed solve) to its true
+//! [`Fallback`](sidestep_mpc::Fallback) after a failed solve) to its true
 //! state, and the opponents move by their [`Behaviour`]. The stack remembers
 //! opponents it has seen ([`Stack::memory`]) and feeds the MPC's slack back
 //! to the planner ([`Squeeze`]: an opponent that squeezes the robot is
@@ -146,7 +146,7 @@ pub struct Squeeze {
 impl Default for Squeeze {
     /// 5 cm of LMPC slack, 0.4 m extra, held 1 s (chosen on seeds 1–500,
     /// 1000–1499, 2000–2499 and checked on 5000–5499, 6000–6499,
-    /// 7000–7499: README, closed loop).
+    /// 7000–7499: docs/DESIGN.md, closed loop).
     fn default() -> Self {
         Self {
             threshold: 0.05,

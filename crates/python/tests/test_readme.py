@@ -1,0 +1,26 @@
+"""The README's Python examples run as written."""
+
+import pathlib
+import re
+
+import pytest
+
+README = pathlib.Path(__file__).resolve().parents[3] / "README.md"
+
+
+def blocks():
+    return re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+
+
+def test_readme_example_and_plot(tmp_path, monkeypatch):
+    example, plot = blocks()[:2]
+    scope = {}
+    exec(compile(example, "README example", "exec"), scope)
+    assert scope["path"].length > 10.0 and scope["solution"].success
+    assert len(scope["records"]) == 100
+    matplotlib = pytest.importorskip("matplotlib")
+    matplotlib.use("Agg")
+    monkeypatch.chdir(tmp_path)
+    exec(compile(plot, "README plot", "exec"), scope)
+    scope["fig"].savefig(tmp_path / "plot.png")
+    assert (tmp_path / "plot.png").stat().st_size > 10_000
