@@ -338,28 +338,12 @@ fn public_types_are_send() {
 fn a_kept_warm_start_converges_on_one_tick() {
     use sidestep_mpc::WarmStart;
     let robot = Arc::new(Humanoid::new());
-    let path = Path::from_points(
-        [Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)],
-        0.0,
-        None,
-        0.0,
-    );
     let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap()];
     let keep = MpcSettings {
         warm_start: WarmStart::Keep,
         ..MpcSettings::defaults_for(robot.as_ref())
     };
-    let reference = Reference::along_path(
-        &path,
-        None,
-        0.0,
-        &Sampling {
-            v_nom: 1.0,
-            dt: keep.dt,
-            horizon: keep.horizon,
-            input_dim: 3,
-        },
-    );
+    let reference = straight_reference(5.0, &keep, 3);
     let x0 = [0.0, 0.0, 0.0];
     let full = Backend::SQP_DENSE
         .build(robot.clone(), keep.clone())
@@ -404,19 +388,7 @@ fn a_kept_warm_start_converges_on_one_tick() {
 fn solution_inputs_come_per_step() {
     let robot = Arc::new(Unicycle::new());
     let s = MpcSettings::defaults_for(robot.as_ref());
-    let path = Path::from_points(
-        [Point2::new(0.0, 0.0), Point2::new(3.0, 0.0)],
-        0.0,
-        None,
-        0.0,
-    );
-    let sampling = Sampling {
-        v_nom: 1.0,
-        dt: s.dt,
-        horizon: s.horizon,
-        input_dim: 2,
-    };
-    let reference = Reference::along_path(&path, None, 0.0, &sampling);
+    let reference = straight_reference(3.0, &s, 2);
     let mut t = Backend::DENSE.build(robot, s).unwrap();
     let sol = t.solve(&[0.0, 0.0, 0.0], &reference, &[]).unwrap();
     assert_eq!(sol.input_dim(), 2);
@@ -434,19 +406,7 @@ fn solution_inputs_come_per_step() {
 fn backend_limits_are_statuses_and_validated() {
     let robot = Arc::new(Humanoid::new());
     let s = MpcSettings::defaults_for(robot.as_ref());
-    let path = Path::from_points(
-        [Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)],
-        0.0,
-        None,
-        0.0,
-    );
-    let sampling = Sampling {
-        v_nom: 1.0,
-        dt: s.dt,
-        horizon: s.horizon,
-        input_dim: 3,
-    };
-    let reference = Reference::along_path(&path, None, 0.0, &sampling);
+    let reference = straight_reference(5.0, &s, 3);
     let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap()];
     let one = Backend::SQP.with_limits(None, Some(1), None);
     assert_eq!(one.name(), "sqp");
@@ -461,4 +421,22 @@ fn backend_limits_are_statuses_and_validated() {
             sidestep_solvers::SolverError::Setting("eps_abs")
         ))
     ));
+}
+
+/// The reference along the straight path from the origin to `(to, 0)` at
+/// 1 m/s, sampled as `s` says, for `input_dim` inputs.
+fn straight_reference(to: f64, s: &MpcSettings, input_dim: usize) -> Reference {
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(to, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let sampling = Sampling {
+        v_nom: 1.0,
+        dt: s.dt,
+        horizon: s.horizon,
+        input_dim,
+    };
+    Reference::along_path(&path, None, 0.0, &sampling)
 }
