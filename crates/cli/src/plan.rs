@@ -65,7 +65,8 @@ pub fn run(
 
 /// The scene picture: field, discs and polygons, active region, edges, path.
 fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> String {
-    let f = sc.field;
+    // Without a field ("field": null) the picture keeps the default extent.
+    let f = sc.field.unwrap_or_default();
     let mut svg = Svg::new(f.x_min, f.x_max, f.y_min, f.y_max, 60.0, 70.0);
     let field = [
         Point2::new(f.x_min, f.y_min),
@@ -73,11 +74,24 @@ fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> St
         Point2::new(f.x_max, f.y_max),
         Point2::new(f.x_min, f.y_max),
     ];
+    let (fill, stroke) = if sc.field.is_some() {
+        ("#e8f4e8", "#6a6")
+    } else {
+        ("#f4f4f4", "#ccc")
+    };
     svg.poly(
         &field,
         true,
-        "fill=\"#e8f4e8\" stroke=\"#6a6\" stroke-width=\"2\"",
+        &format!("fill=\"{fill}\" stroke=\"{stroke}\" stroke-width=\"2\""),
     );
+    // The playable area F: where the robot's centre may go (SPEC §2.5).
+    if let Some(area) = sc.query.area {
+        svg.poly(
+            &area.corners(),
+            true,
+            "fill=\"none\" stroke=\"#6a6\" stroke-width=\"1\" stroke-dasharray=\"8 4\"",
+        );
+    }
     let field_px = svg.field_height() - 70.0;
     if let Some(region) = p.active_region() {
         svg.poly(
@@ -151,5 +165,8 @@ fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> St
     }
     svg.legend(6, field_px, "#2e7d32", "", "start pose");
     svg.legend(7, field_px, "#f9a825", "", "goal");
+    if sc.query.area.is_some() {
+        svg.legend(8, field_px, "#6a6", "8 4", "playable area (robot centre)");
+    }
     svg.finish()
 }

@@ -118,6 +118,18 @@ fn bad_input_is_exit_2_naming_the_field() {
             "{\"start\": {\"x\": -5, \"y\": 0},\n \"goal\": ",
             "line 2 column",
         ),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 6.9, "y": 0}, "obstacles": []}"#,
+            "goal: outside the playable area",
+        ),
+        (
+            r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 0, "y": 0}, "obstacles": [], "field": {"x_min": -1, "x_max": 1, "y_min": -1, "y_max": 1, "margin": 0.7}}"#,
+            "field.margin",
+        ),
+        (
+            r#"{"start": {"x": 0, "y": 0}, "goal": {"x": 0, "y": 0}, "obstacles": [], "field": {"x_min": -1, "x_max": 1, "y_min": -1, "y_max": 1, "margin": 0.7}}"#,
+            "field.margin",
+        ),
     ];
     for (i, (text, needle)) in cases.iter().enumerate() {
         let f = write_temp(&format!("bad{i}.json"), text);

@@ -66,6 +66,9 @@ pub enum GeometryError {
     /// A polygon has fewer than 3 or more than [`MAX_SIDES`] sides.
     #[error("sides must be between 3 and {MAX_SIDES}, got {0}")]
     BadSides(usize),
+    /// A rectangle with no area (its minimum not below its maximum).
+    #[error("the rectangle is empty: its minimum must be below its maximum in x and y")]
+    EmptyRect,
 }
 
 /// Checks that `value` is finite, naming `field` otherwise.
@@ -201,6 +204,81 @@ impl Obstacle {
                 value: rho,
             })
         }
+    }
+}
+
+/// An axis-aligned rectangle: the playable area `F` of SPEC §2.5 (the field
+/// shrunk by the robot's radius and the margin), which the robot's centre
+/// must not leave.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rect {
+    min: Point2<f64>,
+    max: Point2<f64>,
+}
+
+impl Rect {
+    /// The rectangle `[min.x, max.x] × [min.y, max.y]`.
+    ///
+    /// # Errors
+    /// [`GeometryError::NotFinite`] for a NaN or infinite corner,
+    /// [`GeometryError::EmptyRect`] unless `min < max` in both coordinates.
+    pub fn new(min: Point2<f64>, max: Point2<f64>) -> Result<Self, GeometryError> {
+        for (field, value) in [
+            ("min.x", min.x),
+            ("min.y", min.y),
+            ("max.x", max.x),
+            ("max.y", max.y),
+        ] {
+            if !value.is_finite() {
+                return Err(GeometryError::NotFinite { field, value });
+            }
+        }
+        if !(min.x < max.x && min.y < max.y) {
+            return Err(GeometryError::EmptyRect);
+        }
+        Ok(Self { min, max })
+    }
+
+    /// Lower-left corner.
+    #[must_use]
+    pub fn min(&self) -> Point2<f64> {
+        self.min
+    }
+
+    /// Upper-right corner.
+    #[must_use]
+    pub fn max(&self) -> Point2<f64> {
+        self.max
+    }
+
+    /// This rectangle shrunk by `by` on every side (grown when negative).
+    ///
+    /// # Errors
+    /// [`GeometryError::EmptyRect`] when nothing (or no area) is left.
+    pub fn shrunk(&self, by: f64) -> Result<Self, GeometryError> {
+        let d = Vector2::new(by, by);
+        Self::new(self.min + d, self.max - d)
+    }
+
+    /// Whether `p` lies in the closed rectangle, up to [`EPS`] (SPEC §2.5: a
+    /// node outside by more than EPS is not a node).
+    #[must_use]
+    pub fn contains(&self, p: Point2<f64>) -> bool {
+        p.x >= self.min.x - EPS
+            && p.x <= self.max.x + EPS
+            && p.y >= self.min.y - EPS
+            && p.y <= self.max.y + EPS
+    }
+
+    /// The four corners, counter-clockwise from the lower left.
+    #[must_use]
+    pub fn corners(&self) -> [Point2<f64>; 4] {
+        [
+            self.min,
+            Point2::new(self.max.x, self.min.y),
+            self.max,
+            Point2::new(self.min.x, self.max.y),
+        ]
     }
 }
 

@@ -284,6 +284,14 @@ impl Engine {
             self.owner.extend((0..n as u32).map(|k| (i, k)));
         }
 
+        // Vertices outside the playable area are not nodes (SPEC §2.5).
+        if query.area.is_some() {
+            for id in 2..count {
+                if !query.allows(self.pos[id]) {
+                    self.canon[id] = NONE;
+                }
+            }
+        }
         // Coverage and coincidence between polygons whose circumcircles meet.
         for i in 0..m {
             for j in (i + 1)..m {

@@ -55,8 +55,8 @@ pub mod scenes;
 use engine::Engine;
 pub use engine::GraphStats;
 use sidestep_geometry::{
-    EPS, GeometryError, MAX_SIDES, Obstacle, Path, Point2, Pose, RegularPolygon, Vector2, finite,
-    wrap_angle,
+    EPS, GeometryError, MAX_SIDES, Obstacle, Path, Point2, Pose, Rect, RegularPolygon, Vector2,
+    finite, wrap_angle,
 };
 use std::fmt;
 use std::str::FromStr;
@@ -96,6 +96,9 @@ pub enum PlanError {
     /// No collision-free path joins start and goal.
     #[error("no path from start to goal")]
     NoPath,
+    /// The goal lies outside the playable area (SPEC §2.5).
+    #[error("goal: outside the playable area (the field shrunk by robot.radius + field.margin)")]
+    GoalOutside,
 }
 
 /// Settings shared by the three planners (SPEC §6 `planner`).
@@ -176,6 +179,10 @@ pub struct Query {
     pub goal: Point2<f64>,
     /// Goal heading θ_g, when the robot must arrive facing a direction.
     pub goal_heading: Option<f64>,
+    /// The playable area `F` of SPEC §2.5, when the field constrains the
+    /// path: no node outside it, the goal inside it; only the start may lie
+    /// outside (its first segment walks in). `None`: unbounded.
+    pub area: Option<Rect>,
 }
 
 impl Query {
@@ -198,7 +205,34 @@ impl Query {
             start,
             goal,
             goal_heading,
+            area: None,
         })
+    }
+
+    /// This query within the playable area `area` (SPEC §2.5).
+    ///
+    /// # Errors
+    /// [`PlanError::GoalOutside`] when the goal lies outside `area`.
+    pub fn within(self, area: Rect) -> Result<Self, PlanError> {
+        let q = Self {
+            area: Some(area),
+            ..self
+        };
+        q.check_area()?;
+        Ok(q)
+    }
+
+    /// The goal lies in the playable area, if there is one.
+    fn check_area(&self) -> Result<(), PlanError> {
+        match self.area {
+            Some(a) if !a.contains(self.goal) => Err(PlanError::GoalOutside),
+            _ => Ok(()),
+        }
+    }
+
+    /// Whether `p` may be a node: inside the playable area, if any.
+    pub(crate) fn allows(&self, p: Point2<f64>) -> bool {
+        self.area.is_none_or(|a| a.contains(p))
     }
 }
 
@@ -361,6 +395,7 @@ impl Core {
         w: f64,
         out: &mut Path,
     ) -> Result<GraphStats, PlanError> {
+        query.check_area()?;
         self.load(obstacles)?;
         self.straight = false;
         if let Some(stats) = Self::trivial(query, w, out) {
@@ -579,6 +614,7 @@ impl Planner for Davg {
         out: &mut Path,
     ) -> Result<GraphStats, PlanError> {
         let w = self.core.settings.turn_weight;
+        query.check_area()?;
         self.core.load(obstacles)?;
         self.core.straight = false;
         self.active.clear();

@@ -37,6 +37,9 @@ pub fn plan(
     turn_weight: f64,
 ) -> Result<(Path, GraphStats), PlanError> {
     let (s, g) = (query.start.position, query.goal);
+    if query.area.is_some_and(|a| !a.contains(g)) {
+        return Err(PlanError::GoalOutside);
+    }
     if (g - s).norm() < EPS {
         let path = Path::from_points([s], query.start.theta, query.goal_heading, turn_weight);
         return Ok((path, GraphStats { nodes: 1, edges: 0 }));
@@ -47,7 +50,7 @@ pub fn plan(
     let mut owner: Vec<Option<usize>> = vec![None, None];
     for (i, poly) in polys.iter().enumerate() {
         for v in poly.vertices() {
-            if !covered(v) && pos.iter().all(|&p| (p - v).norm() >= EPS) {
+            if !covered(v) && query.allows(v) && pos.iter().all(|&p| (p - v).norm() >= EPS) {
                 pos.push(v);
                 owner.push(Some(i));
             }

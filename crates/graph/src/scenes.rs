@@ -85,6 +85,7 @@ pub fn scene(layout: Layout, n: usize, seed: u64) -> (Vec<Obstacle>, Query) {
         start,
         goal: g,
         goal_heading: None,
+        area: None,
     };
     (obstacles, query)
 }

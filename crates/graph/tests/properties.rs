@@ -273,6 +273,83 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(std::env::var("AREA_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)))]
+
+    /// SPEC §2.5: with a playable area narrow enough to bind and the start
+    /// inside it, the lazy planners equal the brute-force full graph built
+    /// on the same rule (no node outside F), every path vertex lies in F,
+    /// and the area never makes a path cheaper than the unbounded one. (With
+    /// the start inside the convex F the shortest path in F bends only at
+    /// vertices in F, tangent and taut, so the search's pruning stays
+    /// exact; a start outside F is not covered: docs/DESIGN.md.)
+    #[test]
+    fn playable_area_binds_every_planner((obs, q, sides) in arb_case(), frac in 0.0..1.0f64, w in prop_oneof![Just(0.0), Just(0.3)]) {
+        // Half-height between what holds start and goal and the field's.
+        let lo = q.start.position.y.abs().max(q.goal.y.abs()) + 1e-6;
+        prop_assume!(lo < 4.2);
+        let half = lo + frac * (4.2 - lo);
+        let area = sidestep_geometry::Rect::new(Point2::new(-6.7, -half), Point2::new(6.7, half)).unwrap();
+        let fenced = q.within(area).unwrap();
+        let s = settings(sides, w);
+        let ps = polys(&obs, &s);
+        for kind in [PlannerKind::Vg, PlannerKind::Avg, PlannerKind::Davg] {
+            let weight = if kind == PlannerKind::Vg { 0.0 } else { w };
+            let lazy = solve(kind, s, &obs, &fenced);
+            let free = solve(kind, s, &obs, &q);
+            if kind != PlannerKind::Davg {
+                let full = reference::plan(&ps, &fenced, weight).map(|r| r.0);
+                prop_assert_eq!(lazy.is_ok(), full.is_ok(), "{} {:?} {:?}", kind, lazy, full);
+                if let (Ok(a), Ok(b)) = (&lazy, &full) {
+                    prop_assert!((a.cost - b.cost).abs() < 1e-9, "{} lazy {} full {}", kind, a.cost, b.cost);
+                }
+            }
+            let Ok(path) = lazy else { continue };
+            for v in &path.points[1..] {
+                prop_assert!(area.contains(*v), "{} vertex {:?} outside", kind, v);
+            }
+            if let Ok(free) = free {
+                prop_assert!(path.cost >= free.cost - 1e-9, "{} fenced {} free {}", kind, path.cost, free.cost);
+            }
+        }
+    }
+}
+
+/// A goal outside the playable area is bad input, before anything else
+/// (also when start and goal coincide); the start may lie outside.
+#[test]
+fn goal_outside_the_area_is_refused_and_the_start_may_walk_in() {
+    let area =
+        sidestep_geometry::Rect::new(Point2::new(-6.7, -4.2), Point2::new(6.7, 4.2)).unwrap();
+    let q = query(6.9, 0.0, 0.0, 6.9, 0.0, None);
+    assert_eq!(q.within(area).unwrap_err(), PlanError::GoalOutside);
+    let mut bypass = q;
+    bypass.area = Some(area);
+    for kind in PlannerKind::ALL {
+        let mut p = kind.build(settings(10, 0.3)).unwrap();
+        assert_eq!(p.plan(&[], &bypass).unwrap_err(), PlanError::GoalOutside);
+    }
+    // The start outside F (beyond the right border): the path walks in,
+    // and round an obstacle it stays inside F.
+    let q = query(6.9, 4.4, PI, -5.0, 4.0, None).within(area).unwrap();
+    let obs = [disc(0.0, 4.0, 0.4)];
+    for kind in PlannerKind::ALL {
+        let mut p = kind.build(settings(10, 0.3)).unwrap();
+        let path = p.plan(&obs, &q).unwrap();
+        assert!(
+            path.points[1..].iter().all(|v| area.contains(*v)),
+            "{kind}: {:?}",
+            path.points
+        );
+        // It passes below the obstacle: above is outside F.
+        assert!(
+            path.points.iter().any(|v| v.y <= 4.0 - 0.7 + 1e-9),
+            "{kind}: {:?}",
+            path.points
+        );
+    }
+}
+
 /// The tautness rule and the bundle filters prune the lazy search; on 1000
 /// seeded scenes (any headings, goal headings, turn weights up to 3) AVG
 /// still finds the full augmented graph's optimum.

@@ -5,8 +5,8 @@
 #![allow(clippy::unwrap_used)]
 
 use serde_json::Value;
-use sidestep_geometry::{Obstacle, Path, Point2, Pose, RegularPolygon, Vector2};
-use sidestep_graph::{PlannerKind, PlannerSettings, Query, reference};
+use sidestep_geometry::{Obstacle, Path, Point2, Pose, Rect, RegularPolygon, Vector2};
+use sidestep_graph::{PlanError, PlannerKind, PlannerSettings, Query, reference};
 
 fn dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/vectors/plan")
@@ -54,12 +54,30 @@ fn cases() -> Vec<Case> {
                 .collect();
             let st = &input["start"];
             let gl = &input["goal"];
-            let query = Query::new(
+            let mut query = Query::new(
                 Pose::new(num(&st["x"]), num(&st["y"]), num(&st["theta"])).expect("start"),
                 Point2::new(num(&gl["x"]), num(&gl["y"])),
                 gl["theta"].as_f64(),
             )
             .expect("query");
+            // SPEC §2.5: the default field when the file has none, no field
+            // for `"field": null`; the playable area is the field shrunk by
+            // the robot's radius and the margin.
+            let default =
+                serde_json::json!({"x_min": -7.0, "x_max": 7.0, "y_min": -4.5, "y_max": 4.5});
+            let field = input.get("field").unwrap_or(&default);
+            if !field.is_null() {
+                let rect = Rect::new(
+                    Point2::new(num(&field["x_min"]), num(&field["y_min"])),
+                    Point2::new(num(&field["x_max"]), num(&field["y_max"])),
+                )
+                .expect("field");
+                let margin = field.get("margin").map_or(0.0, num);
+                query.area = Some(
+                    rect.shrunk(num(&input["robot"]["radius"]) + margin)
+                        .expect("area"),
+                );
+            }
             let settings = PlannerSettings {
                 sides: input["planner"]["sides"].as_u64().expect("sides") as usize,
                 turn_weight: num(&input["planner"]["turn_weight"]),
@@ -87,8 +105,20 @@ fn planners_match_reference_vectors() {
     for case in cases() {
         for kind in PlannerKind::ALL {
             let mut planner = kind.build(case.settings).expect("settings");
-            let path: Path = planner.plan(&case.obstacles, &case.query).expect("path");
             let exp = &case.expected[kind.name()];
+            let result = planner.plan(&case.obstacles, &case.query);
+            if let Some(error) = exp["error"].as_str() {
+                let want = if error == "bad_input" {
+                    PlanError::GoalOutside
+                } else {
+                    PlanError::NoPath
+                };
+                if result.as_ref().err() != Some(&want) {
+                    failures.push(format!("{} {kind}: {result:?}, expected {want}", case.name));
+                }
+                continue;
+            }
+            let path: Path = result.expect("path");
             if !close(path.cost, num(&exp["cost"]))
                 || !close(
                     path.length,
@@ -141,6 +171,9 @@ fn brute_force_reference_matches_vectors() {
             })
             .collect();
         for (kind, w) in [("vg", 0.0), ("avg", case.settings.turn_weight)] {
+            if case.expected[kind]["error"].is_string() {
+                continue;
+            }
             let (path, _) = reference::plan(&polys, &case.query, w).expect("path");
             let want = num(&case.expected[kind]["cost"]);
             if !close(path.cost, want) {

@@ -16,6 +16,11 @@ MPC = cases("mpc")
 @pytest.mark.parametrize("planner", ["vg", "avg", "davg"])
 def test_plan_vector(name, scenario, expected, planner):
     want = expected[planner]
+    if want.get("error") == "bad_input":
+        with pytest.raises(sidestep.InputError) as info:
+            sidestep.plan(scenario, planner)
+        assert info.value.field == want["field"]
+        return
     if "error" in want:
         with pytest.raises(sidestep.NoPathError):
             sidestep.plan(scenario, planner)

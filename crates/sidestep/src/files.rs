@@ -26,7 +26,7 @@
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::{Value, json};
-use sidestep_geometry::{GeometryError, Obstacle, Path, Point2, Pose, Vector2};
+use sidestep_geometry::{GeometryError, Obstacle, Path, Point2, Pose, Rect, Vector2};
 use sidestep_graph::{GraphStats, PlanError, Planner, PlannerKind, PlannerSettings, Query};
 use sidestep_mpc::{Backend, Form, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
 use sidestep_robot::{Bounds, RobotError, RobotModel, model_by_name};
@@ -89,6 +89,7 @@ impl InputError {
             PlanError::Obstacle { index, .. } => format!("obstacles[{index}]"),
             PlanError::Query(g) => geometry_field(g).unwrap_or("start").to_owned(),
             PlanError::NoEscape { which } => (*which).to_owned(),
+            PlanError::GoalOutside => "goal".to_owned(),
             _ => "planner".to_owned(),
         };
         Self::new(field, e.to_string())
@@ -212,8 +213,9 @@ fn dim(field: &str, expected: usize, got: usize) -> Result<(), InputError> {
     }
 }
 
-/// The field rectangle of a scenario (for pictures and the simulator; the
-/// planners do not constrain paths to it yet).
+/// The field of a scenario (SPEC §2.5): its rectangle and the margin; the
+/// robot's centre must stay in the playable area, the rectangle shrunk by
+/// `robot.radius + margin` on every side.
 #[derive(Debug, Clone, Copy, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct Field {
@@ -225,18 +227,66 @@ pub struct Field {
     pub y_min: f64,
     /// Top edge (m).
     pub y_max: f64,
+    /// Extra distance (m) the robot's disc keeps from the lines (negative:
+    /// it may cross them by that much).
+    #[serde(default)]
+    pub margin: f64,
 }
 
 impl Default for Field {
-    /// The 14 m × 9 m field of SPEC §6.
+    /// The 14 m × 9 m field of SPEC §6, margin 0.
     fn default() -> Self {
         Self {
             x_min: -7.0,
             x_max: 7.0,
             y_min: -4.5,
             y_max: 4.5,
+            margin: 0.0,
         }
     }
+}
+
+impl Field {
+    /// The field's rectangle.
+    ///
+    /// # Errors
+    /// [`InputError`] naming `field` (or the bad coordinate).
+    pub fn rect(&self) -> Result<Rect, InputError> {
+        for (name, v) in [
+            ("field.x_min", self.x_min),
+            ("field.x_max", self.x_max),
+            ("field.y_min", self.y_min),
+            ("field.y_max", self.y_max),
+            ("field.margin", self.margin),
+        ] {
+            finite(name, v)?;
+        }
+        Rect::new(
+            Point2::new(self.x_min, self.y_min),
+            Point2::new(self.x_max, self.y_max),
+        )
+        .map_err(|_| InputError::at("field", "x_min < x_max and y_min < y_max required"))
+    }
+
+    /// The playable area for a robot of `robot_radius` (SPEC §2.5).
+    ///
+    /// # Errors
+    /// [`InputError`] naming `field.margin` when nothing is left.
+    pub fn playable(&self, robot_radius: f64) -> Result<Rect, InputError> {
+        self.rect()?
+            .shrunk(robot_radius + self.margin)
+            .map_err(|_| {
+                InputError::at(
+                    "field.margin",
+                    "the field shrunk by robot.radius + margin leaves no playable area",
+                )
+            })
+    }
+}
+
+/// `field` absent: the default field; `null`: none.
+fn default_field() -> Option<Field> {
+    Some(Field::default())
 }
 
 /// The robot models of SPEC §4, by name.
@@ -355,7 +405,7 @@ struct PlannerSpec {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ScenarioFile {
-    #[serde(default)]
+    #[serde(default = "default_field")]
     field: Option<Field>,
     #[serde(default)]
     robot: Option<RobotSpec>,
@@ -369,8 +419,9 @@ struct ScenarioFile {
 /// A validated planning scenario (SPEC §6).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
-    /// Field rectangle.
-    pub field: Field,
+    /// The field (`None`: `"field": null`, no field); `query.area` holds
+    /// its playable area.
+    pub field: Option<Field>,
     /// Robot model.
     pub model: Model,
     /// Obstacles in input order.
@@ -401,22 +452,9 @@ impl Scenario {
     }
 
     fn from_file(file: ScenarioFile) -> Result<Self, InputError> {
-        let field = file.field.unwrap_or_default();
-        for (name, v) in [
-            ("field.x_min", field.x_min),
-            ("field.x_max", field.x_max),
-            ("field.y_min", field.y_min),
-            ("field.y_max", field.y_max),
-        ] {
-            finite(name, v)?;
-        }
-        if field.x_min >= field.x_max || field.y_min >= field.y_max {
-            return Err(InputError::at(
-                "field",
-                "x_min < x_max and y_min < y_max required",
-            ));
-        }
+        let field = file.field;
         let (model, radius) = file.robot.unwrap_or_default().resolve()?;
+        let area = field.map(|f| f.playable(radius)).transpose()?;
         let start = Pose::new(
             finite("start.x", file.start.x)?,
             finite("start.y", file.start.y)?,
@@ -432,7 +470,11 @@ impl Scenario {
             .theta
             .map(|t| finite("goal.theta", t))
             .transpose()?;
-        let query = Query::new(start, goal, goal_heading).map_err(|e| InputError::from_plan(&e))?;
+        let mut query =
+            Query::new(start, goal, goal_heading).map_err(|e| InputError::from_plan(&e))?;
+        if let Some(area) = area {
+            query = query.within(area).map_err(|e| InputError::from_plan(&e))?;
+        }
         let obstacles = obstacles(&file.obstacles, radius)?;
         let spec = file.planner.unwrap_or_default();
         let planner = match spec.kind.as_deref() {

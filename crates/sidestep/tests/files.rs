@@ -56,6 +56,13 @@ fn check_type_errors(load: fn(&str) -> Result<(), InputError>, files: &[PathBuf]
     let mut checked = 0;
     for f in files {
         let text = std::fs::read_to_string(f).expect("read");
+        let expected = f.to_string_lossy().replace(".json", ".expected.json");
+        if std::fs::read_to_string(expected).is_ok_and(|e| e.contains("\"bad_input\"")) {
+            // The vector is bad input itself (a goal outside the field).
+            let err = load(&text).expect_err("bad input");
+            assert_eq!(err.field(), Some("goal"), "{}: {err}", f.display());
+            continue;
+        }
         load(&text).unwrap_or_else(|e| panic!("{}: {e}", f.display()));
         let doc: Value = serde_json::from_str(&text).expect("json");
         let mut paths = Vec::new();
