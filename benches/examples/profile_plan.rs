@@ -1,4 +1,5 @@
-//! Runs one planner cell in a loop, for profilers: `profile_plan N SIDES`.
+//! Runs one planner cell in a loop, for profilers: `profile_plan N SIDES
+//! [field]` (`field`: within the default field's playable area, SPEC §2.5).
 //! Prints the total cost (a checksum: a change that keeps the answers keeps
 //! it) and the median / p99 of the single calls in microseconds.
 use sidestep_geometry::Path;
@@ -15,6 +16,12 @@ fn main() {
         args.first().copied().unwrap_or(64),
         args.get(1).copied().unwrap_or(16),
     );
+    let field = std::env::args().any(|a| a == "field");
+    let area = sidestep_geometry::Rect::new(
+        sidestep_geometry::Point2::new(-6.7, -4.2),
+        sidestep_geometry::Point2::new(6.7, 4.2),
+    )
+    .expect("area");
     let sc: Vec<_> = (0..32)
         .map(|s| {
             scene(
@@ -26,6 +33,14 @@ fn main() {
                 n,
                 s,
             )
+        })
+        .map(|(o, q)| {
+            let q = if field {
+                q.within(area).unwrap_or(q)
+            } else {
+                q
+            };
+            (o, q)
         })
         .collect();
     let settings = PlannerSettings {
