@@ -125,6 +125,10 @@ pub(crate) struct Engine {
     owner: Vec<(u32, u32)>,
     escape_start: u32,
     escape_goal: u32,
+    /// The start lies outside the playable area (and in no polygon): its
+    /// first leg may cross the border, so the first bend may be any node
+    /// (see [`Engine::setup`]).
+    start_outside: bool,
     /// Direct candidate edges per node: a range into the flat arrays below.
     range: Vec<(u32, u32)>,
     /// Per node and wedge (`2 j + w`, see [`Engine::sides_of`]): first
@@ -336,6 +340,20 @@ impl Engine {
                 .ok_or(PlanError::NoEscape { which: "start" })?;
             self.owner[self.escape_start as usize].0 = NONE;
         }
+        // A start outside F (SPEC §2.5) walks in: its first leg may cross the
+        // border, so the best first bend can be a vertex where the path is
+        // neither tangent nor taut (the taut bend would be a vertex outside
+        // F). The first leg may then go to any node, and every node is free
+        // of the tangency rule; from the first bend on the path stays in the
+        // convex F, where the target-side tangency still holds.
+        self.start_outside = !start_cover && !query.allows(s);
+        if self.start_outside {
+            for id in 2..count {
+                if self.canon[id] == id as u32 {
+                    self.owner[id].0 = NONE;
+                }
+            }
+        }
         if goal_cover {
             let sg = s - g;
             let len = sg.norm();
@@ -470,6 +488,13 @@ impl Engine {
             self.range[j as usize] = (begin, self.e_src.len() as u32);
             self.block[2 * j as usize] = (0, 0);
             return;
+        }
+        if j == START && self.start_outside {
+            for t in 2..self.canon.len() as u32 {
+                if self.canon[t as usize] == t {
+                    self.push_direct(j, t, NONE);
+                }
+            }
         }
         if j == self.escape_goal {
             self.push_edge(j, GOAL, Vis::Visible);

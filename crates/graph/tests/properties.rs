@@ -276,17 +276,18 @@ proptest! {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(std::env::var("AREA_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)))]
 
-    /// SPEC §2.5: with a playable area narrow enough to bind and the start
-    /// inside it, the lazy planners equal the brute-force full graph built
-    /// on the same rule (no node outside F), every path vertex lies in F,
-    /// and the area never makes a path cheaper than the unbounded one. (With
-    /// the start inside the convex F the shortest path in F bends only at
-    /// vertices in F, tangent and taut, so the search's pruning stays
-    /// exact; a start outside F is not covered: docs/DESIGN.md.)
+    /// SPEC §2.5: with a playable area narrow enough to bind, the lazy
+    /// planners equal the brute-force full graph built on the same rule (no
+    /// node outside F; the start may lie outside and walk in), every path
+    /// vertex but the start lies in F, and the area never makes a path
+    /// cheaper than the unbounded one (escapes aside).
     #[test]
     fn playable_area_binds_every_planner((obs, q, sides) in arb_case(), frac in 0.0..1.0f64, w in prop_oneof![Just(0.0), Just(0.3)]) {
-        // Half-height between what holds start and goal and the field's.
-        let lo = q.start.position.y.abs().max(q.goal.y.abs()) + 1e-6;
+        // Half-height between what holds the goal (and, on every other
+        // case, the start) and the field's.
+        let inside = frac < 0.5;
+        let frac = 2.0 * (frac % 0.5);
+        let lo = if inside { q.start.position.y.abs() } else { 0.0 }.max(q.goal.y.abs()) + 1e-6;
         prop_assume!(lo < 4.2);
         let half = lo + frac * (4.2 - lo);
         let area = sidestep_geometry::Rect::new(Point2::new(-6.7, -half), Point2::new(6.7, half)).unwrap();
@@ -308,7 +309,10 @@ proptest! {
             for v in &path.points[1..] {
                 prop_assert!(area.contains(*v), "{} vertex {:?} outside", kind, v);
             }
-            if let Ok(free) = free {
+            // Fewer nodes never give a cheaper path, unless an escape
+            // (SPEC §2.4: the nearest vertex, not the best) moved.
+            let escapes = ps.iter().any(|p| p.covers(q.start.position) || p.covers(q.goal));
+            if let (Ok(free), false) = (free, escapes) {
                 prop_assert!(path.cost >= free.cost - 1e-9, "{} fenced {} free {}", kind, path.cost, free.cost);
             }
         }
