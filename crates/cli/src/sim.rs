@@ -74,8 +74,16 @@ fn run_one(label: &str, stack: &Stack, a: &SimArgs<'_>) -> Result<Vec<EpisodeRep
 
 fn header(compare: bool) {
     print!(
-        "{:<26} {:>8} {:>10} {:>9} {:>11} {:>10} {:>10} {:>7}",
-        "stack", "success", "collision", "time (s)", "clear. (m)", "p50 (µs)", "p99 (µs)", "flips"
+        "{:<26} {:>8} {:>10} {:>8} {:>9} {:>11} {:>10} {:>10} {:>7}",
+        "stack",
+        "success",
+        "collision",
+        "left F",
+        "time (s)",
+        "clear. (m)",
+        "p50 (µs)",
+        "p99 (µs)",
+        "flips"
     );
     if compare {
         print!(" {:>9}", "same run");
@@ -87,10 +95,11 @@ fn header(compare: bool) {
 /// bit (with `--compare`).
 fn row(label: &str, s: &Summary, same: Option<usize>) {
     print!(
-        "{:<26} {:>7.1}% {:>9.1}% {:>9.2} {:>11.3} {:>10.1} {:>10.1} {:>7.1}",
+        "{:<26} {:>7.1}% {:>9.1}% {:>7.1}% {:>9.2} {:>11.3} {:>10.1} {:>10.1} {:>7.1}",
         label,
         100.0 * s.success_rate,
         100.0 * s.collision_rate,
+        100.0 * s.left_field_rate,
         s.mean_time,
         s.median_clearance,
         s.compute_p50_us,
@@ -156,6 +165,13 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
             "(f) no slack feedback".into(),
             Stack {
                 squeeze: None,
+                ..ours.clone()
+            },
+        ));
+        runs.push((
+            "(g) no field".into(),
+            Stack {
+                field: false,
                 ..ours.clone()
             },
         ));

@@ -811,7 +811,7 @@ pub fn episode_record(seed: u64, r: &sidestep_sim::EpisodeReport) -> Value {
         "seed": seed, "reached": r.reached, "time": r.time,
         "path_length": r.path_length, "min_clearance": r.min_clearance,
         "collisions": r.collisions, "solver_failures": r.solver_failures,
-        "fallbacks": r.fallbacks, "flips": r.flips,
+        "fallbacks": r.fallbacks, "flips": r.flips, "left_field": r.left_field,
         "plan_p50_us": us(r.plan_time.p50), "plan_p99_us": us(r.plan_time.p99),
         "plan_max_us": us(r.plan_time.max),
         "solve_p50_us": us(r.solve_time.p50), "solve_p99_us": us(r.solve_time.p99),

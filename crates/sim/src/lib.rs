@@ -125,6 +125,9 @@ pub struct Stack {
     pub memory_growth: f64,
     /// Slack feedback from the MPC to the planner; `None` turns it off.
     pub squeeze: Option<Squeeze>,
+    /// Plan within the playable area (SPEC §2.5: the field shrunk by the
+    /// robot's radius); `false` plans unbounded (ablation).
+    pub field: bool,
 }
 
 /// Slack feedback: when the MPC has to relax an opponent's constraint by
@@ -179,6 +182,7 @@ impl Default for Stack {
             memory: 3.0,
             memory_growth: 0.1,
             squeeze: Some(Squeeze::default()),
+            field: true,
         }
     }
 }
@@ -261,6 +265,9 @@ pub struct EpisodeReport {
     /// Flips: ticks whose plan's first leg passes the previous plan's first
     /// obstacle on the other side.
     pub flips: u32,
+    /// Times the robot's centre left the playable area (the field shrunk by
+    /// its radius) by more than 5 cm.
+    pub left_field: u32,
     /// Plan compute time per tick.
     pub plan_time: Timing,
     /// MPC compute time per tick.
@@ -282,6 +289,7 @@ impl EpisodeReport {
             && self.min_clearance.to_bits() == other.min_clearance.to_bits()
             && self.collisions == other.collisions
             && self.flips == other.flips
+            && self.left_field == other.left_field
             && self.fallbacks == other.fallbacks
             && self.final_state.map(f64::to_bits) == other.final_state.map(f64::to_bits)
     }

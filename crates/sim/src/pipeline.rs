@@ -8,7 +8,7 @@ use crate::{
     Behaviour, EpisodeReport, Observer, Opponent, Perception, Scenario, SimError, Stack,
     TickRecord, Timing,
 };
-use sidestep_geometry::{Obstacle, Path, Point2, Pose, Vector2, side_of, wrap_angle};
+use sidestep_geometry::{Obstacle, Path, Point2, Pose, Rect, Vector2, side_of, wrap_angle};
 use sidestep_graph::{Planner, PlannerSettings, Query};
 use sidestep_mpc::{Fallback, Reference, Sampling, Tracker};
 use sidestep_robot::RobotModel;
@@ -57,6 +57,11 @@ pub struct Pipeline<'a> {
     fallback: Fallback,
     since_good: f64,
     u: Vec<f64>,
+    /// The playable area (the field shrunk by the robot's radius), the same
+    /// grown by the 5 cm the report tolerates, and whether the robot is out.
+    area: Option<Rect>,
+    tolerated: Option<Rect>,
+    outside: bool,
     /// World: per opponent whether it touches the robot.
     in_contact: Vec<bool>,
     plan_times: Vec<Duration>,
@@ -112,6 +117,10 @@ impl<'a> Pipeline<'a> {
             scenario.start.theta,
         ];
         let n = opponents.len();
+        let field = Rect::new(scenario.field.min, scenario.field.max)
+            .map_err(|_| SimError::Scenario("field: min < max required"))?;
+        let area = field.shrunk(model.radius()).ok();
+        let tolerated = area.and_then(|a| a.shrunk(-0.05).ok());
         Ok(Self {
             scenario,
             stack,
@@ -133,6 +142,9 @@ impl<'a> Pipeline<'a> {
             fallback: Fallback::new(&stack.mpc.bounds, stack.mpc.dt),
             since_good: f64::INFINITY,
             u: vec![0.0; model.input_dim()],
+            area,
+            tolerated,
+            outside: false,
             in_contact: vec![false; n],
             plan_times: Vec::new(),
             solve_times: Vec::new(),
@@ -145,6 +157,7 @@ impl<'a> Pipeline<'a> {
                 solver_failures: 0,
                 fallbacks: 0,
                 flips: 0,
+                left_field: 0,
                 plan_time: Timing::default(),
                 solve_time: Timing::default(),
                 final_state: x,
@@ -237,10 +250,13 @@ impl<'a> Pipeline<'a> {
     fn plan(&mut self, t: f64, start: Pose) -> Duration {
         let radius = self.model.radius();
         let t0 = Instant::now();
-        let planned = match (
-            &mut self.planner,
-            Query::new(start, self.scenario.goal, None),
-        ) {
+        let query = Query::new(start, self.scenario.goal, None).and_then(|q| {
+            match self.area.filter(|_| self.stack.field) {
+                Some(area) => q.within(area),
+                None => Ok(q),
+            }
+        });
+        let planned = match (&mut self.planner, query) {
             (Some(p), Ok(q)) => {
                 let (stack, squeezed) = (self.stack, &self.squeezed);
                 // The margin is the MPC's to enforce: an opponent whose
@@ -389,6 +405,11 @@ impl<'a> Pipeline<'a> {
             ((next[0] - self.x[0]).powi(2) + (next[1] - self.x[1]).powi(2)).sqrt();
         self.x = next;
         let p = Point2::new(self.x[0], self.x[1]);
+        let out = self.tolerated.is_some_and(|a| !a.contains(p));
+        if out && !self.outside {
+            self.report.left_field += 1;
+        }
+        self.outside = out;
         let radius = self.model.radius();
         for (o, contact) in self.opponents.iter_mut().zip(self.in_contact.iter_mut()) {
             o.step(

@@ -382,3 +382,28 @@ fn the_robot_model_is_a_parameter() {
     .unwrap_err();
     assert!(err.to_string().contains("input dimension"), "{err}");
 }
+
+/// SPEC §2.5 in the loop: along the top line with an opponent just below
+/// the straight path, the unbounded plan goes round above it and out of the
+/// playable area; the stack's field keeps the robot inside.
+#[test]
+fn the_field_keeps_the_robot_on_the_pitch() {
+    let mut scenario = Scenario::crossing(vec![Opponent::fixed(0.0, 3.75, 0.35)]);
+    scenario.start = Pose {
+        position: Point2::new(-5.5, 3.9),
+        theta: 0.0,
+    };
+    scenario.goal = Point2::new(5.5, 3.9);
+    let run = |field: bool| {
+        let stack = Stack {
+            field,
+            ..Stack::default()
+        };
+        run_episode(&scenario, &stack, &Perception::perfect(), 11, &mut ()).unwrap()
+    };
+    let fenced = run(true);
+    assert!(fenced.reached && fenced.collisions == 0, "{fenced:?}");
+    assert_eq!(fenced.left_field, 0, "{fenced:?}");
+    let free = run(false);
+    assert!(free.left_field > 0, "{free:?}");
+}
