@@ -26,7 +26,7 @@
 //! let robot = Humanoid::new();
 //! let settings = MpcSettings::defaults_for(&robot);
 //! let path = Path::from_points([Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)], 0.0, None, 0.0);
-//! let reference = Reference::along_path(&path, None, 0.0, &Sampling { v_nom: 1.0, dt: settings.dt, horizon: settings.horizon, input_dim: 3 });
+//! let reference = Reference::along_path(&path, None, 0.0, &settings.sampling(1.0, 3));
 //! let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3)?];
 //! let mut mpc = LinearMpc::<ClarabelQp>::new(Arc::new(robot), settings.clone())?;
 //! let sol = mpc.solve(&[0.0, 0.0, 0.0], &reference, &obstacles)?;
@@ -249,6 +249,18 @@ impl MpcSettings {
             obstacle_range: 3.0,
             max_obstacles: 8,
             warm_start: WarmStart::Shift,
+        }
+    }
+
+    /// How a reference for these settings samples its path: `dt` and the
+    /// horizon from here, at speed `v_nom` for `input_dim` inputs.
+    #[must_use]
+    pub fn sampling(&self, v_nom: f64, input_dim: usize) -> Sampling {
+        Sampling {
+            v_nom,
+            dt: self.dt,
+            horizon: self.horizon,
+            input_dim,
         }
     }
 

@@ -105,17 +105,7 @@ fn reference_through_an_obstacle_is_pushed_out() {
         None,
         0.0,
     );
-    let reference = Reference::along_path(
-        &path,
-        None,
-        0.0,
-        &Sampling {
-            v_nom: 1.0,
-            dt: s.dt,
-            horizon: s.horizon,
-            input_dim: 3,
-        },
-    );
+    let reference = Reference::along_path(&path, None, 0.0, &s.sampling(1.0, 3));
     let obstacles = [Obstacle::new(Point2::new(1.5, 0.05), 0.3).unwrap()];
     let rr = 0.3 + robot.radius();
     for backend in [Backend::CLARABEL, Backend::SQP, Backend::PANOC] {
@@ -162,17 +152,7 @@ fn nmpc_states_satisfy_the_dynamics() {
         None,
         0.0,
     );
-    let reference = Reference::along_path(
-        &path,
-        None,
-        0.0,
-        &Sampling {
-            v_nom: 1.0,
-            dt: s.dt,
-            horizon: s.horizon,
-            input_dim: 2,
-        },
-    );
+    let reference = Reference::along_path(&path, None, 0.0, &s.sampling(1.0, 2));
     let obstacles = [Obstacle::new(Point2::new(1.0, 1.1), 0.2).unwrap()];
     let sqp = Sqp::<ClarabelQp>::new(SqpSettings::default()).unwrap();
     let mut mpc = NonlinearMpc::new(
@@ -210,17 +190,7 @@ fn clarabel_and_osqp_agree_on_lmpc() {
         None,
         0.0,
     );
-    let reference = Reference::along_path(
-        &path,
-        None,
-        0.0,
-        &Sampling {
-            v_nom: 1.0,
-            dt: s.dt,
-            horizon: s.horizon,
-            input_dim: 3,
-        },
-    );
+    let reference = Reference::along_path(&path, None, 0.0, &s.sampling(1.0, 3));
     let obstacles = [
         Obstacle::new(Point2::new(1.5, 0.6), 0.3).unwrap(),
         Obstacle::new(Point2::new(2.5, 0.7), 0.2).unwrap(),
@@ -274,17 +244,7 @@ fn moving_obstacles_are_predicted_at_constant_velocity() {
         None,
         0.0,
     );
-    let reference = Reference::along_path(
-        &path,
-        None,
-        0.0,
-        &Sampling {
-            v_nom: 1.0,
-            dt: s.dt,
-            horizon: s.horizon,
-            input_dim: 3,
-        },
-    );
+    let reference = Reference::along_path(&path, None, 0.0, &s.sampling(1.0, 3));
     let crossing = Obstacle::new(Point2::new(1.0, 1.0), 0.2)
         .unwrap()
         .with_velocity(sidestep_geometry::Vector2::new(0.0, -1.0))

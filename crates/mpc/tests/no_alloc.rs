@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used)]
 
 use sidestep_geometry::{Obstacle, Path, Point2};
-use sidestep_mpc::{CondensedLinearMpc, MpcSettings, Reference, Sampling};
+use sidestep_mpc::{CondensedLinearMpc, MpcSettings, Reference};
 use sidestep_robot::{Humanoid, RobotModel};
 use sidestep_solvers::DenseQp;
 use std::alloc::{GlobalAlloc, Layout, System};
@@ -61,18 +61,7 @@ fn warm_dense_lmpc_ticks_do_not_allocate() {
     let mut reference = Reference::default();
     let mut x = [0.0, 0.0, 0.0];
     let mut tick = |x: &mut [f64; 3], counted: bool| {
-        reference.fill_along_path(
-            &path,
-            None,
-            x[2],
-            &Sampling {
-                v_nom: 1.0,
-                dt: settings.dt,
-                horizon: settings.horizon,
-                input_dim: 3,
-            },
-            0.0,
-        );
+        reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
         let before = allocs();
         let sol = mpc.solve(x, &reference, &obstacles).unwrap();
         assert!(sol.status.is_success());

@@ -31,7 +31,7 @@
 //! assert!(path.length > 6.0 && path.points.len() > 2);
 //!
 //! let settings = MpcSettings::defaults_for(robot.as_ref());
-//! let sampling = Sampling { v_nom: 1.0, dt: settings.dt, horizon: settings.horizon, input_dim: 3 };
+//! let sampling = settings.sampling(1.0, 3);
 //! let reference = Reference::along_path(&path, None, 0.0, &sampling);
 //! // Form × formulation × solver: the `dense` preset, with a 1 ms budget.
 //! let backend = Backend::DENSE.with_limits(None, None, Some(std::time::Duration::from_millis(1)));

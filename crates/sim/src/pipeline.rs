@@ -10,7 +10,7 @@ use crate::{
 };
 use sidestep_geometry::{Obstacle, Path, Point2, Pose, Rect, Vector2, side_of, wrap_angle};
 use sidestep_graph::{Planner, PlannerSettings, Query};
-use sidestep_mpc::{Fallback, Reference, Sampling, Tracker};
+use sidestep_mpc::{Fallback, Reference, Tracker};
 use sidestep_robot::RobotModel;
 use std::time::{Duration, Instant};
 
@@ -328,12 +328,7 @@ impl<'a> Pipeline<'a> {
     /// Reference: SPEC §3 along the plan from the estimated heading.
     fn make_reference(&mut self, theta: f64) {
         let s = self.stack;
-        let sampling = Sampling {
-            v_nom: s.v_nom,
-            dt: s.mpc.dt,
-            horizon: s.mpc.horizon,
-            input_dim: self.model.input_dim(),
-        };
+        let sampling = s.mpc.sampling(s.v_nom, self.model.input_dim());
         self.reference
             .fill_along_path(&self.path, None, theta, &sampling, 0.0);
     }
