@@ -8,7 +8,7 @@ use crate::{
     FirstGuess, Formulation, Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs,
     finish_tick,
 };
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, Matrix6};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{DenseQp, NlpProblem, NlpSolver, QpSettings};
@@ -31,7 +31,14 @@ pub struct NonlinearMpc<B: NlpSolver> {
     /// Per (step, slot): centre and R², or None when the slot is empty.
     table: Vec<Option<(f64, f64, f64)>>,
     z0: Vec<f64>,
-    warm: Option<(Vec<f64>, Vec<usize>)>,
+    /// The warm start and the obstacles it was made for (valid when
+    /// `has_warm`), and this tick's obstacles and first guess of the states:
+    /// buffers kept between ticks.
+    warm_z: Vec<f64>,
+    warm_ids: Vec<usize>,
+    has_warm: bool,
+    ids: Vec<usize>,
+    guess: Vec<[f64; 3]>,
     condensed: RefCell<CondensedWork>,
     /// The tick's unwrapped reference and selected obstacles, and the
     /// selected obstacles' slacks.
@@ -67,7 +74,11 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             first_guess,
             table: vec![None; layout.n * layout.k],
             z0: vec![0.0; layout.vars()],
-            warm: None,
+            warm_z: vec![0.0; layout.vars()],
+            warm_ids: Vec::new(),
+            has_warm: false,
+            ids: Vec::new(),
+            guess: Vec::new(),
             condensed: RefCell::new(CondensedWork::default()),
             inputs: TickInputs::default(),
             active: Vec::new(),
@@ -85,7 +96,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
 
     /// Drops the warm start: the next solve starts from the reference.
     pub fn forget_warm_start(&mut self) {
-        self.warm = None;
+        self.has_warm = false;
     }
 
     /// The NLP backend.
@@ -121,61 +132,56 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             }
         }
         // First guess.
-        let ids: Vec<usize> = selected.iter().map(|e| e.1).collect();
-        match &self.warm {
-            Some((z, prev)) if *prev == ids && self.first_guess == FirstGuess::WarmStart => {
-                self.z0.copy_from_slice(z);
+        self.ids.clear();
+        self.ids.extend(selected.iter().map(|e| e.1));
+        let warm = self.has_warm && self.warm_ids == self.ids;
+        if warm && self.first_guess == FirstGuess::WarmStart {
+            self.z0.copy_from_slice(&self.warm_z);
+        } else {
+            for k in 1..=lay.n {
+                self.z0[lay.x(k)..lay.x(k) + 3].copy_from_slice(&reference.x[k]);
             }
-            _ => {
-                for k in 1..=lay.n {
-                    self.z0[lay.x(k)..lay.x(k) + 3].copy_from_slice(&reference.x[k]);
+            for k in 0..lay.n {
+                let u = reference.u_at(k);
+                let (lo, hi) = (self.settings.bounds.min(), self.settings.bounds.max());
+                for i in 0..lay.m {
+                    self.z0[lay.u(k) + i] = u[i].clamp(lo[i], hi[i]);
                 }
-                for k in 0..lay.n {
-                    let u = reference.u_at(k);
-                    let (lo, hi) = (self.settings.bounds.min(), self.settings.bounds.max());
-                    for i in 0..lay.m {
-                        self.z0[lay.u(k) + i] = u[i].clamp(lo[i], hi[i]);
+            }
+            let guess = &mut self.guess;
+            guess.clear();
+            guess.extend_from_slice(&reference.x[1..]);
+            if self.formulation == Formulation::Condensed {
+                // Single shooting starts from the LMPC's inputs: the
+                // linearised problem picks the side of each obstacle
+                // as the multiple-shooting iterates do.
+                if self.seed.is_none() {
+                    self.seed = Some(condensed::Core::new(
+                        self.model.as_ref(),
+                        self.settings.clone(),
+                        QpSettings::default(),
+                    )?);
+                }
+                if let Some(seed) = self.seed.as_mut() {
+                    let sol = seed.solve(self.model.as_ref(), x0, reference, obstacles)?;
+                    if sol.status.is_success() {
+                        self.z0[lay.u(0)..lay.u(0) + lay.m * lay.n].copy_from_slice(&sol.u);
+                        guess.clear();
+                        rollout(self.model.as_ref(), x0, &sol.u, self.settings.dt, guess);
                     }
                 }
-                let mut guess: Vec<[f64; 3]> = reference.x[1..].to_vec();
-                if self.formulation == Formulation::Condensed {
-                    // Single shooting starts from the LMPC's inputs: the
-                    // linearised problem picks the side of each obstacle
-                    // as the multiple-shooting iterates do.
-                    if self.seed.is_none() {
-                        self.seed = Some(condensed::Core::new(
-                            self.model.as_ref(),
-                            self.settings.clone(),
-                            QpSettings::default(),
-                        )?);
-                    }
-                    if let Some(seed) = self.seed.as_mut() {
-                        let sol = seed.solve(self.model.as_ref(), x0, reference, obstacles)?;
-                        if sol.status.is_success() {
-                            self.z0[lay.u(0)..lay.u(0) + lay.m * lay.n].copy_from_slice(&sol.u);
-                            guess.clear();
-                            rollout(
-                                self.model.as_ref(),
-                                x0,
-                                &sol.u,
-                                self.settings.dt,
-                                &mut guess,
-                            );
-                        }
-                    }
-                }
-                // Slacks that make the guess feasible for the discs.
-                for slot in 0..lay.k {
-                    let need = (1..=lay.n)
-                        .filter_map(|k| {
-                            self.table[(k - 1) * lay.k + slot].map(|(cx, cy, r2)| {
-                                let s = guess[k - 1];
-                                r2 - (s[0] - cx).powi(2) - (s[1] - cy).powi(2)
-                            })
+            }
+            // Slacks that make the guess feasible for the discs.
+            for slot in 0..lay.k {
+                let need = (1..=lay.n)
+                    .filter_map(|k| {
+                        self.table[(k - 1) * lay.k + slot].map(|(cx, cy, r2)| {
+                            let s = guess[k - 1];
+                            r2 - (s[0] - cx).powi(2) - (s[1] - cy).powi(2)
                         })
-                        .fold(0.0f64, f64::max);
-                    self.z0[lay.d(slot)] = need;
-                }
+                    })
+                    .fold(0.0f64, f64::max);
+                self.z0[lay.d(slot)] = need;
             }
         }
         let problem = Nmpc {
@@ -228,7 +234,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         );
         // Warm start: shifted by one step, or kept, or none
         // (`MpcSettings::warm_start`).
-        let mut w = self.z0.clone();
+        let w = &mut self.warm_z;
         for k in 1..=lay.n {
             w[lay.x(k)..lay.x(k) + 3].copy_from_slice(&sol.x[k - 1]);
         }
@@ -236,9 +242,10 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         w[tail + lay.m * lay.n..].copy_from_slice(slacks);
         let warm = self.settings.warm_start;
         if warm == WarmStart::Shift {
-            lay.shift(&mut w);
+            lay.shift(w);
         }
-        self.warm = (sol.status.is_success() && warm != WarmStart::Off).then_some((w, ids));
+        self.has_warm = sol.status.is_success() && warm != WarmStart::Off;
+        std::mem::swap(&mut self.warm_ids, &mut self.ids);
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
@@ -397,6 +404,12 @@ impl NlpProblem for Nmpc<'_> {
         p
     }
 
+    fn jacobian_len(&self) -> usize {
+        // Dynamics rows: X_{k+1}, X_k (k ≥ 1) and u_k; disc rows: p_k and δ.
+        let lay = self.lay;
+        3 * lay.n * (1 + lay.m) + 9 * (lay.n - 1) + 3 * lay.n * lay.k
+    }
+
     fn jacobian_values(&self, z: &[f64], v: &mut [f64]) {
         let lay = self.lay;
         let mut t = 0;
@@ -525,13 +538,27 @@ fn stage_vars(lay: Layout, k: usize) -> Vec<usize> {
 }
 
 /// A factor `F` with `F Fᵀ` the nearest positive semi-definite matrix to
-/// the symmetric `h` (Cholesky when `h` is definite, else eigenvalues
-/// clipped at zero).
-fn psd_factor(h: DMatrix<f64>) -> DMatrix<f64> {
-    if let Some(c) = h.clone().cholesky() {
+/// the symmetric `d × d` block of `h` at `(lo, lo)` (Cholesky when the block
+/// is definite, else eigenvalues clipped at zero), without allocating: the
+/// block is embedded in a 6 × 6 matrix (`d ≤ 3 + MAX_INPUTS`)
+/// padded with the identity for the Cholesky factor (definite exactly when
+/// the block is) and with −I for the eigenvalues (clipped to zero, so the
+/// padding contributes nothing). The factor's first `d` rows hold the block's
+/// factor; its columns are those of the 6 × 6 factor.
+fn psd_factor6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
+    let embed = |pad: f64| {
+        let mut a = Matrix6::<f64>::identity() * pad;
+        for i in 0..d {
+            for j in 0..d {
+                a[(i, j)] = h[(lo + i, lo + j)];
+            }
+        }
+        a
+    };
+    if let Some(c) = embed(1.0).cholesky() {
         return c.unpack();
     }
-    let eig = h.symmetric_eigen();
+    let eig = embed(-1.0).symmetric_eigen();
     let mut f = eig.eigenvectors;
     for (j, &l) in eig.eigenvalues.iter().enumerate() {
         let s = l.max(0.0).sqrt();
@@ -563,6 +590,8 @@ struct CondensedWork {
     sens: Sensitivities,
     /// Costates μ_k (3 per step) of the last Hessian.
     mu: Vec<f64>,
+    /// Scratch of the Hessian: one factor column through `T_k`.
+    t: Vec<f64>,
     /// `sens` belongs to the rollout in `z`.
     sens_valid: bool,
 }
@@ -691,6 +720,12 @@ impl NlpProblem for Condensed<'_, '_> {
         p
     }
 
+    fn jacobian_len(&self) -> usize {
+        // Disc row (k, slot): the inputs u_0..u_{k−1} and its slack.
+        let lay = self.full.lay;
+        lay.k * (lay.m * lay.n * (lay.n + 1) / 2 + lay.n)
+    }
+
     fn jacobian_values(&self, w: &[f64], v: &mut [f64]) {
         let lay = self.full.lay;
         let nu = lay.m * lay.n;
@@ -738,7 +773,7 @@ impl NlpProblem for Condensed<'_, '_> {
         let settings = self.full.settings;
         let (model, dt, x0, table) = (self.full.model, settings.dt, self.full.x0, self.full.table);
         let mut work = self.linearised(w);
-        let CondensedWork { z, sens, mu, .. } = &mut *work;
+        let CondensedWork { z, sens, mu, t, .. } = &mut *work;
         // ∇_X_k of f + yᵀc and the disc curvature Σ_j 2 y_kj, k = 1..N.
         let grad = |k: usize| -> ([f64; 3], f64) {
             let i = lay.x(k);
@@ -770,8 +805,9 @@ impl NlpProblem for Condensed<'_, '_> {
         }
         v[..nu * (nu + 1) / 2].fill(0.0);
         let nv = 3 + m;
-        let mut block = DMatrix::zeros(nv, nv);
-        let mut t = vec![0.0; nu];
+        let mut block = Matrix6::<f64>::zeros();
+        t.clear();
+        t.resize(nu, 0.0);
         for k in 0..=n {
             block.fill(0.0);
             if k >= 1 {
@@ -798,13 +834,16 @@ impl NlpProblem for Condensed<'_, '_> {
             // Rows of T_k that exist: X_k for k ≥ 1, u_k for k < N.
             let lo = if k == 0 { 3 } else { 0 };
             let hi = if k == n { 3 } else { nv };
-            let sub = block.view((lo, lo), (hi - lo, hi - lo)).clone_owned();
-            let factor = psd_factor(sub);
+            let d = hi - lo;
+            let factor = psd_factor6(&block, lo, d);
             let width = (m * (k + 1)).min(nu);
             let sk = (k >= 1).then(|| sens.at(k));
             for f in factor.column_iter() {
+                if f.rows(0, d).iter().all(|&x| x == 0.0) {
+                    continue;
+                }
                 t[..width].fill(0.0);
-                for (r, &fr) in f.iter().enumerate() {
+                for (r, &fr) in f.rows(0, d).iter().enumerate() {
                     let row = lo + r;
                     if fr == 0.0 {
                         continue;
@@ -834,5 +873,50 @@ impl NlpProblem for Condensed<'_, '_> {
             }
         }
         v[nu * (nu + 1) / 2..].fill(2.0 * self.full.settings.rho);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sidestep_robot::{Humanoid, Unicycle};
+
+    /// The counts the SQP checks every solve equal the patterns' lengths,
+    /// for both forms, both models and a few sizes.
+    #[test]
+    fn jacobian_len_counts_the_pattern() {
+        let models: [Arc<dyn RobotModel>; 2] =
+            [Arc::new(Humanoid::new()), Arc::new(Unicycle::new())];
+        for model in models {
+            for (n, k) in [(1, 1), (4, 2), (10, 8)] {
+                let settings = MpcSettings {
+                    horizon: n,
+                    max_obstacles: k,
+                    ..MpcSettings::defaults_for(model.as_ref())
+                };
+                let lay = Layout::new(&settings, model.input_dim());
+                let reference = Reference {
+                    x: vec![[0.0; 3]; n + 1],
+                    u: vec![0.0; n * lay.m],
+                    input_dim: lay.m,
+                };
+                let table = vec![None; n * k];
+                let full = Nmpc {
+                    model: model.as_ref(),
+                    settings: &settings,
+                    lay,
+                    x0: &[0.0; 3],
+                    reference: &reference,
+                    table: &table,
+                };
+                assert_eq!(full.jacobian_len(), full.jacobian_pattern().len());
+                let work = RefCell::new(CondensedWork::default());
+                let single = Condensed {
+                    full: &full,
+                    work: &work,
+                };
+                assert_eq!(single.jacobian_len(), single.jacobian_pattern().len());
+            }
+        }
     }
 }

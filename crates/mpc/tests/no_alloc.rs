@@ -79,3 +79,45 @@ fn warm_dense_lmpc_ticks_do_not_allocate() {
         tick(&mut x, true);
     }
 }
+
+/// The condensed NMPC (`sqp-dense`, `sqp-rti-dense`) allocates nothing in a
+/// warm tick either: its buffers, the SQP's and `DenseQp`'s are kept, and
+/// each stage's PSD factor is taken on a fixed 6 × 6 matrix.
+#[test]
+fn warm_condensed_nmpc_ticks_do_not_allocate() {
+    use sidestep_mpc::Backend;
+    let robot = Arc::new(Humanoid::new());
+    let settings = MpcSettings::defaults_for(robot.as_ref());
+    let obstacles = [
+        Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap(),
+        Obstacle::new(Point2::new(4.0, -0.15), 0.3).unwrap(),
+    ];
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)],
+        0.0,
+        None,
+        0.0,
+    );
+    for backend in [Backend::SQP_RTI_DENSE, Backend::SQP_DENSE] {
+        let mut mpc = backend.build(robot.clone(), settings.clone()).unwrap();
+        let mut reference = Reference::default();
+        let mut x = [0.0, 0.0, 0.0];
+        for tick in 0..40 {
+            reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
+            let before = allocs();
+            let sol = mpc.solve(&x, &reference, &obstacles).unwrap();
+            let allocated = allocs() - before;
+            assert!(sol.status.is_success());
+            let u = [sol.u[0], sol.u[1], sol.u[2]];
+            if tick >= 10 {
+                assert_eq!(
+                    allocated,
+                    0,
+                    "{}: a warm tick allocated {allocated} times",
+                    backend.name()
+                );
+            }
+            x = Humanoid::new().step(&x, &u, 0.05);
+        }
+    }
+}

@@ -36,6 +36,12 @@ pub trait NlpProblem {
     fn jacobian_pattern(&self) -> Vec<(usize, usize)>;
     /// Jacobian values in pattern order.
     fn jacobian_values(&self, z: &[f64], values: &mut [f64]);
+    /// Entries of [`NlpProblem::jacobian_pattern`]; solvers call it every
+    /// solve to see whether the structure changed, so a problem whose
+    /// pattern is known should give the count without building it.
+    fn jacobian_len(&self) -> usize {
+        self.jacobian_pattern().len()
+    }
     /// `(row, column)` with `row ≤ column` of the Hessian's upper triangle.
     fn hessian_pattern(&self) -> Vec<(usize, usize)>;
     /// Values in pattern order of the Hessian of the Lagrangian
@@ -340,7 +346,7 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
         let t0 = Instant::now();
         let (n, m) = (problem.n(), problem.m());
         crate::check_update("z0", z0, n)?;
-        let jn = problem.jacobian_pattern().len();
+        let jn = problem.jacobian_len();
         if self.qp.is_none() || self.dims.0 != n || self.dims.1 != m || self.dims.2 != jn {
             self.setup(problem)?;
         }
