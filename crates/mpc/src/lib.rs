@@ -431,8 +431,8 @@ fn check_inputs(
 /// headings unwrapped from the state's, and the obstacles that enter the
 /// problem (`(clearance, input index)`, ascending by index). Kept between
 /// ticks so that these two allocate nothing once warm. (A warm tick of the
-/// LMPC forms allocates nothing at all, tested; the NMPC's SQP and PANOC
-/// still allocate per tick.)
+/// condensed LMPC and of the condensed NMPC on `DenseQp` allocates nothing
+/// at all, tested; the sparse forms on Clarabel and PANOC still allocate.)
 #[derive(Default)]
 struct TickInputs {
     reference: Reference,
