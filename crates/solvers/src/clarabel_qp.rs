@@ -252,6 +252,18 @@ impl QpSolver for ClarabelQp {
             .map_err(|e| SolverError::Structure(e.to_string()))
     }
 
+    fn set_time_limit(&mut self, limit: Option<std::time::Duration>) {
+        let secs = limit.map_or(f64::INFINITY, |t| t.as_secs_f64());
+        if self.solver.settings().time_limit != secs {
+            let settings = DefaultSettings {
+                time_limit: secs,
+                ..self.solver.settings().clone()
+            };
+            // Only the time limit changes, and any non-negative one is valid.
+            let _ = self.solver.update_settings(settings);
+        }
+    }
+
     fn solve(&mut self) -> Result<&QpSolution, SolverError> {
         self.solver.solve();
         let s = &self.solver.solution;

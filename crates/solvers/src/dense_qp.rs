@@ -705,6 +705,10 @@ impl QpSolver for DenseQp {
     /// their q × q Schur complement) and keeps the result if it satisfies
     /// the KKT conditions, else runs the dual active-set method from
     /// scratch. `x` is not needed.
+    fn set_time_limit(&mut self, limit: Option<std::time::Duration>) {
+        self.settings.time_limit = limit;
+    }
+
     fn warm_start(&mut self, _x: &[f64], y: &[f64]) {
         self.guess.clear();
         for (row, &v) in y.iter().enumerate().take(self.m) {

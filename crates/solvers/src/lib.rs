@@ -383,6 +383,12 @@ pub trait QpSolver: Send {
     /// (Clarabel) ignore it.
     fn warm_start(&mut self, _x: &[f64], _y: &[f64]) {}
 
+    /// The wall-clock limit of the next solves (`None`: none), replacing
+    /// the setup's `time_limit`: an SQP hands each QP what is left of its
+    /// own budget, so the deadline holds inside a QP too. A solve that runs
+    /// out returns `MaxTime` with its iterate.
+    fn set_time_limit(&mut self, limit: Option<Duration>);
+
     /// Solves with the current data.
     ///
     /// # Errors

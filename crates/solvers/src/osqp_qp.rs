@@ -109,6 +109,10 @@ impl QpSolver for OsqpQp {
         Ok(())
     }
 
+    fn set_time_limit(&mut self, limit: Option<std::time::Duration>) {
+        self.problem.update_time_limit(limit);
+    }
+
     fn warm_start(&mut self, x: &[f64], y: &[f64]) {
         if x.len() == self.solution.x.len() && y.len() == self.solution.y.len() {
             self.problem.warm_start(x, y);

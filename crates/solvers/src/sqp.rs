@@ -420,6 +420,13 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
                 // guess of this one's.
                 qp.warm_start(&self.dir, &self.qp_y);
             }
+            // The deadline holds inside the QP too: it gets what is left.
+            if let Some(limit) = self.settings.nlp.time_limit {
+                let left = limit.saturating_sub(t0.elapsed());
+                qp.set_time_limit(Some(
+                    self.settings.qp.time_limit.map_or(left, |t| t.min(left)),
+                ));
+            }
             let sol = qp.solve()?;
             qp_iters += sol.iterations;
             if !sol.status.is_success() {

@@ -145,3 +145,86 @@ fn bad_nlp_settings_are_named() {
         Some(SolverError::Setting("hessian_updates"))
     );
 }
+
+/// A QP backend that records the time limits it is handed (and solves with
+/// Clarabel).
+struct Recording(ClarabelQp);
+
+thread_local! {
+    static LIMITS: std::cell::RefCell<Vec<Option<std::time::Duration>>> =
+        const { std::cell::RefCell::new(Vec::new()) };
+}
+
+impl sidestep_solvers::QpSolver for Recording {
+    fn name(&self) -> &'static str {
+        "recording"
+    }
+    fn setup(
+        problem: &sidestep_solvers::QpProblem,
+        settings: &sidestep_solvers::QpSettings,
+    ) -> Result<Self, sidestep_solvers::SolverError> {
+        ClarabelQp::setup(problem, settings).map(Self)
+    }
+    fn update_q(&mut self, q: &[f64]) -> Result<(), sidestep_solvers::SolverError> {
+        self.0.update_q(q)
+    }
+    fn update_bounds(&mut self, l: &[f64], u: &[f64]) -> Result<(), sidestep_solvers::SolverError> {
+        self.0.update_bounds(l, u)
+    }
+    fn update_p(&mut self, v: &[f64]) -> Result<(), sidestep_solvers::SolverError> {
+        self.0.update_p(v)
+    }
+    fn update_a(&mut self, v: &[f64]) -> Result<(), sidestep_solvers::SolverError> {
+        self.0.update_a(v)
+    }
+    fn set_time_limit(&mut self, limit: Option<std::time::Duration>) {
+        LIMITS.with(|l| l.borrow_mut().push(limit));
+        self.0.set_time_limit(limit);
+    }
+    fn solve(&mut self) -> Result<&sidestep_solvers::QpSolution, sidestep_solvers::SolverError> {
+        self.0.solve()
+    }
+}
+
+/// The SQP's deadline holds inside its QPs: each QP is handed what is left
+/// of the solve's budget (positive, never more than the budget, shrinking),
+/// and without a budget no limit is set. A budget of zero is a `MaxTime`
+/// status with the starting point, not an error.
+#[test]
+fn sqp_hands_each_qp_the_time_left() {
+    let budget = std::time::Duration::from_secs(10);
+    let settings = SqpSettings {
+        nlp: NlpSettings {
+            time_limit: Some(budget),
+            ..NlpSettings::default()
+        },
+        ..SqpSettings::default()
+    };
+    LIMITS.with(|l| l.borrow_mut().clear());
+    check(&mut Sqp::<Recording>::new(settings).unwrap(), 1e-6);
+    let limits = LIMITS.with(|l| l.borrow().clone());
+    assert!(limits.len() >= 2, "{limits:?}");
+    assert!(
+        limits
+            .iter()
+            .all(|l| l.is_some_and(|t| t > std::time::Duration::ZERO && t <= budget))
+    );
+    assert!(limits.windows(2).all(|w| w[1] <= w[0]), "{limits:?}");
+    LIMITS.with(|l| l.borrow_mut().clear());
+    check(
+        &mut Sqp::<Recording>::new(SqpSettings::default()).unwrap(),
+        1e-6,
+    );
+    assert!(LIMITS.with(|l| l.borrow().is_empty()));
+    let zero = SqpSettings {
+        nlp: NlpSettings {
+            time_limit: Some(std::time::Duration::ZERO),
+            ..NlpSettings::default()
+        },
+        ..SqpSettings::default()
+    };
+    let mut sqp = Sqp::<Recording>::new(zero).unwrap();
+    let sol = sqp.solve(&Disc, &[0.5, -0.5]).unwrap();
+    assert_eq!(sol.status, SolveStatus::MaxTime);
+    assert_eq!(sol.z, vec![0.5, -0.5]);
+}
