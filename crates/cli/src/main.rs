@@ -101,6 +101,10 @@ enum Command {
         /// Also run the ablations on the same episodes.
         #[arg(long)]
         compare: bool,
+        /// Run this match file (JSON: field, start, goal, opponents with
+        /// behaviours, timing) instead of random matches.
+        #[arg(long, value_name = "FILE")]
+        scenario: Option<PathBuf>,
     },
     /// Solve one cf-MPC problem file (SPEC §6) and print the solution.
     Mpc {
@@ -163,6 +167,7 @@ fn main() -> ExitCode {
             opponents,
             json,
             compare,
+            scenario,
         } => sim::run(&sim::SimArgs {
             episodes,
             seed,
@@ -172,6 +177,7 @@ fn main() -> ExitCode {
             opponents,
             json,
             compare,
+            scenario: scenario.as_deref(),
         }),
     };
     match result {

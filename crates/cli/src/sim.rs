@@ -5,7 +5,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use sidestep::graph::PlannerKind;
 use sidestep::mpc::Form;
-use sidestep::sim::{EpisodeReport, Perception, Stack, Summary, monte_carlo};
+use sidestep::sim::{
+    EpisodeReport, Perception, Scenario, Stack, Summary, monte_carlo, monte_carlo_on,
+};
 use std::io::IsTerminal;
 
 /// Options of `sidestep sim`.
@@ -18,6 +20,7 @@ pub struct SimArgs<'a> {
     pub opponents: usize,
     pub json: bool,
     pub compare: bool,
+    pub scenario: Option<&'a std::path::Path>,
 }
 
 fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
@@ -41,7 +44,12 @@ fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
     Ok(s)
 }
 
-fn run_one(label: &str, stack: &Stack, a: &SimArgs<'_>) -> Result<Vec<EpisodeReport>, CliError> {
+fn run_one(
+    label: &str,
+    stack: &Stack,
+    a: &SimArgs<'_>,
+    scenario: Option<&Scenario>,
+) -> Result<Vec<EpisodeReport>, CliError> {
     let bar = if std::io::stderr().is_terminal() {
         let b = ProgressBar::new(a.episodes);
         if let Ok(style) = ProgressStyle::with_template("{msg:<24} [{bar:40}] {pos}/{len} {eta}") {
@@ -57,14 +65,11 @@ fn run_one(label: &str, stack: &Stack, a: &SimArgs<'_>) -> Result<Vec<EpisodeRep
             b.inc(1);
         }
     };
-    let reports = monte_carlo(
-        stack,
-        &Perception::default(),
-        a.episodes,
-        a.seed,
-        a.opponents,
-        &tick,
-    )
+    let perception = Perception::default();
+    let reports = match scenario {
+        Some(s) => monte_carlo_on(s, stack, &perception, a.episodes, a.seed, &tick),
+        None => monte_carlo(stack, &perception, a.episodes, a.seed, a.opponents, &tick),
+    }
     .map_err(|e| CliError::input(e.to_string()))?;
     if let Some(b) = bar {
         b.finish_and_clear();
@@ -117,6 +122,10 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
         return Err(CliError::input("--episodes must be >= 1"));
     }
     let ours = stack(a)?;
+    let scenario = a
+        .scenario
+        .map(|f| sidestep::matches::from_json(&sidestep::files::read(f)?))
+        .transpose()?;
     let mut runs: Vec<(String, Stack)> = vec![(
         format!(
             "{} + {}",
@@ -178,7 +187,7 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
     }
     let mut all = Vec::new();
     for (label, s) in &runs {
-        let reports = run_one(label, s, a)?;
+        let reports = run_one(label, s, a, scenario.as_ref())?;
         all.push((label.clone(), reports));
     }
     if a.json {
@@ -195,10 +204,19 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
         println!("{}", serde_json::Value::Array(records));
         return Ok(());
     }
-    println!(
-        "{} episodes from seed {}, {} opponents (two interceptors), σ = 5 cm, FOV 120°",
-        a.episodes, a.seed, a.opponents
-    );
+    match (a.scenario, &scenario) {
+        (Some(file), Some(s)) => println!(
+            "{} episodes from seed {} of {} ({} opponents), σ = 5 cm, FOV 120°",
+            a.episodes,
+            a.seed,
+            file.display(),
+            s.opponents.len()
+        ),
+        _ => println!(
+            "{} episodes from seed {}, {} opponents (two interceptors), σ = 5 cm, FOV 120°",
+            a.episodes, a.seed, a.opponents
+        ),
+    }
     header(a.compare);
     for (label, reports) in &all {
         let same = a.compare.then(|| {

@@ -76,9 +76,33 @@ fn sim_prints_a_table_and_json_records() {
         "(c) avg",
         "(d) no hysteresis",
         "(e) no obstacle memory",
+        "(f) no slack feedback",
+        "(g) no field",
     ] {
         assert!(out.contains(label), "{out}");
     }
+    // A match file: its episodes, and a bad one named (exit 2).
+    let file = format!(
+        "{}/../../examples/matches/pinning.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let (code, out) = run(&["sim", "--scenario", &file, "--episodes", "2", "--json"]);
+    assert_eq!(code, Some(0), "{out}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 2);
+    assert!(v[1]["left_field"].is_u64());
+    let bad = std::env::temp_dir().join(format!("sidestep-match-{}.json", std::process::id()));
+    std::fs::write(
+        &bad,
+        r#"{"start": {"x": 0, "y": 0}, "goal": {"x": 1, "y": 0}, "opponents": [{"x": 0, "y": 1, "radius": 0.3, "behaviour": "interceptor"}]}"#,
+    )
+    .unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_sidestep"))
+        .args(["sim", "--scenario", bad.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("opponents[0].max_speed"));
     let (code, _) = run(&["sim", "--tracker", "mpc"]);
     assert_eq!(code, Some(2));
     let (code, _) = run(&["sim", "--tracker", "lmpc", "--solver", "sqp"]);

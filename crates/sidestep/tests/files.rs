@@ -177,3 +177,40 @@ fn mpc_limits_name_the_field() {
         assert_eq!(err.field(), Some(field), "{err}");
     }
 }
+
+/// A match file written from a scenario reads back equal (every behaviour,
+/// 4 and 8 opponents, 20 seeds), and its bad fields are named.
+#[test]
+fn match_files_round_trip_and_name_their_fields() {
+    use sidestep::matches::{from_json, to_json};
+    use sidestep::sim::random_match;
+    for seed in 1..=20 {
+        for opponents in [4, 8] {
+            let mut s = random_match(seed, opponents);
+            // Every behaviour at least once.
+            s.opponents[0].behaviour = sidestep::sim::Behaviour::ConstantVelocity;
+            s.opponents[0].velocity = sidestep::geometry::Vector2::new(0.2, -0.1);
+            let back = from_json(&to_json(&s).to_string()).expect("reads back");
+            assert_eq!(back, s, "seed {seed}");
+        }
+    }
+    let base = r#""start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}"#;
+    let opp = |extra: &str| {
+        format!(r#"{{{base}, "opponents": [{{"x": 0, "y": 1, "radius": 0.3, {extra}}}]}}"#)
+    };
+    let cases = [
+        (opp(r#""behaviour": "interceptor""#), "opponents[0].max_speed"),
+        (opp(r#""behaviour": "dancer""#), "opponents[0].behaviour"),
+        (opp(r#""behaviour": "flasher", "period": 4, "duty": 0"#), "opponents[0].duty"),
+        (opp(r#""behaviour": "flasher", "period": 0, "duty": 0.5"#), "opponents[0].period"),
+        (opp(r#""behaviour": "static", "spin": 1"#), "opponents[0].spin"),
+        (format!(r#"{{{base}, "opponents": [{{"x": 0, "y": 1, "radius": -0.3, "behaviour": "static"}}]}}"#), "opponents[0].radius"),
+        (format!(r#"{{{base}, "opponents": [], "tick": 0}}"#), "tick"),
+        (format!(r#"{{{base}, "opponents": [], "field": {{"x_min": -7, "x_max": 7, "y_min": -4.5, "y_max": 4.5, "margin": 0.2}}}}"#), "field.margin"),
+        (r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0, "theta": 1}, "opponents": []}"#.to_owned(), "goal.theta"),
+    ];
+    for (text, field) in &cases {
+        let err = from_json(text).expect_err(text);
+        assert_eq!(err.field(), Some(*field), "{text}: {err}");
+    }
+}

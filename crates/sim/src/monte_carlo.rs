@@ -56,6 +56,30 @@ pub fn random_match(seed: u64, opponents: usize) -> Scenario {
     s
 }
 
+/// Runs `episodes` episodes of one `scenario` (seeds `seed..seed +
+/// episodes`: perception noise, dropouts, walkers and flashers differ) in
+/// parallel; `progress` is called once per finished episode.
+///
+/// # Errors
+/// Invalid stack settings.
+pub fn monte_carlo_on(
+    scenario: &Scenario,
+    stack: &Stack,
+    perception: &Perception,
+    episodes: u64,
+    seed: u64,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<EpisodeReport>, SimError> {
+    (seed..seed + episodes)
+        .into_par_iter()
+        .map(|s| {
+            let r = run_episode(scenario, stack, perception, s, &mut ());
+            progress();
+            r
+        })
+        .collect()
+}
+
 /// Runs `episodes` random matches (seeds `seed..seed + episodes`) in
 /// parallel; `progress` is called once per finished episode.
 ///
