@@ -285,8 +285,12 @@ impl Planner {
     }
 
     /// Plans from `start` (x, y[, theta]) to `goal` (x, y) among
-    /// `obstacles`; `goal_theta` asks for an arrival heading.
-    #[pyo3(signature = (obstacles, start, goal, goal_theta = None))]
+    /// `obstacles`; `goal_theta` asks for an arrival heading; `field`
+    /// `(x_min, x_max, y_min, y_max)` keeps the robot's centre in the field
+    /// shrunk by the robot's radius and `margin` (SPEC §2.5; `None`:
+    /// unbounded).
+    #[pyo3(signature = (obstacles, start, goal, goal_theta = None, field = None, margin = 0.0))]
+    #[allow(clippy::too_many_arguments)]
     fn plan(
         &self,
         py: Python<'_>,
@@ -294,6 +298,8 @@ impl Planner {
         start: Vec<f64>,
         goal: (f64, f64),
         goal_theta: Option<f64>,
+        field: Option<(f64, f64, f64, f64)>,
+        margin: f64,
     ) -> PyResult<Path> {
         let obstacles = self::obstacles(py, obstacles)?;
         let pose = match start.as_slice() {
@@ -302,8 +308,25 @@ impl Planner {
             _ => return Err(bad(py, "start", "expected (x, y) or (x, y, theta)")),
         }
         .map_err(|e| bad(py, "start", e))?;
-        let query = Query::new(pose, Point2::new(goal.0, goal.1), goal_theta)
+        let mut query = Query::new(pose, Point2::new(goal.0, goal.1), goal_theta)
             .map_err(|e| plan_error(py, &e))?;
+        if let Some((x_min, x_max, y_min, y_max)) = field {
+            let field = files::Field {
+                x_min,
+                x_max,
+                y_min,
+                y_max,
+                margin,
+            };
+            let radius = self
+                .inner
+                .lock()
+                .map_err(|_| poisoned())?
+                .settings()
+                .robot_radius;
+            let area = field.playable(radius).map_err(|e| input_error(py, &e))?;
+            query = query.within(area).map_err(|e| plan_error(py, &e))?;
+        }
         let mut planner_guard = self.inner.lock().map_err(|_| poisoned())?;
         let mut path_guard = self.buffer.lock().map_err(|_| poisoned())?;
         let (planner, path) = (&mut *planner_guard, &mut *path_guard);

@@ -42,6 +42,25 @@ def test_plan_track_loop_by_hand():
     assert sol.x[0][1] == pytest.approx(0.25 * u0[1], abs=1e-9)
 
 
+def test_the_field_keeps_the_path_on_the_pitch():
+    """SPEC §2.5 from the object API: round an opponent just below the top
+    line the unbounded path goes above it, out of the field; with the field
+    it stays below y = 4.5 - 0.3."""
+    obstacles = [(0.0, 3.75, 0.35)]
+    planner = sidestep.Planner("vg")
+    free = planner.plan(obstacles, (-5.0, 3.9), (5.0, 3.9))
+    fenced = planner.plan(obstacles, (-5.0, 3.9), (5.0, 3.9), field=(-7.0, 7.0, -4.5, 4.5))
+    assert free.points[:, 1].max() > 4.2
+    assert fenced.points[:, 1].max() <= 4.2 + 1e-9
+    assert fenced.length > free.length
+    with pytest.raises(sidestep.InputError) as info:
+        planner.plan(obstacles, (-5.0, 3.9), (6.9, 0.0), field=(-7.0, 7.0, -4.5, 4.5))
+    assert info.value.field == "goal"
+    with pytest.raises(sidestep.InputError) as info:
+        planner.plan(obstacles, (0.0, 0.0), (1.0, 0.0), field=(-1.0, 1.0, -1.0, 1.0), margin=0.8)
+    assert info.value.field == "field.margin"
+
+
 def test_straight_line_without_obstacles():
     path = sidestep.Planner("vg").plan([], (0.0, 0.0), (2.0, 1.0))
     assert path.points.tolist() == [[0.0, 0.0], [2.0, 1.0]]

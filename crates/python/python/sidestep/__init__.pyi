@@ -65,8 +65,15 @@ class Planner:
         start: Sequence[float],
         goal: Sequence[float],
         goal_theta: Optional[float] = None,
+        field: Optional[tuple[float, float, float, float]] = None,
+        margin: float = 0.0,
     ) -> Path:
-        """Plans from start (x, y[, theta]) to goal (x, y); raises NoPathError."""
+        """Plans from start (x, y[, theta]) to goal (x, y); raises NoPathError.
+
+        ``field`` (x_min, x_max, y_min, y_max) keeps the robot's centre in the
+        field shrunk by its radius and ``margin`` (SPEC §2.5); ``None`` plans
+        unbounded. A goal outside it raises InputError with field "goal".
+        """
     @property
     def kind(self) -> PlannerName: ...
     @property
