@@ -19,7 +19,6 @@ pub fn run(
     };
     let report = p.solve(backend)?;
     let sol = &report.solution;
-    let m = report.input_dim;
     if let Some(out) = svg {
         let doc = draw(
             &p.x0,
@@ -43,7 +42,7 @@ pub fn run(
         println!("slack    {:?}", sol.slack);
         println!("iters    {}", sol.iterations);
         println!("time     {micros:.1} µs (setup excluded)");
-        println!("u0       {:?}", &sol.u[..m]);
+        println!("u0       {:?}", sol.u_at(0));
     }
     if sol.status.is_success() {
         Ok(())

@@ -47,16 +47,7 @@ fn warm_dense_lmpc_ticks_do_not_allocate() {
     assert!(allocs() > before && probe.len() == 16);
     let robot = Humanoid::new();
     let settings = MpcSettings::defaults_for(&robot);
-    let obstacles = [
-        Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap(),
-        Obstacle::new(Point2::new(4.0, -0.15), 0.3).unwrap(),
-    ];
-    let path = Path::from_points(
-        [Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)],
-        0.0,
-        None,
-        0.0,
-    );
+    let (obstacles, path) = scene();
     let mut mpc = CondensedLinearMpc::<DenseQp>::new(Arc::new(robot), settings.clone()).unwrap();
     let mut reference = Reference::default();
     let mut x = [0.0, 0.0, 0.0];
@@ -88,16 +79,7 @@ fn warm_condensed_nmpc_ticks_do_not_allocate() {
     use sidestep_mpc::Backend;
     let robot = Arc::new(Humanoid::new());
     let settings = MpcSettings::defaults_for(robot.as_ref());
-    let obstacles = [
-        Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap(),
-        Obstacle::new(Point2::new(4.0, -0.15), 0.3).unwrap(),
-    ];
-    let path = Path::from_points(
-        [Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)],
-        0.0,
-        None,
-        0.0,
-    );
+    let (obstacles, path) = scene();
     for backend in [Backend::SQP_RTI_DENSE, Backend::SQP_DENSE] {
         let mut mpc = backend.build(robot.clone(), settings.clone()).unwrap();
         let mut reference = Reference::default();
@@ -120,4 +102,19 @@ fn warm_condensed_nmpc_ticks_do_not_allocate() {
             x = Humanoid::new().step(&x, &u, 0.05);
         }
     }
+}
+
+/// Two obstacles on an 8 m path: the ticks both tests run along.
+fn scene() -> ([Obstacle; 2], Path) {
+    let obstacles = [
+        Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap(),
+        Obstacle::new(Point2::new(4.0, -0.15), 0.3).unwrap(),
+    ];
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)],
+        0.0,
+        None,
+        0.0,
+    );
+    (obstacles, path)
 }

@@ -486,7 +486,6 @@ fn reference(
 #[pyclass(module = "sidestep", frozen)]
 struct Solution {
     inner: sidestep::mpc::MpcSolution,
-    input_dim: usize,
 }
 
 #[pymethods]
@@ -519,7 +518,11 @@ impl Solution {
     /// Inputs u_0..u_{N−1}, N × input dimension.
     #[getter]
     fn u<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        array(py, &self.inner.u, &[self.inner.x.len(), self.input_dim])
+        array(
+            py,
+            &self.inner.u,
+            &[self.inner.x.len(), self.inner.input_dim()],
+        )
     }
     /// Predicted states X_1..X_N, N × 3.
     #[getter]
@@ -547,7 +550,6 @@ impl Solution {
 #[pyclass(module = "sidestep", frozen)]
 struct Tracker {
     inner: Mutex<Box<dyn sidestep::mpc::Tracker>>,
-    input_dim: usize,
 }
 
 #[pymethods]
@@ -639,7 +641,6 @@ impl Tracker {
         let inner = backend.build(robot, settings).map_err(|e| mpc_error(&e))?;
         Ok(Self {
             inner: Mutex::new(inner),
-            input_dim: m,
         })
     }
 
@@ -658,10 +659,7 @@ impl Tracker {
         let solution = py
             .detach(|| tracker.solve(&x0, &reference.inner, &obstacles).cloned())
             .map_err(|e| input_error(py, &RustInputError::from_mpc(&e)))?;
-        Ok(Solution {
-            inner: solution,
-            input_dim: self.input_dim,
-        })
+        Ok(Solution { inner: solution })
     }
 
     /// Forgets the previous solution: the next solve starts cold.

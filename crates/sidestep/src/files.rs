@@ -184,7 +184,8 @@ fn path_error(e: serde_path_to_error::Error<serde_json::Error>) -> InputError {
     InputError::new(field.clone(), format!("{field}: {text}"))
 }
 
-fn finite(field: &str, v: f64) -> Result<f64, InputError> {
+/// `v` if finite, else an error naming `field`.
+pub(crate) fn finite(field: &str, v: f64) -> Result<f64, InputError> {
     if v.is_finite() {
         Ok(v)
     } else {
@@ -340,13 +341,34 @@ impl RobotSpec {
     }
 }
 
+/// `start` or `goal` of a file: position and optional heading.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct PoseSpec {
+pub(crate) struct PoseSpec {
     x: f64,
     y: f64,
     #[serde(default)]
-    theta: Option<f64>,
+    pub(crate) theta: Option<f64>,
+}
+
+impl PoseSpec {
+    /// The pose (heading 0 when absent), errors naming `name.x` etc.
+    pub(crate) fn pose(&self, name: &str) -> Result<Pose, InputError> {
+        Pose::new(
+            finite(&format!("{name}.x"), self.x)?,
+            finite(&format!("{name}.y"), self.y)?,
+            finite(&format!("{name}.theta"), self.theta.unwrap_or(0.0))?,
+        )
+        .map_err(|e| InputError::at(name, e))
+    }
+
+    /// The position, errors naming `name.x`, `name.y`.
+    pub(crate) fn point(&self, name: &str) -> Result<Point2<f64>, InputError> {
+        Ok(Point2::new(
+            finite(&format!("{name}.x"), self.x)?,
+            finite(&format!("{name}.y"), self.y)?,
+        ))
+    }
 }
 
 /// An obstacle entry of a file (radius not inflated).
@@ -455,16 +477,8 @@ impl Scenario {
         let field = file.field;
         let (model, radius) = file.robot.unwrap_or_default().resolve()?;
         let area = field.map(|f| f.playable(radius)).transpose()?;
-        let start = Pose::new(
-            finite("start.x", file.start.x)?,
-            finite("start.y", file.start.y)?,
-            finite("start.theta", file.start.theta.unwrap_or(0.0))?,
-        )
-        .map_err(|e| InputError::at("start", e))?;
-        let goal = Point2::new(
-            finite("goal.x", file.goal.x)?,
-            finite("goal.y", file.goal.y)?,
-        );
+        let start = file.start.pose("start")?;
+        let goal = file.goal.point("goal")?;
         let goal_heading = file
             .goal
             .theta
@@ -734,7 +748,6 @@ impl MpcProblem {
         Ok(MpcReport {
             form: tracker.form(),
             backend: backend.unwrap_or(self.backend),
-            input_dim: self.reference.input_dim,
             solution,
         })
     }
@@ -776,8 +789,6 @@ pub struct MpcReport {
     pub form: Form,
     /// The backend used.
     pub backend: Backend,
-    /// Inputs per step.
-    pub input_dim: usize,
     /// The solution with its status.
     pub solution: MpcSolution,
 }

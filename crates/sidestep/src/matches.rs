@@ -21,20 +21,11 @@
 //! # Ok::<(), sidestep::files::InputError>(())
 //! ```
 
-use crate::files::{Field, InputError, parse_json};
+use crate::files::{Field, InputError, PoseSpec, finite, parse_json};
 use serde::Deserialize;
 use serde_json::{Value, json};
-use sidestep_geometry::{Point2, Pose, Vector2};
+use sidestep_geometry::Vector2;
 use sidestep_sim::{Behaviour, Opponent, Scenario};
-
-#[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct PoseSpec {
-    x: f64,
-    y: f64,
-    #[serde(default)]
-    theta: Option<f64>,
-}
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -84,17 +75,6 @@ fn positive(field: &str, v: f64, zero_ok: bool) -> Result<f64, InputError> {
         Err(InputError::new(
             field,
             format!("{field} must be finite and {rule}, got {v}"),
-        ))
-    }
-}
-
-fn finite(field: &str, v: f64) -> Result<f64, InputError> {
-    if v.is_finite() {
-        Ok(v)
-    } else {
-        Err(InputError::new(
-            field,
-            format!("{field} must be finite, got {v}"),
         ))
     }
 }
@@ -169,13 +149,8 @@ pub fn from_json(text: &str) -> Result<Scenario, InputError> {
             "the simulator keeps the robot's disc on the field (margin 0)",
         ));
     }
-    let start = Pose::new(
-        finite("start.x", f.start.x)?,
-        finite("start.y", f.start.y)?,
-        finite("start.theta", f.start.theta.unwrap_or(0.0))?,
-    )
-    .map_err(|e| InputError::at("start", e))?;
-    let goal = Point2::new(finite("goal.x", f.goal.x)?, finite("goal.y", f.goal.y)?);
+    let start = f.start.pose("start")?;
+    let goal = f.goal.point("goal")?;
     if f.goal.theta.is_some() {
         return Err(InputError::at(
             "goal.theta",

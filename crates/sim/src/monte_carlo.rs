@@ -70,10 +70,30 @@ pub fn monte_carlo_on(
     seed: u64,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<EpisodeReport>, SimError> {
+    episodes_of(
+        |_| scenario.clone(),
+        stack,
+        perception,
+        episodes,
+        seed,
+        progress,
+    )
+}
+
+/// Episode `s` of `scenario(s)` for every seed `s` in `seed..seed +
+/// episodes`, in parallel.
+fn episodes_of(
+    scenario: impl Fn(u64) -> Scenario + Sync,
+    stack: &Stack,
+    perception: &Perception,
+    episodes: u64,
+    seed: u64,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<EpisodeReport>, SimError> {
     (seed..seed + episodes)
         .into_par_iter()
         .map(|s| {
-            let r = run_episode(scenario, stack, perception, s, &mut ());
+            let r = run_episode(&scenario(s), stack, perception, s, &mut ());
             progress();
             r
         })
@@ -93,14 +113,14 @@ pub fn monte_carlo(
     opponents: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<EpisodeReport>, SimError> {
-    (seed..seed + episodes)
-        .into_par_iter()
-        .map(|s| {
-            let r = run_episode(&random_match(s, opponents), stack, perception, s, &mut ());
-            progress();
-            r
-        })
-        .collect()
+    episodes_of(
+        |s| random_match(s, opponents),
+        stack,
+        perception,
+        episodes,
+        seed,
+        progress,
+    )
 }
 
 /// Aggregates of a Monte-Carlo run.
