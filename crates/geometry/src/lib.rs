@@ -27,10 +27,12 @@
 
 mod path;
 mod polygon;
+mod zone;
 
 pub use nalgebra::{Point2, Vector2};
 pub use path::{Path, Pose, path_turn, segment_heading};
 pub use polygon::{RegularPolygon, SideTable, tangent_at, unit_normal, unit_vertex};
+pub use zone::{Zone, ZoneError};
 
 use std::f64::consts::PI;
 

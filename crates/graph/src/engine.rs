@@ -1,7 +1,9 @@
 //! The lazy visibility-graph search shared by VG, AVG and DAVG.
 //!
-//! Nodes are the start `S` (id 0), the goal `G` (id 1) and every polygon
-//! vertex (id `2 + i·n + k`). Setup per query is linear in the number of
+//! Nodes are the start `S` (id 0), the goal `G` (id 1), every polygon
+//! vertex (id `2 + i·n + k`) and every zone vertex (from `2 + m·n` on, zone
+//! after zone; zones are few, so their vertices get direct edges from every
+//! node and are free of the tangency rule). Setup per query is linear in the number of
 //! vertices plus the pairs of obstacles whose circumcircles meet (coverage and
 //! merging of coincident vertices are decided there).
 //!
@@ -13,7 +15,7 @@
 //! edge's cost does not depend on its visibility.
 
 use crate::{PlanError, Query};
-use sidestep_geometry::{EPS, Path, Point2, RegularPolygon, SideTable, Vector2, wrap_angle};
+use sidestep_geometry::{EPS, Path, Point2, RegularPolygon, SideTable, Vector2, Zone, wrap_angle};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
@@ -113,6 +115,10 @@ pub(crate) struct Engine {
     params: Params,
     polys: Vec<RegularPolygon>,
     sides: usize,
+    /// The no-go zones of this query (SPEC §2.5), copied in place.
+    zones: Vec<Zone>,
+    /// Node id of the first zone vertex (`2 + m·n`).
+    zbase: usize,
     /// Node positions, indexed by node id.
     pos: Vec<Point2<f64>>,
     /// Canonical node of each node id (itself unless merged), NONE if covered.
@@ -228,9 +234,10 @@ impl Engine {
     ///
     /// `hysteresis`: the previous plan's first side and the penalty for a
     /// first leg on the other side of that obstacle.
-    pub(crate) fn plan(
+    pub(crate) fn plan<'z>(
         &mut self,
         polys: impl IntoIterator<Item = RegularPolygon>,
+        zones: impl IntoIterator<Item = &'z Zone>,
         query: &Query,
         turn_weight: f64,
         hysteresis: Option<Side>,
@@ -245,6 +252,17 @@ impl Engine {
             [c.x - r, c.y - r, c.x + r, c.y + r]
         }));
         self.sides = self.polys.first().map_or(3, RegularPolygon::sides);
+        // Copy the zones into the kept ones, reusing their buffers.
+        let mut kept = 0;
+        for z in zones {
+            if kept < self.zones.len() {
+                self.zones[kept].clone_from(z);
+            } else {
+                self.zones.push(z.clone());
+            }
+            kept += 1;
+        }
+        self.zones.truncate(kept);
         let nodes = self.setup(query)?;
         let node_level = turn_weight == 0.0;
         self.search(query, turn_weight, node_level, out)?;
@@ -267,7 +285,8 @@ impl Engine {
     fn setup(&mut self, query: &Query) -> Result<usize, PlanError> {
         let n = self.sides;
         let m = self.polys.len();
-        let count = 2 + m * n;
+        self.zbase = 2 + m * n;
+        let count = self.zbase + self.zones.iter().map(|z| z.vertices().len()).sum::<usize>();
         let (s, g) = (query.start.position, query.goal);
         self.pos.clear();
         self.pos.push(s);
@@ -278,6 +297,9 @@ impl Engine {
             let table = &self.table;
             self.pos.extend((0..n).map(|k| c + table.vertex(k) * r));
         }
+        for z in &self.zones {
+            self.pos.extend_from_slice(z.vertices());
+        }
         self.canon.clear();
         self.canon.extend(0..count as u32);
         self.members.clear();
@@ -287,6 +309,7 @@ impl Engine {
         for i in 0..m as u32 {
             self.owner.extend((0..n as u32).map(|k| (i, k)));
         }
+        self.owner.resize(count, (NONE, 0));
 
         // Vertices outside the playable area are not nodes (SPEC §2.5).
         if query.area.is_some() {
@@ -307,6 +330,9 @@ impl Engine {
                 self.cover_and_merge(i, j);
                 self.cover_and_merge(j, i);
             }
+        }
+        if !self.zones.is_empty() {
+            self.cover_and_merge_zones();
         }
         // Start and goal: coverage and coincidence with vertices.
         let start_cover = self.mark_endpoint(START, s);
@@ -330,6 +356,11 @@ impl Engine {
             if live {
                 self.live.push(i as u32, p, g);
             }
+        }
+        for v in self.zbase..count {
+            let c = self.find(v as u32);
+            self.canon[v] = c;
+            nodes += usize::from(c == v as u32);
         }
         self.escape_start = NONE;
         self.escape_goal = NONE;
@@ -392,6 +423,50 @@ impl Engine {
         }
     }
 
+    /// Zones against everything: polygon vertices inside a zone and zone
+    /// vertices inside a polygon or another zone are removed; a zone vertex
+    /// within EPS of a polygon vertex or of an earlier zone's vertex is
+    /// merged into it.
+    fn cover_and_merge_zones(&mut self) {
+        let n = self.sides;
+        let in_zone = |zones: &[Zone], skip: usize, p: Point2<f64>| {
+            zones.iter().enumerate().any(|(zi, z)| zi != skip && z.covers(p))
+        };
+        for id in 2..self.zbase {
+            if self.canon[id] != NONE && in_zone(&self.zones, usize::MAX, self.pos[id]) {
+                self.canon[id] = NONE;
+            }
+        }
+        let mut id = self.zbase;
+        for zi in 0..self.zones.len() {
+            for _ in 0..self.zones[zi].vertices().len() {
+                let v = self.pos[id];
+                let mut twin = None;
+                let mut covered = in_zone(&self.zones, zi, v);
+                for (i, p) in self.polys.iter().enumerate() {
+                    let d = (v - p.center()).norm();
+                    if covered || d > p.circumradius() + EPS {
+                        continue;
+                    }
+                    covered = p.covers_in(v, &self.table);
+                    if twin.is_none() && d >= p.circumradius() - EPS {
+                        let first = 2 + i * n;
+                        twin = (first..first + n).find(|&o| (self.pos[o] - v).norm() < EPS);
+                    }
+                }
+                if twin.is_none() {
+                    twin = (self.zbase..id).find(|&o| (self.pos[o] - v).norm() < EPS);
+                }
+                if covered {
+                    self.canon[id] = NONE;
+                } else if let Some(other) = twin {
+                    self.merge(id as u32, other as u32);
+                }
+                id += 1;
+            }
+        }
+    }
+
     /// Canonical node of `id`, NONE when it (or what it merged into) is covered.
     fn find(&self, mut id: u32) -> u32 {
         loop {
@@ -438,7 +513,23 @@ impl Engine {
                 }
             }
         }
+        for (zi, z) in self.zones.iter().enumerate() {
+            covered |= z.covers(p);
+            for (k, &v) in z.vertices().iter().enumerate() {
+                let vid = self.zone_vertex(zi, k);
+                if (v - p).norm() < EPS && self.canon[vid] != NONE {
+                    let root = self.find(vid as u32);
+                    self.canon[root as usize] = id;
+                    self.canon[vid] = id;
+                }
+            }
+        }
         covered
+    }
+
+    /// Node id of vertex `k` of zone `zi`.
+    fn zone_vertex(&self, zi: usize, k: usize) -> usize {
+        self.zbase + self.zones[..zi].iter().map(|z| z.vertices().len()).sum::<usize>() + k
     }
 
     /// The free vertex closest to `p` among the vertices of the polygons
@@ -446,23 +537,30 @@ impl Engine {
     fn escape_vertex(&self, p: Point2<f64>, ahead: impl Fn(Point2<f64>) -> bool) -> Option<u32> {
         let n = self.sides;
         let mut best: [Option<(f64, u32)>; 2] = [None, None];
+        let mut offer = |id: usize| {
+            let c = self.canon[id];
+            if c == NONE {
+                return;
+            }
+            let v = self.pos[id];
+            let d = (v - p).norm();
+            let slot = usize::from(!ahead(v));
+            if best[slot].is_none_or(|(bd, bid)| d < bd || (d == bd && c < bid)) {
+                best[slot] = Some((d, c));
+            }
+        };
         for (i, poly) in self.polys.iter().enumerate() {
-            if !poly.covers_in(p, &self.table) {
-                continue;
+            if poly.covers_in(p, &self.table) {
+                (2 + i * n..2 + (i + 1) * n).for_each(&mut offer);
             }
-            for k in 0..n {
-                let id = 2 + i * n + k;
-                let c = self.canon[id];
-                if c == NONE {
-                    continue;
-                }
-                let v = self.pos[id];
-                let d = (v - p).norm();
-                let slot = usize::from(!ahead(v));
-                if best[slot].is_none_or(|(bd, bid)| d < bd || (d == bd && c < bid)) {
-                    best[slot] = Some((d, c));
-                }
+        }
+        let mut first = self.zbase;
+        for z in &self.zones {
+            let k = z.vertices().len();
+            if z.covers(p) {
+                (first..first + k).for_each(&mut offer);
             }
+            first += k;
         }
         best[0].or(best[1]).map(|(_, id)| id)
     }
@@ -507,6 +605,15 @@ impl Engine {
             for kk in [(k + 1) % n, (k + n - 1) % n] {
                 let t = self.canon[2 + oi * n + kk];
                 self.push_direct(j, t, oi as u32);
+            }
+        }
+        // Zone vertices: direct candidates from every node (the start
+        // outside F already has every node).
+        if !(j == START && self.start_outside) {
+            for t in self.zbase as u32..self.canon.len() as u32 {
+                if self.canon[t as usize] == t && t != self.escape_goal {
+                    self.push_direct(j, t, NONE);
+                }
             }
         }
         self.range[j as usize] = (begin, self.e_src.len() as u32);
@@ -916,6 +1023,7 @@ impl Engine {
                     break;
                 }
             }
+            blocked = blocked || self.zones.iter().any(|z| z.blocks(a, b));
             self.e_vis[e] = if blocked { Vis::Blocked } else { Vis::Visible };
             if !blocked {
                 self.visible_edges += 1;
@@ -1073,7 +1181,7 @@ impl Engine {
         // nodes = [G, …, first bend, S]: remember the first bend's polygon.
         if nodes.len() >= 3 {
             let id = nodes[nodes.len() - 2];
-            if id >= 2 {
+            if id >= 2 && (id as usize) < self.zbase {
                 let poly = &self.polys[(id as usize - 2) / self.sides];
                 let (s, v) = (self.pos[START as usize], self.pos[id as usize]);
                 self.first_bend = Some(Side {

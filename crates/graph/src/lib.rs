@@ -56,7 +56,7 @@ use engine::Engine;
 pub use engine::GraphStats;
 use sidestep_geometry::{
     EPS, GeometryError, MAX_SIDES, Obstacle, Path, Point2, Pose, Rect, RegularPolygon, Vector2,
-    finite, wrap_angle,
+    Zone, finite, wrap_angle,
 };
 use std::fmt;
 use std::str::FromStr;
@@ -316,6 +316,15 @@ pub trait Planner {
         out: &mut Path,
     ) -> Result<GraphStats, PlanError>;
 
+    /// Sets the no-go zones (SPEC §2.5) every later plan avoids: convex
+    /// polygons the robot's centre must not enter, not inflated. They are
+    /// the static map of a match (penalty areas, goal frames), so they are
+    /// set once rather than passed with every plan; `&[]` removes them.
+    fn set_zones(&mut self, zones: &[Zone]);
+
+    /// The zones set by [`Planner::set_zones`].
+    fn zones(&self) -> &[Zone];
+
     /// Forgets the previous plan, so that the next one owes nothing to it
     /// (see [`PlannerSettings::hysteresis`]). Planners without memory need
     /// not override it.
@@ -342,6 +351,11 @@ pub trait Planner {
         None
     }
 
+    /// DAVG only: 0-based indices of the zones active in the last call.
+    fn active_zones(&self) -> Option<&[usize]> {
+        None
+    }
+
     /// DAVG only: the corners of the last active region, counter-clockwise.
     fn active_region(&self) -> Option<[Point2<f64>; 4]> {
         None
@@ -353,6 +367,7 @@ pub trait Planner {
 struct Core {
     settings: PlannerSettings,
     polys: Vec<RegularPolygon>,
+    zones: Vec<Zone>,
     engine: Engine,
     straight: bool,
     /// The last plan's first bend (hysteresis only).
@@ -403,9 +418,9 @@ impl Core {
             return Ok(stats);
         }
         let h = self.hysteresis();
-        let result = self
-            .engine
-            .plan(self.polys.iter().copied(), query, w, h, out);
+        let result =
+            self.engine
+                .plan(self.polys.iter().copied(), &self.zones, query, w, h, out);
         self.remember(result.is_ok());
         result
     }
@@ -444,6 +459,12 @@ macro_rules! planner_common {
         }
         fn forget_previous(&mut self) {
             self.core.previous = None;
+        }
+        fn set_zones(&mut self, zones: &[Zone]) {
+            self.core.zones = zones.to_vec();
+        }
+        fn zones(&self) -> &[Zone] {
+            &self.core.zones
         }
         fn polygons(&self) -> &[RegularPolygon] {
             &self.core.polys
@@ -524,6 +545,8 @@ pub struct Davg {
     core: Core,
     active: Vec<usize>,
     is_active: Vec<bool>,
+    active_zones: Vec<usize>,
+    is_zone_active: Vec<bool>,
     region: Option<[Point2<f64>; 4]>,
 }
 
@@ -537,17 +560,23 @@ impl Davg {
             core: Core::new(settings)?,
             active: Vec::new(),
             is_active: Vec::new(),
+            active_zones: Vec::new(),
+            is_zone_active: Vec::new(),
             region: None,
         })
     }
 
-    /// Grows the active set from the obstacles meeting S–G (SPEC §2.3 1–3).
+    /// Grows the active set from the obstacles and zones meeting S–G
+    /// (SPEC §2.3 1–3, §2.5: a zone joins by the same rule).
     fn grow_active(&mut self, s: Point2<f64>, g: Point2<f64>) {
         let table = self.core.engine.table_for(self.core.settings.sides);
-        let polys = &self.core.polys;
+        let (polys, zones) = (&self.core.polys, &self.core.zones);
         self.active.clear();
         self.is_active.clear();
         self.is_active.resize(polys.len(), false);
+        self.active_zones.clear();
+        self.is_zone_active.clear();
+        self.is_zone_active.resize(zones.len(), false);
         self.region = None;
         for (i, p) in polys.iter().enumerate() {
             if p.meets_segment_in(s, g, table) {
@@ -555,7 +584,13 @@ impl Davg {
                 self.is_active[i] = true;
             }
         }
-        if self.active.is_empty() {
+        for (i, z) in zones.iter().enumerate() {
+            if z.meets_segment(s, g) {
+                self.active_zones.push(i);
+                self.is_zone_active[i] = true;
+            }
+        }
+        if self.active.is_empty() && self.active_zones.is_empty() {
             return;
         }
         let len = (g - s).norm();
@@ -571,7 +606,7 @@ impl Davg {
             table.support(v),
             table.support(-v),
         );
-        let mut counted = 0;
+        let (mut counted, mut counted_zones) = (0, 0);
         loop {
             for &i in &self.active[counted..] {
                 let p = &polys[i];
@@ -581,18 +616,33 @@ impl Davg {
                 tv.0 = tv.0.min(c.dot(&v) - lv * r);
                 tv.1 = tv.1.max(c.dot(&v) + hv * r);
             }
+            for &i in &self.active_zones[counted_zones..] {
+                for q in zones[i].vertices() {
+                    let c = q - s;
+                    su = (su.0.min(c.dot(&u)), su.1.max(c.dot(&u)));
+                    tv = (tv.0.min(c.dot(&v)), tv.1.max(c.dot(&v)));
+                }
+            }
             counted = self.active.len();
+            counted_zones = self.active_zones.len();
             for (i, p) in polys.iter().enumerate() {
                 if !self.is_active[i] && p.meets_rectangle(s, (u, v), su, tv, table) {
                     self.active.push(i);
                     self.is_active[i] = true;
                 }
             }
-            if self.active.len() == counted {
+            for (i, z) in zones.iter().enumerate() {
+                if !self.is_zone_active[i] && z.meets_rectangle(s, (u, v), su, tv) {
+                    self.active_zones.push(i);
+                    self.is_zone_active[i] = true;
+                }
+            }
+            if self.active.len() == counted && self.active_zones.len() == counted_zones {
                 break;
             }
         }
         self.active.sort_unstable();
+        self.active_zones.sort_unstable();
         let corner = |a: f64, b: f64| s + u * a + v * b;
         self.region = Some([
             corner(su.0, tv.0),
@@ -618,6 +668,7 @@ impl Planner for Davg {
         self.core.load(obstacles)?;
         self.core.straight = false;
         self.active.clear();
+        self.active_zones.clear();
         self.region = None;
         if let Some(stats) = Core::trivial(query, w, out) {
             self.core.previous = None;
@@ -625,23 +676,30 @@ impl Planner for Davg {
         }
         let (s, g) = (query.start.position, query.goal);
         self.grow_active(s, g);
-        if self.active.is_empty() {
+        if self.active.is_empty() && self.active_zones.is_empty() {
             self.core.straight = true;
             self.core.previous = None;
             out.set_points([s, g], query.start.theta, query.goal_heading, w);
             return Ok(GraphStats { nodes: 2, edges: 1 });
         }
         let h = self.core.hysteresis();
-        let polys = &self.core.polys;
-        let result = self
-            .core
-            .engine
-            .plan(self.active.iter().map(|&i| polys[i]), query, w, h, out);
+        let (polys, zones) = (&self.core.polys, &self.core.zones);
+        let result = self.core.engine.plan(
+            self.active.iter().map(|&i| polys[i]),
+            self.active_zones.iter().map(|&i| &zones[i]),
+            query,
+            w,
+            h,
+            out,
+        );
         self.core.remember(result.is_ok());
         result
     }
     fn active_obstacles(&self) -> Option<&[usize]> {
         Some(&self.active)
+    }
+    fn active_zones(&self) -> Option<&[usize]> {
+        Some(&self.active_zones)
     }
     fn active_region(&self) -> Option<[Point2<f64>; 4]> {
         self.region

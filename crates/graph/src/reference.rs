@@ -23,7 +23,7 @@
 use crate::{GraphStats, PlanError, Query};
 use petgraph::algo::astar;
 use petgraph::graph::{DiGraph, NodeIndex, UnGraph};
-use sidestep_geometry::{EPS, Path, Point2, RegularPolygon, segment_heading, wrap_angle};
+use sidestep_geometry::{EPS, Path, Point2, RegularPolygon, Zone, segment_heading, wrap_angle};
 
 /// Plans over `polys` with the full graph: VG when `turn_weight` is 0, AVG
 /// (directed-edge states) otherwise. Returns the path and the full graph's
@@ -36,6 +36,21 @@ pub fn plan(
     query: &Query,
     turn_weight: f64,
 ) -> Result<(Path, GraphStats), PlanError> {
+    plan_with_zones(polys, &[], query, turn_weight)
+}
+
+/// As [`plan`], also avoiding the no-go `zones` (SPEC §2.5): their free
+/// vertices are nodes, no edge passes through one, and a start or goal
+/// inside one escapes to a vertex of it (pooled with covering polygons).
+///
+/// # Errors
+/// As [`plan`].
+pub fn plan_with_zones(
+    polys: &[RegularPolygon],
+    zones: &[Zone],
+    query: &Query,
+    turn_weight: f64,
+) -> Result<(Path, GraphStats), PlanError> {
     let (s, g) = (query.start.position, query.goal);
     if query.area.is_some_and(|a| !a.contains(g)) {
         return Err(PlanError::GoalOutside);
@@ -44,24 +59,34 @@ pub fn plan(
         let path = Path::from_points([s], query.start.theta, query.goal_heading, turn_weight);
         return Ok((path, GraphStats { nodes: 1, edges: 0 }));
     }
-    let covered = |p: Point2<f64>| polys.iter().any(|q| q.covers(p));
+    let covered =
+        |p: Point2<f64>| polys.iter().any(|q| q.covers(p)) || zones.iter().any(|z| z.covers(p));
+    // Every corner: polygon vertices, then zone vertices.
+    let corners = || {
+        polys
+            .iter()
+            .flat_map(|q| q.vertices())
+            .chain(zones.iter().flat_map(|z| z.vertices().iter().copied()))
+    };
     // Nodes: S, G, then free vertices not within EPS of an earlier node.
     let mut pos = vec![s, g];
-    let mut owner: Vec<Option<usize>> = vec![None, None];
-    for (i, poly) in polys.iter().enumerate() {
-        for v in poly.vertices() {
-            if !covered(v) && query.allows(v) && pos.iter().all(|&p| (p - v).norm() >= EPS) {
-                pos.push(v);
-                owner.push(Some(i));
-            }
+    for v in corners() {
+        if !covered(v) && query.allows(v) && pos.iter().all(|&p| (p - v).norm() >= EPS) {
+            pos.push(v);
         }
     }
     let node_of = |v: Point2<f64>| pos.iter().position(|&p| (p - v).norm() < EPS);
     let escape = |p: Point2<f64>, ahead: &dyn Fn(Point2<f64>) -> bool| {
-        let mut cands: Vec<(bool, f64, usize)> = polys
+        let poly_corners = polys
             .iter()
             .filter(|q| q.covers(p))
-            .flat_map(|q| q.vertices())
+            .flat_map(|q| q.vertices());
+        let zone_corners = zones
+            .iter()
+            .filter(|z| z.covers(p))
+            .flat_map(|z| z.vertices().iter().copied());
+        let mut cands: Vec<(bool, f64, usize)> = poly_corners
+            .chain(zone_corners)
             .filter_map(|v| node_of(v).map(|id| (!ahead(v), (v - p).norm(), id)))
             .collect();
         cands.sort_by(|a, b| a.0.cmp(&b.0).then(a.1.total_cmp(&b.1)).then(a.2.cmp(&b.2)));
@@ -94,7 +119,8 @@ pub fn plan(
             if !endpoint_rule(0, s_in) || !endpoint_rule(1, g_in) {
                 continue;
             }
-            if !polys.iter().any(|q| q.blocks(pos[a], pos[b])) {
+            let (pa, pb) = (pos[a], pos[b]);
+            if !polys.iter().any(|q| q.blocks(pa, pb)) && !zones.iter().any(|z| z.blocks(pa, pb)) {
                 let _ = graph.add_edge(idx[a], idx[b], (pos[a] - pos[b]).norm());
             }
         }
@@ -116,7 +142,6 @@ pub fn plan(
     } else {
         avg_route(&graph, &pos, query, turn_weight)?
     };
-    let _ = owner;
     let path = Path::from_points(
         ids.into_iter().map(|i| pos[i]),
         query.start.theta,

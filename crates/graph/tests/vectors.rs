@@ -5,7 +5,7 @@
 #![allow(clippy::unwrap_used)]
 
 use serde_json::Value;
-use sidestep_geometry::{Obstacle, Path, Point2, Pose, Rect, RegularPolygon, Vector2};
+use sidestep_geometry::{Obstacle, Path, Point2, Pose, Rect, RegularPolygon, Vector2, Zone};
 use sidestep_graph::{PlanError, PlannerKind, PlannerSettings, Query, reference};
 
 fn dir() -> std::path::PathBuf {
@@ -15,6 +15,7 @@ fn dir() -> std::path::PathBuf {
 struct Case {
     name: String,
     obstacles: Vec<Obstacle>,
+    zones: Vec<Zone>,
     query: Query,
     settings: PlannerSettings,
     expected: Value,
@@ -52,6 +53,23 @@ fn cases() -> Vec<Case> {
                         .expect("obstacle")
                 })
                 .collect();
+            let zones = input
+                .get("zones")
+                .and_then(Value::as_array)
+                .map(|zs| {
+                    zs.iter()
+                        .map(|z| {
+                            let vs: Vec<Point2<f64>> = z["vertices"]
+                                .as_array()
+                                .expect("vertices")
+                                .iter()
+                                .map(|v| Point2::new(num(&v[0]), num(&v[1])))
+                                .collect();
+                            Zone::new(&vs).expect("zone")
+                        })
+                        .collect()
+                })
+                .unwrap_or_default();
             let st = &input["start"];
             let gl = &input["goal"];
             let mut query = Query::new(
@@ -87,6 +105,7 @@ fn cases() -> Vec<Case> {
             Case {
                 name,
                 obstacles,
+                zones,
                 query,
                 settings,
                 expected,
@@ -102,9 +121,12 @@ fn close(a: f64, b: f64) -> bool {
 #[test]
 fn planners_match_reference_vectors() {
     let mut failures = vec![];
-    for case in cases() {
+    let cases = cases();
+    assert!(cases.iter().filter(|c| !c.zones.is_empty()).count() >= 10, "zone vectors missing");
+    for case in cases {
         for kind in PlannerKind::ALL {
             let mut planner = kind.build(case.settings).expect("settings");
+            planner.set_zones(&case.zones);
             let exp = &case.expected[kind.name()];
             let result = planner.plan(&case.obstacles, &case.query);
             if let Some(error) = exp["error"].as_str() {
@@ -147,6 +169,17 @@ fn planners_match_reference_vectors() {
                         planner.active_obstacles()
                     ));
                 }
+                if let Some(zones) = exp.get("active_zones").and_then(Value::as_array) {
+                    let want: Vec<usize> =
+                        zones.iter().map(|v| v.as_u64().expect("index") as usize).collect();
+                    if planner.active_zones() != Some(&want[..]) {
+                        failures.push(format!(
+                            "{} davg: active zones {:?} expected {want:?}",
+                            case.name,
+                            planner.active_zones()
+                        ));
+                    }
+                }
             }
         }
     }
@@ -174,7 +207,8 @@ fn brute_force_reference_matches_vectors() {
             if case.expected[kind]["error"].is_string() {
                 continue;
             }
-            let (path, _) = reference::plan(&polys, &case.query, w).expect("path");
+            let (path, _) =
+                reference::plan_with_zones(&polys, &case.zones, &case.query, w).expect("path");
             let want = num(&case.expected[kind]["cost"]);
             if !close(path.cost, want) {
                 failures.push(format!(
