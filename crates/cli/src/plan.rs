@@ -50,6 +50,9 @@ pub fn run(
         if let Some(active) = p.active_obstacles() {
             println!("active   {active:?} of {} obstacles", sc.obstacles.len());
         }
+        if let (Some(active), false) = (p.active_zones(), sc.zones.is_empty()) {
+            println!("zones    {active:?} of {} active", sc.zones.len());
+        }
         println!(
             "graph    {} nodes, {} edges built",
             report.stats.nodes, report.stats.edges
@@ -109,6 +112,20 @@ fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> St
             );
         }
     }
+    // No-go zones (SPEC §2.5): hatched red, the active ones darker.
+    let active_zones = p.active_zones().unwrap_or(&[]);
+    for (i, z) in sc.zones.iter().enumerate() {
+        let opacity = if active_zones.contains(&i) {
+            0.45
+        } else {
+            0.25
+        };
+        svg.poly(
+            z.vertices(),
+            true,
+            &format!("fill=\"#e57373\" fill-opacity=\"{opacity}\" stroke=\"#b71c1c\" stroke-width=\"1.5\""),
+        );
+    }
     let active = p.active_obstacles().unwrap_or(&[]);
     for (i, (o, poly)) in sc.obstacles.iter().zip(p.polygons()).enumerate() {
         let verts: Vec<_> = poly.vertices().collect();
@@ -166,7 +183,10 @@ fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> St
     svg.legend(6, field_px, "#2e7d32", "", "start pose");
     svg.legend(7, field_px, "#f9a825", "", "goal");
     if sc.query.area.is_some() {
-        svg.legend(8, field_px, "#6a6", "8 4", "playable area (robot centre)");
+        svg.legend(8, field_px, "#6a6", "8 4", "playable area F");
+    }
+    if !sc.zones.is_empty() {
+        svg.legend(9, field_px, "#b71c1c", "", "no-go zone");
     }
     svg.finish()
 }

@@ -131,6 +131,39 @@ fn bad_input_is_exit_2_naming_the_field() {
             "field.margin",
         ),
     ];
+    // Hostile zones (SPEC §2.5): each named as zones[i].
+    let zone = |vertices: &str| {
+        format!(
+            r#"{{"start": {{"x": -5, "y": 0}}, "goal": {{"x": 5, "y": 0}}, "obstacles": [], "zones": [{{"vertices": [[0, 3], [1, 3], [1, 4]]}}, {{"vertices": {vertices}}}]}}"#
+        )
+    };
+    let zone_cases: Vec<(String, &str)> = vec![
+        (
+            zone("[[0, 0], [2, 1], [4, 0], [2, 3]]"),
+            "zones[1]: the vertices do not form a convex",
+        ),
+        (
+            zone("[[0, 0], [1, 1], [1, 0], [0, 1]]"),
+            "zones[1]: the vertices do not form a convex",
+        ),
+        (
+            zone("[[0, 0], [1, 0], [2, 0], [1, 1]]"),
+            "zones[1]: vertices[1] is collinear",
+        ),
+        (zone("[[0, 0], [1, 1], [2, 2]]"), "zones[1]"),
+        (
+            zone("[[0, 0], [1, 1]]"),
+            "zones[1]: a zone needs at least 3 vertices",
+        ),
+        (zone("[[0, 0], [1, NaN], [0, 1]]"), "line 1 column"),
+        (zone("[[0, 0], [1, 1e999], [0, 1]]"), "line 1 column"),
+        (zone("[[0, 0], [1], [0, 1]]"), "zones[1].vertices[1]"),
+    ];
+    let cases: Vec<(&str, &str)> = cases
+        .iter()
+        .copied()
+        .chain(zone_cases.iter().map(|(t, n)| (t.as_str(), *n)))
+        .collect();
     for (i, (text, needle)) in cases.iter().enumerate() {
         let f = write_temp(&format!("bad{i}.json"), text);
         let (code, _, err) = run(&["plan", f.to_str().expect("utf8")]);
@@ -146,6 +179,39 @@ fn bad_input_is_exit_2_naming_the_field() {
     let f = write_temp("usage.json", GOOD);
     let (code, _, _) = run(&["plan", f.to_str().expect("utf8"), "--planner", "rrt"]);
     assert_eq!(code, 2);
+}
+
+#[test]
+fn zones_scenario_rounds_the_penalty_area() {
+    let f = root().join("examples/scenarios/penalty_area.json");
+    let out = std::env::temp_dir().join(format!("sidestep-pen-{}.svg", std::process::id()));
+    let (code, stdout, err) = run(&[
+        "plan",
+        f.to_str().expect("utf8"),
+        "--json",
+        "--svg",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("json");
+    assert_eq!(v["active_zones"], serde_json::json!([0, 1]));
+    // The path bends at the penalty area's corner (5.4, 2.6).
+    let corner = v["path"].as_array().expect("path").iter().any(|p| {
+        (p[0].as_f64().unwrap() - 5.4).abs() < 1e-9 && (p[1].as_f64().unwrap() - 2.6).abs() < 1e-9
+    });
+    assert!(corner, "{}", v["path"]);
+    let svg = std::fs::read_to_string(&out).expect("svg");
+    assert!(svg.contains("no-go zone"));
+    // VG reports no active zones; a scenario without zones has no key.
+    let (_, stdout, _) = run(&[
+        "plan",
+        f.to_str().expect("utf8"),
+        "--json",
+        "--planner",
+        "vg",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("json");
+    assert!(v.get("active_zones").is_none());
 }
 
 #[test]

@@ -20,7 +20,9 @@ pub enum ZoneError {
     Collinear(usize),
     /// The boundary turns both ways, or winds round more than once
     /// (self-intersecting).
-    #[error("the vertices do not form a convex polygon (the boundary turns at vertices[{0}] against the others, or crosses itself)")]
+    #[error(
+        "the vertices do not form a convex polygon (the boundary turns at vertices[{0}] against the others, or crosses itself)"
+    )]
     NotConvex(usize),
 }
 
@@ -115,7 +117,12 @@ impl Zone {
             })
             .collect();
         let offsets = (0..n).map(|k| normals[k].dot(&vs[k].coords)).collect();
-        let mut bbox = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        let mut bbox = [
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        ];
         for v in &vs {
             bbox = [
                 bbox[0].min(v.x),
@@ -143,7 +150,11 @@ impl Zone {
     pub fn area(&self) -> f64 {
         let n = self.vertices.len();
         0.5 * (0..n)
-            .map(|k| self.vertices[k].coords.perp(&self.vertices[(k + 1) % n].coords))
+            .map(|k| {
+                self.vertices[k]
+                    .coords
+                    .perp(&self.vertices[(k + 1) % n].coords)
+            })
             .sum::<f64>()
     }
 
@@ -223,11 +234,11 @@ impl Zone {
             origin + u * s_range.1 + v * t_range.1,
             origin + u * s_range.0 + v * t_range.1,
         ];
-        !self.normals.iter().zip(&self.offsets).any(|(n, o)| {
-            corners
-                .iter()
-                .all(|q| n.dot(&q.coords) - o > EPS)
-        })
+        !self
+            .normals
+            .iter()
+            .zip(&self.offsets)
+            .any(|(n, o)| corners.iter().all(|q| n.dot(&q.coords) - o > EPS))
     }
 
     /// Largest projection of a vertex onto `d`.

@@ -430,7 +430,10 @@ impl Engine {
     fn cover_and_merge_zones(&mut self) {
         let n = self.sides;
         let in_zone = |zones: &[Zone], skip: usize, p: Point2<f64>| {
-            zones.iter().enumerate().any(|(zi, z)| zi != skip && z.covers(p))
+            zones
+                .iter()
+                .enumerate()
+                .any(|(zi, z)| zi != skip && z.covers(p))
         };
         for id in 2..self.zbase {
             if self.canon[id] != NONE && in_zone(&self.zones, usize::MAX, self.pos[id]) {
@@ -529,7 +532,12 @@ impl Engine {
 
     /// Node id of vertex `k` of zone `zi`.
     fn zone_vertex(&self, zi: usize, k: usize) -> usize {
-        self.zbase + self.zones[..zi].iter().map(|z| z.vertices().len()).sum::<usize>() + k
+        self.zbase
+            + self.zones[..zi]
+                .iter()
+                .map(|z| z.vertices().len())
+                .sum::<usize>()
+            + k
     }
 
     /// The free vertex closest to `p` among the vertices of the polygons

@@ -418,9 +418,9 @@ impl Core {
             return Ok(stats);
         }
         let h = self.hysteresis();
-        let result =
-            self.engine
-                .plan(self.polys.iter().copied(), &self.zones, query, w, h, out);
+        let result = self
+            .engine
+            .plan(self.polys.iter().copied(), &self.zones, query, w, h, out);
         self.remember(result.is_ok());
         result
     }

@@ -450,3 +450,85 @@ fn pruned_avg_equals_the_full_graph_on_touching_lattices() {
     }
     assert!(compared > 400, "only {compared} cases had a path");
 }
+
+/// Random convex zones: the convex hull of a few points round a centre
+/// (a hull is convex by construction; lists the validation refuses, such
+/// as near-collinear hulls, are skipped).
+fn arb_zones() -> impl Strategy<Value = Vec<sidestep_geometry::Zone>> {
+    prop::collection::vec(
+        (
+            -5.0..5.0f64,
+            -3.5..3.5f64,
+            0.2..1.5f64,
+            3usize..7,
+            0u64..u64::MAX,
+        ),
+        1..4,
+    )
+    .prop_map(|specs| {
+        specs
+            .into_iter()
+            .filter_map(|(cx, cy, r, k, seed)| {
+                let mut rng = SplitMix64::new(seed);
+                let mut angles: Vec<f64> = (0..k).map(|_| rng.uniform(-PI, PI)).collect();
+                angles.sort_by(f64::total_cmp);
+                let pts: Vec<Point2<f64>> = angles
+                    .iter()
+                    .map(|a| Point2::new(cx + r * a.cos(), cy + r * a.sin()))
+                    .collect();
+                sidestep_geometry::Zone::new(&pts).ok()
+            })
+            .collect()
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(std::env::var("ZONE_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(96)))]
+
+    /// SPEC §2.5 zones: every planner equals the brute-force full graph
+    /// with the same zones (DAVG with w = 0 equals VG), and the path,
+    /// sampled densely, never enters a zone's interior (the start's and
+    /// goal's escape legs aside).
+    #[test]
+    fn zones_bind_every_planner((obs, q, sides) in arb_case(), zones in arb_zones(), w in prop_oneof![Just(0.0), Just(0.3)]) {
+        let s = settings(sides, w);
+        let ps = polys(&obs, &s);
+        let inside = |p: Point2<f64>| zones.iter().any(|z| z.covers(p));
+        let escapes = ps.iter().any(|p| p.covers(q.start.position) || p.covers(q.goal));
+        let mut vg_cost = None;
+        for kind in PlannerKind::ALL {
+            let weight = if kind == PlannerKind::Vg { 0.0 } else { w };
+            let mut planner = kind.build(settings(sides, weight)).unwrap();
+            planner.set_zones(&zones);
+            let lazy = planner.plan(&obs, &q);
+            if kind != PlannerKind::Davg {
+                let full = reference::plan_with_zones(&ps, &zones, &q, weight).map(|r| r.0);
+                prop_assert_eq!(lazy.is_ok(), full.is_ok(), "{} {:?} {:?}", kind, lazy, full);
+                if let (Ok(a), Ok(b)) = (&lazy, &full) {
+                    prop_assert!((a.cost - b.cost).abs() < 1e-9, "{} lazy {} full {}", kind, a.cost, b.cost);
+                }
+            }
+            let Ok(path) = lazy else { continue };
+            if kind == PlannerKind::Vg {
+                vg_cost = Some(path.cost);
+            }
+            if kind == PlannerKind::Davg && w == 0.0 {
+                let vg = vg_cost.unwrap();
+                prop_assert!((path.cost - vg).abs() < 1e-9, "davg {} vg {}", path.cost, vg);
+            }
+            let (skip_first, skip_last) = (inside(q.start.position) || escapes, inside(q.goal) || escapes);
+            let segs = path.points.len().saturating_sub(1);
+            for i in 0..segs {
+                if (skip_first && i == 0) || (skip_last && i + 1 == segs) {
+                    continue;
+                }
+                let (a, b) = (path.points[i], path.points[i + 1]);
+                for t in 1..400 {
+                    let p = a + (b - a) * (f64::from(t) / 400.0);
+                    let deepest = zones.iter().map(|z| z.point_gap(p)).fold(f64::INFINITY, f64::min);
+                    prop_assert!(deepest > -1e-7, "{} enters a zone at {:?}", kind, p);
+                }
+            }
+        }
+    }
+}

@@ -122,7 +122,10 @@ fn close(a: f64, b: f64) -> bool {
 fn planners_match_reference_vectors() {
     let mut failures = vec![];
     let cases = cases();
-    assert!(cases.iter().filter(|c| !c.zones.is_empty()).count() >= 10, "zone vectors missing");
+    assert!(
+        cases.iter().filter(|c| !c.zones.is_empty()).count() >= 10,
+        "zone vectors missing"
+    );
     for case in cases {
         for kind in PlannerKind::ALL {
             let mut planner = kind.build(case.settings).expect("settings");
@@ -170,8 +173,10 @@ fn planners_match_reference_vectors() {
                     ));
                 }
                 if let Some(zones) = exp.get("active_zones").and_then(Value::as_array) {
-                    let want: Vec<usize> =
-                        zones.iter().map(|v| v.as_u64().expect("index") as usize).collect();
+                    let want: Vec<usize> = zones
+                        .iter()
+                        .map(|v| v.as_u64().expect("index") as usize)
+                        .collect();
                     if planner.active_zones() != Some(&want[..]) {
                         failures.push(format!(
                             "{} davg: active zones {:?} expected {want:?}",

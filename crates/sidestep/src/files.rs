@@ -26,7 +26,7 @@
 use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::{Value, json};
-use sidestep_geometry::{GeometryError, Obstacle, Path, Point2, Pose, Rect, Vector2};
+use sidestep_geometry::{GeometryError, Obstacle, Path, Point2, Pose, Rect, Vector2, Zone};
 use sidestep_graph::{GraphStats, PlanError, Planner, PlannerKind, PlannerSettings, Query};
 use sidestep_mpc::{Backend, Form, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
 use sidestep_robot::{Bounds, RobotError, RobotModel, model_by_name};
@@ -422,6 +422,26 @@ struct PlannerSpec {
     sides: Option<usize>,
     #[serde(default)]
     turn_weight: Option<f64>,
+    #[serde(default)]
+    shape: Option<String>,
+}
+
+/// A no-go zone as written in a scenario: `{"vertices": [[x, y], …]}`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ZoneSpec {
+    vertices: Vec<[f64; 2]>,
+}
+
+fn zones(specs: &[ZoneSpec]) -> Result<Vec<Zone>, InputError> {
+    specs
+        .iter()
+        .enumerate()
+        .map(|(i, z)| {
+            let vs: Vec<Point2<f64>> = z.vertices.iter().map(|&[x, y]| Point2::new(x, y)).collect();
+            Zone::new(&vs).map_err(|e| InputError::at(&format!("zones[{i}]"), e))
+        })
+        .collect()
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -434,6 +454,8 @@ struct ScenarioFile {
     start: PoseSpec,
     goal: PoseSpec,
     obstacles: Vec<ObstacleSpec>,
+    #[serde(default)]
+    zones: Option<Vec<ZoneSpec>>,
     #[serde(default)]
     planner: Option<PlannerSpec>,
 }
@@ -448,6 +470,8 @@ pub struct Scenario {
     pub model: Model,
     /// Obstacles in input order.
     pub obstacles: Vec<Obstacle>,
+    /// No-go zones in input order (SPEC §2.5).
+    pub zones: Vec<Zone>,
     /// Start, goal and goal heading.
     pub query: Query,
     /// Planner named in the file (`davg` when absent).
@@ -490,11 +514,21 @@ impl Scenario {
             query = query.within(area).map_err(|e| InputError::from_plan(&e))?;
         }
         let obstacles = obstacles(&file.obstacles, radius)?;
+        let zones = zones(file.zones.as_deref().unwrap_or_default())?;
         let spec = file.planner.unwrap_or_default();
         let planner = match spec.kind.as_deref() {
             None => PlannerKind::Davg,
             Some(k) => k.parse().map_err(|e| InputError::at("planner.kind", e))?,
         };
+        match spec.shape.as_deref() {
+            None | Some("polygon") => {}
+            Some(other) => {
+                return Err(InputError::at(
+                    "planner.shape",
+                    format!("unknown shape {other:?} (expected \"polygon\")"),
+                ));
+            }
+        }
         let settings = PlannerSettings {
             sides: spec.sides.unwrap_or(10),
             turn_weight: spec.turn_weight.unwrap_or(0.0),
@@ -506,6 +540,7 @@ impl Scenario {
             field,
             model,
             obstacles,
+            zones,
             query,
             planner,
             settings,
@@ -520,6 +555,7 @@ impl Scenario {
     pub fn plan(&self, kind: Option<PlannerKind>) -> Result<PlanReport, PlanError> {
         let kind = kind.unwrap_or(self.planner);
         let mut planner = kind.build(self.settings)?;
+        planner.set_zones(&self.zones);
         let _ = planner.plan(&self.obstacles, &self.query);
         let mut path = Path::default();
         let t0 = Instant::now();
@@ -564,6 +600,10 @@ impl PlanReport {
         });
         if let Some(active) = self.planner.active_obstacles() {
             obj["active_obstacles"] = json!(active);
+        }
+        match self.planner.active_zones() {
+            Some(active) if !self.planner.zones().is_empty() => obj["active_zones"] = json!(active),
+            _ => {}
         }
         obj
     }
