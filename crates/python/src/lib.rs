@@ -342,6 +342,44 @@ impl Planner {
         })
     }
 
+    /// The no-go zones (SPEC §2.5) every later plan avoids: a list of
+    /// convex polygons, each a list of `(x, y)` vertices (either
+    /// orientation); `[]` removes them. Bad zones raise `InputError`
+    /// naming `zones[i]`.
+    #[setter]
+    fn set_zones(&self, py: Python<'_>, zones: Vec<Vec<[f64; 2]>>) -> PyResult<()> {
+        let zones = zones
+            .iter()
+            .enumerate()
+            .map(|(i, z)| files::zone(i, z))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| input_error(py, &e))?;
+        self.inner.lock().map_err(|_| poisoned())?.set_zones(&zones);
+        Ok(())
+    }
+
+    /// The zones set, as lists of `(x, y)` vertices (counter-clockwise).
+    #[getter]
+    fn zones(&self) -> PyResult<Vec<Vec<(f64, f64)>>> {
+        let inner = self.inner.lock().map_err(|_| poisoned())?;
+        Ok(inner
+            .zones()
+            .iter()
+            .map(|z| z.vertices().iter().map(|p| (p.x, p.y)).collect())
+            .collect())
+    }
+
+    /// DAVG's active zones of the last plan (0-based), else None.
+    #[getter]
+    fn active_zones(&self) -> PyResult<Option<Vec<usize>>> {
+        Ok(self
+            .inner
+            .lock()
+            .map_err(|_| poisoned())?
+            .active_zones()
+            .map(<[usize]>::to_vec))
+    }
+
     /// `vg`, `avg` or `davg`.
     #[getter]
     fn kind(&self) -> PyResult<&'static str> {

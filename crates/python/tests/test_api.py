@@ -61,6 +61,25 @@ def test_the_field_keeps_the_path_on_the_pitch():
     assert info.value.field == "field.margin"
 
 
+def test_zones_from_the_object_api():
+    """SPEC §2.5: a square zone across the straight line is rounded at two
+    of its corners (hand-computed length), DAVG names it active, and bad
+    zones name zones[i]."""
+    planner = sidestep.Planner("davg")
+    planner.zones = [[(1.0, 3.0), (2.0, 3.0), (2.0, 4.0)], [(-1.0, -1.0), (1.0, -1.0), (1.0, 0.5), (-1.0, 0.5)]]
+    path = planner.plan([], (-3.0, 0.0), (3.0, 0.0))
+    want = 2.0 * math.hypot(2.0, 0.5) + 2.0
+    assert path.length == pytest.approx(want, rel=1e-12)
+    assert planner.active_zones == [1]
+    assert planner.zones[1][0] == (-1.0, -1.0)
+    for bad in ([(0.0, 0.0), (1.0, 1.0)], [(0.0, 0.0), (2.0, 1.0), (4.0, 0.0), (2.0, 3.0)], [(0.0, 0.0), (1.0, math.nan), (0.0, 1.0)]):
+        with pytest.raises(sidestep.InputError) as info:
+            planner.zones = [[(5.0, 5.0), (6.0, 5.0), (6.0, 6.0)], bad]
+        assert info.value.field == "zones[1]"
+    planner.zones = []
+    assert planner.plan([], (-3.0, 0.0), (3.0, 0.0)).length == pytest.approx(6.0)
+
+
 def test_straight_line_without_obstacles():
     path = sidestep.Planner("vg").plan([], (0.0, 0.0), (2.0, 1.0))
     assert path.points.tolist() == [[0.0, 0.0], [2.0, 1.0]]

@@ -31,6 +31,8 @@ def test_plan_vector(name, scenario, expected, planner):
     assert got["length"] >= math.dist(got["path"][0], got["path"][-1]) - 1e-9
     if planner == "davg":
         assert got["active_obstacles"] == want["active_obstacles"]
+        if "active_zones" in want:
+            assert got["active_zones"] == want["active_zones"]
     if planner == "vg":
         assert got["length"] == pytest.approx(want["length"], rel=1e-6, abs=1e-9)
 

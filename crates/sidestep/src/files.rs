@@ -437,11 +437,18 @@ fn zones(specs: &[ZoneSpec]) -> Result<Vec<Zone>, InputError> {
     specs
         .iter()
         .enumerate()
-        .map(|(i, z)| {
-            let vs: Vec<Point2<f64>> = z.vertices.iter().map(|&[x, y]| Point2::new(x, y)).collect();
-            Zone::new(&vs).map_err(|e| InputError::at(&format!("zones[{i}]"), e))
-        })
+        .map(|(i, z)| zone(i, &z.vertices))
         .collect()
+}
+
+/// Zone `index` of a scenario from its `vertices` (SPEC §2.5), validated
+/// as the scenario loader does: bad input names `zones[index]`.
+///
+/// # Errors
+/// [`InputError`] naming `zones[index]`.
+pub fn zone(index: usize, vertices: &[[f64; 2]]) -> Result<Zone, InputError> {
+    let vs: Vec<Point2<f64>> = vertices.iter().map(|&[x, y]| Point2::new(x, y)).collect();
+    Zone::new(&vs).map_err(|e| InputError::at(&format!("zones[{index}]"), e))
 }
 
 #[derive(Debug, Clone, Deserialize)]

@@ -79,6 +79,19 @@ class Planner:
     @property
     def active_obstacles(self) -> Optional[list[int]]:
         """DAVG's active obstacles of the last plan (0-based); None for VG and AVG."""
+    @property
+    def zones(self) -> list[list[tuple[float, float]]]:
+        """The no-go zones (SPEC §2.5) every plan avoids, counter-clockwise.
+
+        Set it to a list of convex polygons, each a list of (x, y) vertices in
+        either orientation (``[]`` removes them); a bad zone raises InputError
+        with field ``zones[i]``.
+        """
+    @zones.setter
+    def zones(self, zones: Sequence[Sequence[Sequence[float]]]) -> None: ...
+    @property
+    def active_zones(self) -> Optional[list[int]]:
+        """DAVG's active zones of the last plan (0-based); None for VG and AVG."""
     def forget_previous(self) -> None: ...
 
 class Reference:
