@@ -79,11 +79,12 @@ fn run_one(
 
 fn header(compare: bool) {
     print!(
-        "{:<26} {:>8} {:>10} {:>8} {:>9} {:>11} {:>10} {:>10} {:>7}",
+        "{:<26} {:>8} {:>10} {:>8} {:>8} {:>9} {:>11} {:>10} {:>10} {:>7}",
         "stack",
         "success",
         "collision",
         "left F",
+        "in zone",
         "time (s)",
         "clear. (m)",
         "p50 (µs)",
@@ -100,11 +101,12 @@ fn header(compare: bool) {
 /// bit (with `--compare`).
 fn row(label: &str, s: &Summary, same: Option<usize>) {
     print!(
-        "{:<26} {:>7.1}% {:>9.1}% {:>7.1}% {:>9.2} {:>11.3} {:>10.1} {:>10.1} {:>7.1}",
+        "{:<26} {:>7.1}% {:>9.1}% {:>7.1}% {:>7.1}% {:>9.2} {:>11.3} {:>10.1} {:>10.1} {:>7.1}",
         label,
         100.0 * s.success_rate,
         100.0 * s.collision_rate,
         100.0 * s.left_field_rate,
+        100.0 * s.entered_zone_rate,
         s.mean_time,
         s.median_clearance,
         s.compute_p50_us,

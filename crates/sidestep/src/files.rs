@@ -429,11 +429,11 @@ struct PlannerSpec {
 /// A no-go zone as written in a scenario: `{"vertices": [[x, y], …]}`.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct ZoneSpec {
+pub(crate) struct ZoneSpec {
     vertices: Vec<[f64; 2]>,
 }
 
-fn zones(specs: &[ZoneSpec]) -> Result<Vec<Zone>, InputError> {
+pub(crate) fn zones(specs: &[ZoneSpec]) -> Result<Vec<Zone>, InputError> {
     specs
         .iter()
         .enumerate()
@@ -870,6 +870,7 @@ pub fn episode_record(seed: u64, r: &sidestep_sim::EpisodeReport) -> Value {
         "path_length": r.path_length, "min_clearance": r.min_clearance,
         "collisions": r.collisions, "solver_failures": r.solver_failures,
         "fallbacks": r.fallbacks, "flips": r.flips, "left_field": r.left_field,
+        "entered_zone": r.entered_zone,
         "plan_p50_us": us(r.plan_time.p50), "plan_p99_us": us(r.plan_time.p99),
         "plan_max_us": us(r.plan_time.max),
         "solve_p50_us": us(r.solve_time.p50), "solve_p99_us": us(r.solve_time.p99),

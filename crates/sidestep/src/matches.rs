@@ -64,6 +64,8 @@ struct MatchFile {
     max_time: Option<f64>,
     #[serde(default)]
     goal_tolerance: Option<f64>,
+    #[serde(default)]
+    zones: Option<Vec<crate::files::ZoneSpec>>,
 }
 
 /// `field` finite and `> 0` (or `>= 0` when `zero_ok`).
@@ -178,6 +180,7 @@ pub fn from_json(text: &str) -> Result<Scenario, InputError> {
             f.goal_tolerance.unwrap_or(defaults.goal_tolerance),
             false,
         )?,
+        zones: crate::files::zones(f.zones.as_deref().unwrap_or_default())?,
     })
 }
 
@@ -224,5 +227,8 @@ pub fn to_json(s: &Scenario) -> Value {
         "tick": s.tick,
         "max_time": s.max_time,
         "goal_tolerance": s.goal_tolerance,
+        "zones": s.zones.iter().map(|z| {
+            json!({"vertices": z.vertices().iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()})
+        }).collect::<Vec<_>>(),
     })
 }

@@ -190,6 +190,15 @@ fn match_files_round_trip_and_name_their_fields() {
             // Every behaviour at least once.
             s.opponents[0].behaviour = sidestep::sim::Behaviour::ConstantVelocity;
             s.opponents[0].velocity = sidestep::geometry::Vector2::new(0.2, -0.1);
+            if seed % 2 == 0 {
+                let z = sidestep::geometry::Zone::new(&[
+                    sidestep::geometry::Point2::new(5.4, -2.0),
+                    sidestep::geometry::Point2::new(7.0, -2.0),
+                    sidestep::geometry::Point2::new(7.0, 2.0),
+                ])
+                .expect("zone");
+                s.zones = vec![z];
+            }
             let back = from_json(&to_json(&s).to_string()).expect("reads back");
             assert_eq!(back, s, "seed {seed}");
         }
@@ -206,6 +215,7 @@ fn match_files_round_trip_and_name_their_fields() {
         (opp(r#""behaviour": "static", "spin": 1"#), "opponents[0].spin"),
         (format!(r#"{{{base}, "opponents": [{{"x": 0, "y": 1, "radius": -0.3, "behaviour": "static"}}]}}"#), "opponents[0].radius"),
         (format!(r#"{{{base}, "opponents": [], "tick": 0}}"#), "tick"),
+        (format!(r#"{{{base}, "opponents": [], "zones": [{{"vertices": [[0, 0], [1, 0], [2, 0]]}}]}}"#), "zones[0]"),
         (format!(r#"{{{base}, "opponents": [], "field": {{"x_min": -7, "x_max": 7, "y_min": -4.5, "y_max": 4.5, "margin": 0.2}}}}"#), "field.margin"),
         (r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0, "theta": 1}, "opponents": []}"#.to_owned(), "goal.theta"),
     ];

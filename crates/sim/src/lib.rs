@@ -34,7 +34,7 @@ pub use monte_carlo::{Summary, monte_carlo, monte_carlo_on, random_match};
 pub use pipeline::Pipeline;
 pub use record::{OpponentFrame, Recorder};
 
-use sidestep_geometry::{Path, Point2, Pose};
+use sidestep_geometry::{Path, Point2, Pose, Zone};
 use sidestep_graph::{PlannerKind, PlannerSettings};
 use sidestep_mpc::{Backend, MpcSettings, Reference, Tracker};
 use sidestep_robot::{Humanoid, RobotModel};
@@ -73,6 +73,10 @@ pub struct Scenario {
     pub max_time: f64,
     /// The goal is reached within this distance (m).
     pub goal_tolerance: f64,
+    /// No-go zones (SPEC §2.5) the robot's centre must stay out of: the
+    /// stack's planner avoids them when it plans within the field
+    /// ([`Stack::field`]); the report counts entries.
+    pub zones: Vec<Zone>,
 }
 
 impl Scenario {
@@ -91,6 +95,7 @@ impl Scenario {
             tick: 0.02,
             max_time: 30.0,
             goal_tolerance: 0.2,
+            zones: Vec::new(),
         }
     }
 }
@@ -126,7 +131,8 @@ pub struct Stack {
     /// Slack feedback from the MPC to the planner; `None` turns it off.
     pub squeeze: Option<Squeeze>,
     /// Plan within the playable area (SPEC §2.5: the field shrunk by the
-    /// robot's radius); `false` plans unbounded (ablation).
+    /// robot's radius) and round the scenario's no-go zones; `false` plans
+    /// unbounded and ignores the zones (ablation).
     pub field: bool,
 }
 
@@ -268,6 +274,8 @@ pub struct EpisodeReport {
     /// Times the robot's centre left the playable area (the field shrunk by
     /// its radius) by more than 5 cm.
     pub left_field: u32,
+    /// Times the robot's centre went more than 5 cm into a no-go zone.
+    pub entered_zone: u32,
     /// Plan compute time per tick.
     pub plan_time: Timing,
     /// MPC compute time per tick.
@@ -290,6 +298,7 @@ impl EpisodeReport {
             && self.collisions == other.collisions
             && self.flips == other.flips
             && self.left_field == other.left_field
+            && self.entered_zone == other.entered_zone
             && self.fallbacks == other.fallbacks
             && self.final_state.map(f64::to_bits) == other.final_state.map(f64::to_bits)
     }

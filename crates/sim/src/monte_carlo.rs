@@ -134,6 +134,8 @@ pub struct Summary {
     pub collision_rate: f64,
     /// Fraction whose robot left the playable area (by more than 5 cm).
     pub left_field_rate: f64,
+    /// Share of episodes whose robot went into a no-go zone (by > 5 cm).
+    pub entered_zone_rate: f64,
     /// Mean time to goal over successful episodes (s).
     pub mean_time: f64,
     /// Median of the episodes' minimum clearance (m).
@@ -166,6 +168,7 @@ impl Summary {
             success_rate: reached.len() as f64 / n,
             collision_rate: reports.iter().filter(|r| r.collisions > 0).count() as f64 / n,
             left_field_rate: reports.iter().filter(|r| r.left_field > 0).count() as f64 / n,
+            entered_zone_rate: reports.iter().filter(|r| r.entered_zone > 0).count() as f64 / n,
             mean_time: reached.iter().map(|r| r.time).sum::<f64>() / reached.len().max(1) as f64,
             median_clearance: pct(reports.iter().map(|r| r.min_clearance).collect(), 0.5),
             compute_p50_us: pct(

@@ -62,6 +62,9 @@ pub struct Pipeline<'a> {
     area: Option<Rect>,
     tolerated: Option<Rect>,
     outside: bool,
+    /// The robot's centre is more than 5 cm inside a zone (an entry counts
+    /// when this begins).
+    in_zone: bool,
     /// World: per opponent whether it touches the robot.
     in_contact: Vec<bool>,
     plan_times: Vec<Duration>,
@@ -93,13 +96,16 @@ impl<'a> Pipeline<'a> {
                 "tracker: its input dimension is not the robot model's",
             ));
         }
-        let planner = match stack.planner {
+        let mut planner = match stack.planner {
             Some(kind) => Some(kind.build(PlannerSettings {
                 robot_radius: model.radius(),
                 ..stack.planner_settings
             })?),
             None => None,
         };
+        if let (Some(p), true) = (&mut planner, stack.field) {
+            p.set_zones(&scenario.zones);
+        }
         let mut rng = Rng::new(seed);
         let mut opponents = scenario.opponents.clone();
         for o in &mut opponents {
@@ -145,6 +151,7 @@ impl<'a> Pipeline<'a> {
             area,
             tolerated,
             outside: false,
+            in_zone: false,
             in_contact: vec![false; n],
             plan_times: Vec::new(),
             solve_times: Vec::new(),
@@ -158,6 +165,7 @@ impl<'a> Pipeline<'a> {
                 fallbacks: 0,
                 flips: 0,
                 left_field: 0,
+                entered_zone: 0,
                 plan_time: Timing::default(),
                 solve_time: Timing::default(),
                 final_state: x,
@@ -405,6 +413,11 @@ impl<'a> Pipeline<'a> {
             self.report.left_field += 1;
         }
         self.outside = out;
+        let inside = self.scenario.zones.iter().any(|z| z.point_gap(p) < -0.05);
+        if inside && !self.in_zone {
+            self.report.entered_zone += 1;
+        }
+        self.in_zone = inside;
         let radius = self.model.radius();
         for (o, contact) in self.opponents.iter_mut().zip(self.in_contact.iter_mut()) {
             o.step(

@@ -407,3 +407,33 @@ fn the_field_keeps_the_robot_on_the_pitch() {
     let free = run(false);
     assert!(free.left_field > 0, "{free:?}");
 }
+
+/// SPEC §2.5 zones in the loop: a penalty-area-like box across the straight
+/// line. The stack's planner rounds it and the robot never goes more than
+/// 5 cm in (the MPC tracks the corner bends); the ablation that plans
+/// without the field and zones walks straight through.
+#[test]
+fn zones_keep_the_robot_out() {
+    let mut scenario = Scenario::crossing(vec![]);
+    scenario.zones = vec![
+        sidestep_geometry::Zone::new(&[
+            Point2::new(-0.8, -1.2),
+            Point2::new(0.8, -1.2),
+            Point2::new(0.8, 0.6),
+            Point2::new(-0.8, 0.6),
+        ])
+        .unwrap(),
+    ];
+    let run = |field: bool| {
+        let stack = Stack {
+            field,
+            ..Stack::default()
+        };
+        run_episode(&scenario, &stack, &Perception::perfect(), 3, &mut ()).unwrap()
+    };
+    let fenced = run(true);
+    assert!(fenced.reached, "{fenced:?}");
+    assert_eq!(fenced.entered_zone, 0, "{fenced:?}");
+    let free = run(false);
+    assert_eq!(free.entered_zone, 1, "{free:?}");
+}
