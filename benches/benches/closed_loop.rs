@@ -39,10 +39,9 @@ fn tick(c: &mut Criterion) {
         .collect();
     let robot = Humanoid::new();
     let settings = PlannerSettings {
-        sides: 10,
         turn_weight: 0.3,
         robot_radius: robot.radius(),
-        hysteresis: 0.0,
+        ..PlannerSettings::default()
     };
     for backend in [
         Backend::DENSE,

@@ -27,7 +27,7 @@ fn settings(sides: usize) -> PlannerSettings {
         sides,
         turn_weight: W,
         robot_radius: 0.3,
-        hysteresis: 0.0,
+        ..PlannerSettings::default()
     }
 }
 

@@ -1,10 +1,11 @@
 //! Runs one planner cell in a loop, for profilers: `profile_plan N SIDES
-//! [field]` (`field`: within the default field's playable area, SPEC §2.5).
+//! [field] [disc]` (`field`: within the default field's playable area, SPEC
+//! §2.5; `disc`: exact discs, SPEC §2.6, `SIDES` ignored).
 //! Prints the total cost (a checksum: a change that keeps the answers keeps
 //! it) and the median / p99 of the single calls in microseconds.
 use sidestep_geometry::Path;
 use sidestep_graph::scenes::{Layout, scene};
-use sidestep_graph::{PlannerKind, PlannerSettings};
+use sidestep_graph::{PlannerKind, PlannerSettings, Shape};
 use std::time::Instant;
 
 fn main() {
@@ -17,6 +18,11 @@ fn main() {
         args.get(1).copied().unwrap_or(16),
     );
     let field = std::env::args().any(|a| a == "field");
+    let shape = if std::env::args().any(|a| a == "disc") {
+        Shape::Disc
+    } else {
+        Shape::Polygon
+    };
     let area = sidestep_geometry::Rect::new(
         sidestep_geometry::Point2::new(-6.7, -4.2),
         sidestep_geometry::Point2::new(6.7, 4.2),
@@ -44,6 +50,7 @@ fn main() {
         })
         .collect();
     let settings = PlannerSettings {
+        shape,
         sides,
         turn_weight: 0.3,
         robot_radius: 0.3,

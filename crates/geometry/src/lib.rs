@@ -30,7 +30,7 @@ mod polygon;
 mod zone;
 
 pub use nalgebra::{Point2, Vector2};
-pub use path::{Path, Pose, path_turn, segment_heading};
+pub use path::{Path, PathArc, Pose, path_turn, segment_heading};
 pub use polygon::{RegularPolygon, SideTable, tangent_at, unit_normal, unit_vertex};
 pub use zone::{Zone, ZoneError};
 

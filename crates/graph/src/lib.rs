@@ -48,6 +48,7 @@
 //! (flat edge arrays and a binary heap) is the one the planners use.
 #![deny(missing_docs)]
 
+mod disc;
 mod engine;
 pub mod reference;
 pub mod scenes;
@@ -101,10 +102,48 @@ pub enum PlanError {
     GoalOutside,
 }
 
+/// What the planners go round (SPEC §6 `planner.shape`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Shape {
+    /// The regular polygon circumscribing each inflated disc (SPEC §1).
+    #[default]
+    Polygon,
+    /// The inflated discs themselves (SPEC §2.6): paths of tangent
+    /// segments and arcs.
+    Disc,
+}
+
+impl Shape {
+    /// `polygon` or `disc`.
+    #[must_use]
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Polygon => "polygon",
+            Self::Disc => "disc",
+        }
+    }
+}
+
+impl FromStr for Shape {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "polygon" => Ok(Self::Polygon),
+            "disc" => Ok(Self::Disc),
+            other => Err(format!(
+                "unknown shape {other:?} (expected \"polygon\" or \"disc\")"
+            )),
+        }
+    }
+}
+
 /// Settings shared by the three planners (SPEC §6 `planner`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlannerSettings {
-    /// Sides of each obstacle polygon, 3..=4096.
+    /// Polygons (the paper's) or exact discs.
+    pub shape: Shape,
+    /// Sides of each obstacle polygon, 3..=4096 (validated, but unused
+    /// with [`Shape::Disc`]).
     pub sides: usize,
     /// Turning cost `w` in metres per radian (AVG, DAVG), ≥ 0.
     pub turn_weight: f64,
@@ -124,6 +163,7 @@ impl Default for PlannerSettings {
     /// 10 sides, no turning cost, the ARTEMIS radius 0.3 m, no hysteresis.
     fn default() -> Self {
         Self {
+            shape: Shape::Polygon,
             sides: 10,
             turn_weight: 0.0,
             robot_radius: 0.3,
@@ -340,7 +380,8 @@ pub trait Planner {
         Ok(path)
     }
 
-    /// The polygons of every input obstacle from the last call, in input order.
+    /// The polygons of every input obstacle from the last call, in input
+    /// order (empty with [`Shape::Disc`]).
     fn polygons(&self) -> &[RegularPolygon];
 
     /// Visibility edges the last search built and confirmed, for pictures.
@@ -367,8 +408,12 @@ pub trait Planner {
 struct Core {
     settings: PlannerSettings,
     polys: Vec<RegularPolygon>,
+    /// With [`Shape::Disc`]: the inflated discs, shrunk by the SPEC §2.6
+    /// rule; `None` for a disc dropped by it.
+    discs: Vec<Option<disc::Circle>>,
     zones: Vec<Zone>,
     engine: Engine,
+    disc: disc::DiscEngine,
     straight: bool,
     /// The last plan's first bend (hysteresis only).
     previous: Option<engine::Side>,
@@ -383,8 +428,19 @@ impl Core {
         })
     }
 
-    fn load(&mut self, obstacles: &[Obstacle]) -> Result<(), PlanError> {
+    fn load(&mut self, obstacles: &[Obstacle], query: &Query) -> Result<(), PlanError> {
         self.polys.clear();
+        self.discs.clear();
+        if self.settings.shape == Shape::Disc {
+            let (s, g) = (query.start.position, query.goal);
+            for (index, o) in obstacles.iter().enumerate() {
+                let r = o
+                    .inflated_radius(self.settings.robot_radius)
+                    .map_err(|source| PlanError::Obstacle { index, source })?;
+                self.discs.push(disc::shrink(o.center(), r, s, g));
+            }
+            return Ok(());
+        }
         for (index, o) in obstacles.iter().enumerate() {
             let poly =
                 RegularPolygon::circumscribing(o, self.settings.robot_radius, self.settings.sides)
@@ -411,13 +467,19 @@ impl Core {
         out: &mut Path,
     ) -> Result<GraphStats, PlanError> {
         query.check_area()?;
-        self.load(obstacles)?;
+        self.load(obstacles, query)?;
         self.straight = false;
         if let Some(stats) = Self::trivial(query, w, out) {
             self.previous = None;
             return Ok(stats);
         }
         let h = self.hysteresis();
+        if self.settings.shape == Shape::Disc {
+            let circles = self.discs.iter().flatten().copied();
+            let result = self.disc.plan(circles, &self.zones, query, w, h, out);
+            self.remember(result.is_ok());
+            return result;
+        }
         let result = self
             .engine
             .plan(self.polys.iter().copied(), &self.zones, query, w, h, out);
@@ -437,17 +499,20 @@ impl Core {
     /// After a search: keep its first bend for the next call (hysteresis).
     fn remember(&mut self, planned: bool) {
         self.previous = if planned && self.settings.hysteresis > 0.0 {
-            self.engine.first_bend()
+            match self.settings.shape {
+                Shape::Polygon => self.engine.first_bend(),
+                Shape::Disc => self.disc.first_bend(),
+            }
         } else {
             None
         };
     }
 
     fn visible_edges(&self) -> Vec<(Point2<f64>, Point2<f64>)> {
-        if self.straight {
-            Vec::new()
-        } else {
-            self.engine.visible_segments()
+        match (self.straight, self.settings.shape) {
+            (true, _) => Vec::new(),
+            (false, Shape::Polygon) => self.engine.visible_segments(),
+            (false, Shape::Disc) => self.disc.visible_segments(),
         }
     }
 }
@@ -653,6 +718,90 @@ impl Davg {
     }
 }
 
+impl Davg {
+    /// SPEC §2.6 DAVG: §2.3 with "closed disc meets", the region holding
+    /// S, G, every active disc (its full extent) and every active zone's
+    /// vertices; a dropped disc is never active.
+    fn grow_active_discs(&mut self, s: Point2<f64>, g: Point2<f64>) {
+        let (discs, zones) = (&self.core.discs, &self.core.zones);
+        self.active.clear();
+        self.is_active.clear();
+        self.is_active.resize(discs.len(), false);
+        self.active_zones.clear();
+        self.is_zone_active.clear();
+        self.is_zone_active.resize(zones.len(), false);
+        self.region = None;
+        for (i, d) in discs.iter().enumerate() {
+            if d.is_some_and(|d| sidestep_geometry::distance_to_segment(d.c, s, g) <= d.r + EPS) {
+                self.active.push(i);
+                self.is_active[i] = true;
+            }
+        }
+        for (i, z) in zones.iter().enumerate() {
+            if z.meets_segment(s, g) {
+                self.active_zones.push(i);
+                self.is_zone_active[i] = true;
+            }
+        }
+        if self.active.is_empty() && self.active_zones.is_empty() {
+            return;
+        }
+        let len = (g - s).norm();
+        let u = (g - s) / len;
+        let v = Vector2::new(-u.y, u.x);
+        let (mut su, mut tv) = ((0.0f64, len), (0.0f64, 0.0f64));
+        let (mut counted, mut counted_zones) = (0, 0);
+        loop {
+            for d in self.active[counted..].iter().filter_map(|&i| discs[i]) {
+                let c = d.c - s;
+                su = (su.0.min(c.dot(&u) - d.r), su.1.max(c.dot(&u) + d.r));
+                tv = (tv.0.min(c.dot(&v) - d.r), tv.1.max(c.dot(&v) + d.r));
+            }
+            for &i in &self.active_zones[counted_zones..] {
+                for q in zones[i].vertices() {
+                    let c = q - s;
+                    su = (su.0.min(c.dot(&u)), su.1.max(c.dot(&u)));
+                    tv = (tv.0.min(c.dot(&v)), tv.1.max(c.dot(&v)));
+                }
+            }
+            counted = self.active.len();
+            counted_zones = self.active_zones.len();
+            for (i, d) in discs.iter().enumerate() {
+                let Some(d) = d else { continue };
+                if self.is_active[i] {
+                    continue;
+                }
+                // Distance from the centre to the closed rectangle.
+                let c = d.c - s;
+                let du = (su.0 - c.dot(&u)).max(c.dot(&u) - su.1).max(0.0);
+                let dv = (tv.0 - c.dot(&v)).max(c.dot(&v) - tv.1).max(0.0);
+                if (du * du + dv * dv).sqrt() <= d.r + EPS {
+                    self.active.push(i);
+                    self.is_active[i] = true;
+                }
+            }
+            for (i, z) in zones.iter().enumerate() {
+                if !self.is_zone_active[i] && z.meets_rectangle(s, (u, v), su, tv) {
+                    self.active_zones.push(i);
+                    self.is_zone_active[i] = true;
+                }
+            }
+            if self.active.len() == counted && self.active_zones.len() == counted_zones {
+                break;
+            }
+        }
+        self.active.sort_unstable();
+        self.active_zones.sort_unstable();
+        let corner = |a: f64, b: f64| s + u * a + v * b;
+        self.region = Some([
+            corner(su.0, tv.0),
+            corner(su.1, tv.0),
+            corner(su.1, tv.1),
+            corner(su.0, tv.1),
+        ]);
+    }
+}
+
 impl Planner for Davg {
     fn kind(&self) -> PlannerKind {
         PlannerKind::Davg
@@ -665,7 +814,7 @@ impl Planner for Davg {
     ) -> Result<GraphStats, PlanError> {
         let w = self.core.settings.turn_weight;
         query.check_area()?;
-        self.core.load(obstacles)?;
+        self.core.load(obstacles, query)?;
         self.core.straight = false;
         self.active.clear();
         self.active_zones.clear();
@@ -675,7 +824,11 @@ impl Planner for Davg {
             return Ok(stats);
         }
         let (s, g) = (query.start.position, query.goal);
-        self.grow_active(s, g);
+        if self.core.settings.shape == Shape::Disc {
+            self.grow_active_discs(s, g);
+        } else {
+            self.grow_active(s, g);
+        }
         if self.active.is_empty() && self.active_zones.is_empty() {
             self.core.straight = true;
             self.core.previous = None;
@@ -683,6 +836,19 @@ impl Planner for Davg {
             return Ok(GraphStats { nodes: 2, edges: 1 });
         }
         let h = self.core.hysteresis();
+        if self.core.settings.shape == Shape::Disc {
+            let (discs, zones) = (&self.core.discs, &self.core.zones);
+            let result = self.core.disc.plan(
+                self.active.iter().filter_map(|&i| discs[i]),
+                self.active_zones.iter().map(|&i| &zones[i]),
+                query,
+                w,
+                h,
+                out,
+            );
+            self.core.remember(result.is_ok());
+            return result;
+        }
         let (polys, zones) = (&self.core.polys, &self.core.zones);
         let result = self.core.engine.plan(
             self.active.iter().map(|&i| polys[i]),

@@ -3,7 +3,7 @@
 #![allow(clippy::unwrap_used)]
 
 use sidestep_geometry::{Obstacle, Point2, Pose};
-use sidestep_graph::{PlanError, PlannerKind, PlannerSettings, Query};
+use sidestep_graph::{PlanError, PlannerKind, PlannerSettings, Query, Shape};
 
 fn query() -> Query {
     Query::new(
@@ -26,8 +26,12 @@ fn side(p: &sidestep_geometry::Path) -> f64 {
 
 #[test]
 fn a_small_advantage_does_not_flip_the_plan_a_large_one_does() {
-    for kind in PlannerKind::ALL {
+    for (kind, shape) in PlannerKind::ALL
+        .into_iter()
+        .flat_map(|k| [(k, Shape::Polygon), (k, Shape::Disc)])
+    {
         let settings = PlannerSettings {
+            shape,
             sides: 16,
             turn_weight: 0.3,
             robot_radius: 0.3,

@@ -12,6 +12,7 @@ use std::f64::consts::PI;
 
 fn settings(sides: usize, w: f64) -> PlannerSettings {
     PlannerSettings {
+        shape: sidestep_graph::Shape::Polygon,
         sides,
         turn_weight: w,
         robot_radius: 0.3,

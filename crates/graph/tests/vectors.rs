@@ -6,7 +6,7 @@
 
 use serde_json::Value;
 use sidestep_geometry::{Obstacle, Path, Point2, Pose, Rect, RegularPolygon, Vector2, Zone};
-use sidestep_graph::{PlanError, PlannerKind, PlannerSettings, Query, reference};
+use sidestep_graph::{PlanError, PlannerKind, PlannerSettings, Query, Shape, reference};
 
 fn dir() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/vectors/plan")
@@ -97,6 +97,9 @@ fn cases() -> Vec<Case> {
                 );
             }
             let settings = PlannerSettings {
+                shape: input["planner"]["shape"]
+                    .as_str()
+                    .map_or(Shape::Polygon, |s| s.parse().expect("shape")),
                 sides: input["planner"]["sides"].as_u64().expect("sides") as usize,
                 turn_weight: num(&input["planner"]["turn_weight"]),
                 robot_radius: num(&input["robot"]["radius"]),
@@ -144,18 +147,29 @@ fn planners_match_reference_vectors() {
                 continue;
             }
             let path: Path = result.expect("path");
-            if !close(path.cost, num(&exp["cost"]))
-                || !close(
-                    path.length,
-                    path.points.windows(2).map(|w| (w[1] - w[0]).norm()).sum(),
-                )
-            {
+            let exact = case.settings.shape == Shape::Disc;
+            // SPEC §2.6: with exact discs length and turn are compared too
+            // (the path is unique up to mirror images).
+            let measures = !exact
+                || (close(path.length, num(&exp["length"])) && close(path.turn, num(&exp["turn"])));
+            let chords: f64 = path.points.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+            let length_ok = if exact {
+                path.length >= chords - 1e-9
+            } else {
+                close(path.length, chords)
+            };
+            if !close(path.cost, num(&exp["cost"])) || !length_ok || !measures {
                 failures.push(format!(
-                    "{} {kind}: cost {} expected {} (path {:?})",
+                    "{} {kind}: cost {} length {} turn {} expected {} {} {} (path {:?} arcs {:?})",
                     case.name,
                     path.cost,
+                    path.length,
+                    path.turn,
                     num(&exp["cost"]),
-                    path.points
+                    exp["length"],
+                    exp["turn"],
+                    path.points,
+                    path.arcs
                 ));
             }
             if kind == PlannerKind::Davg {
@@ -200,6 +214,9 @@ fn planners_match_reference_vectors() {
 fn brute_force_reference_matches_vectors() {
     let mut failures = vec![];
     for case in cases() {
+        if case.settings.shape == Shape::Disc {
+            continue;
+        }
         let polys: Vec<RegularPolygon> = case
             .obstacles
             .iter()

@@ -20,7 +20,7 @@ use pyo3::types::{PyBool, PyByteArray, PyDict, PyFloat, PyInt, PyList, PyString,
 use serde_json::Value;
 use sidestep::files::{self, InputError as RustInputError, MpcProblem, Scenario};
 use sidestep::geometry::{Obstacle, Point2, Pose, Vector2};
-use sidestep::graph::{PlanError, PlannerKind, PlannerSettings, Query};
+use sidestep::graph::{PlanError, PlannerKind, PlannerSettings, Query, Shape};
 use sidestep::mpc::{Backend, MpcSettings, Reference as RustReference, Sampling, WarmStart};
 use sidestep::robot::{Bounds, RobotModel};
 use sidestep::sim::{Perception, Stack, monte_carlo as rust_monte_carlo, random_match};
@@ -192,12 +192,14 @@ fn obstacles(py: Python<'_>, rows: &Bound<'_, PyAny>) -> PyResult<Vec<Obstacle>>
 
 fn planner_settings(
     py: Python<'_>,
+    shape: Shape,
     sides: usize,
     turn_weight: f64,
     robot_radius: f64,
     hysteresis: f64,
 ) -> PyResult<PlannerSettings> {
     let s = PlannerSettings {
+        shape,
         sides,
         turn_weight,
         robot_radius,
@@ -227,7 +229,47 @@ impl Path {
         let flat: Vec<f64> = self.inner.points.iter().flat_map(|p| [p.x, p.y]).collect();
         array(py, &flat, &[self.inner.points.len(), 2])
     }
-    /// Euclidean length (m).
+    /// The stretches that run along circles (exact discs, SPEC §2.6): a
+    /// list of dicts `{"from", "center", "radius", "ccw"}`; the stretch
+    /// `points[from]` → `points[from + 1]` follows that circle.
+    #[getter]
+    fn arcs<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let list = PyList::empty(py);
+        for a in &self.inner.arcs {
+            let d = PyDict::new(py);
+            d.set_item("from", a.from)?;
+            d.set_item("center", (a.center.x, a.center.y))?;
+            d.set_item("radius", a.radius)?;
+            d.set_item("ccw", a.ccw)?;
+            list.append(d)?;
+        }
+        Ok(list)
+    }
+    /// The point `s` metres along the path (arcs followed; clamped).
+    fn point_at(&self, s: f64) -> (f64, f64) {
+        let p = self.inner.point_at(s);
+        (p.x, p.y)
+    }
+    /// The direction of travel `s` metres along the path (None for a
+    /// single point).
+    fn heading_at(&self, s: f64) -> Option<f64> {
+        self.inner.heading_at(s)
+    }
+    /// Points every `step` metres along the path, start and goal included
+    /// (an n × 2 array).
+    fn sample<'py>(&self, py: Python<'py>, step: f64) -> PyResult<Bound<'py, PyAny>> {
+        if !(step.is_finite() && step > 0.0) {
+            return Err(bad(
+                py,
+                "step",
+                format!("must be finite and > 0, got {step}"),
+            ));
+        }
+        let pts = self.inner.sample(step);
+        let flat: Vec<f64> = pts.iter().flat_map(|p| [p.x, p.y]).collect();
+        array(py, &flat, &[pts.len(), 2])
+    }
+    /// Length (m), arcs counted along their circles.
     #[getter]
     fn length(&self) -> f64 {
         self.inner.length
@@ -266,7 +308,7 @@ struct Planner {
 #[pymethods]
 impl Planner {
     #[new]
-    #[pyo3(signature = (kind = "davg", *, sides = 10, turn_weight = 0.0, robot_radius = 0.3, hysteresis = 0.0))]
+    #[pyo3(signature = (kind = "davg", *, sides = 10, turn_weight = 0.0, robot_radius = 0.3, hysteresis = 0.0, shape = "polygon"))]
     fn new(
         py: Python<'_>,
         kind: &str,
@@ -274,9 +316,11 @@ impl Planner {
         turn_weight: f64,
         robot_radius: f64,
         hysteresis: f64,
+        shape: &str,
     ) -> PyResult<Self> {
         let kind: PlannerKind = kind.parse().map_err(|e| bad(py, "kind", e))?;
-        let settings = planner_settings(py, sides, turn_weight, robot_radius, hysteresis)?;
+        let shape: Shape = shape.parse().map_err(|e| bad(py, "shape", e))?;
+        let settings = planner_settings(py, shape, sides, turn_weight, robot_radius, hysteresis)?;
         let inner = kind.build(settings).map_err(|e| plan_error(py, &e))?;
         Ok(Self {
             inner: Mutex::new(inner),

@@ -27,7 +27,7 @@ use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use serde_json::{Value, json};
 use sidestep_geometry::{GeometryError, Obstacle, Path, Point2, Pose, Rect, Vector2, Zone};
-use sidestep_graph::{GraphStats, PlanError, Planner, PlannerKind, PlannerSettings, Query};
+use sidestep_graph::{GraphStats, PlanError, Planner, PlannerKind, PlannerSettings, Query, Shape};
 use sidestep_mpc::{Backend, Form, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
 use sidestep_robot::{Bounds, RobotError, RobotModel, model_by_name};
 use std::sync::Arc;
@@ -527,16 +527,14 @@ impl Scenario {
             None => PlannerKind::Davg,
             Some(k) => k.parse().map_err(|e| InputError::at("planner.kind", e))?,
         };
-        match spec.shape.as_deref() {
-            None | Some("polygon") => {}
-            Some(other) => {
-                return Err(InputError::at(
-                    "planner.shape",
-                    format!("unknown shape {other:?} (expected \"polygon\")"),
-                ));
-            }
-        }
+        let shape: Shape = match spec.shape.as_deref() {
+            None => Shape::Polygon,
+            Some(name) => name
+                .parse()
+                .map_err(|e| InputError::at("planner.shape", e))?,
+        };
         let settings = PlannerSettings {
+            shape,
             sides: spec.sides.unwrap_or(10),
             turn_weight: spec.turn_weight.unwrap_or(0.0),
             robot_radius: radius,
@@ -607,6 +605,19 @@ impl PlanReport {
         });
         if let Some(active) = self.planner.active_obstacles() {
             obj["active_obstacles"] = json!(active);
+        }
+        if self.planner.settings().shape == Shape::Disc {
+            obj["arcs"] = json!(
+                path.arcs
+                    .iter()
+                    .map(|a| json!({
+                        "from": a.from,
+                        "center": [a.center.x, a.center.y],
+                        "radius": a.radius,
+                        "ccw": a.ccw,
+                    }))
+                    .collect::<Vec<_>>()
+            );
         }
         match self.planner.active_zones() {
             Some(active) if !self.planner.zones().is_empty() => obj["active_zones"] = json!(active),

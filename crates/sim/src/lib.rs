@@ -35,7 +35,7 @@ pub use pipeline::Pipeline;
 pub use record::{OpponentFrame, Recorder};
 
 use sidestep_geometry::{Path, Point2, Pose, Zone};
-use sidestep_graph::{PlannerKind, PlannerSettings};
+use sidestep_graph::{PlannerKind, PlannerSettings, Shape};
 use sidestep_mpc::{Backend, MpcSettings, Reference, Tracker};
 use sidestep_robot::{Humanoid, RobotModel};
 use std::sync::Arc;
@@ -175,6 +175,7 @@ impl Default for Stack {
         Self {
             planner: Some(PlannerKind::Davg),
             planner_settings: PlannerSettings {
+                shape: Shape::Polygon,
                 sides: 10,
                 turn_weight: 0.3,
                 robot_radius: robot.radius(),
