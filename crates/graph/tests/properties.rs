@@ -533,3 +533,158 @@ proptest! {
         }
     }
 }
+
+fn exact(kind: PlannerKind, w: f64, zones: &[sidestep_geometry::Zone]) -> Box<dyn Planner + Send> {
+    let mut p = kind
+        .build(PlannerSettings {
+            shape: sidestep_graph::Shape::Disc,
+            ..settings(10, w)
+        })
+        .unwrap();
+    p.set_zones(zones);
+    p
+}
+
+/// The inflated radius of `o` as one exact query sees it (SPEC §2.6's
+/// shrink rule, restated here): `None` when dropped.
+fn shrunk(o: &Obstacle, q: &Query) -> Option<f64> {
+    let rho = o.radius() + 0.3;
+    let mut r = rho;
+    for p in [q.start.position, q.goal] {
+        let d = (p - o.center()).norm();
+        if d < rho - EPS {
+            r = r.min(d);
+        }
+    }
+    (r >= EPS).then_some(r)
+}
+
+/// Points along `path` at most `step` apart, arcs sampled by angle about
+/// their centres (independently of `Path`'s own sampler), with the index
+/// of the stretch each lies on.
+fn walk(path: &Path, step: f64) -> Vec<(usize, Point2<f64>)> {
+    let mut out = vec![];
+    for i in 0..path.points.len().saturating_sub(1) {
+        let (a, b) = (path.points[i], path.points[i + 1]);
+        match path.arcs.iter().find(|arc| arc.from == i) {
+            Some(arc) => {
+                let (pa, pb) = (a - arc.center, b - arc.center);
+                let sense = if arc.ccw { 1.0 } else { -1.0 };
+                let sweep = (sense * (pb.y.atan2(pb.x) - pa.y.atan2(pa.x))).rem_euclid(2.0 * PI);
+                let k = ((arc.radius * sweep / step).ceil() as usize).max(1);
+                let phi0 = pa.y.atan2(pa.x);
+                for t in 0..=k {
+                    let phi = phi0 + sense * sweep * t as f64 / k as f64;
+                    out.push((i, arc.center + nalgebra::Vector2::new(phi.cos(), phi.sin()) * arc.radius));
+                }
+            }
+            None => {
+                let k = (((b - a).norm() / step).ceil() as usize).max(1);
+                out.extend((0..=k).map(|t| (i, a + (b - a) * (t as f64 / k as f64))));
+            }
+        }
+    }
+    out
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(std::env::var("DISC_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)))]
+
+    /// SPEC §2.6 invariants on random scenes, some with zones and a binding
+    /// playable area: the exact path, sampled every centimetre, never
+    /// enters an inflated (shrunk) disc or a zone and never leaves F (the
+    /// start's first stretch aside); its arcs lie on the discs they name;
+    /// AVG and DAVG with w = 0 give VG's length; and with no start or goal
+    /// in a polygon, the exact VG is never longer than the polygon VG for
+    /// any number of sides.
+    #[test]
+    fn exact_paths_stay_clear_and_undercut_polygons(
+        (obs, q, _) in arb_case(),
+        zones in arb_zones(),
+        with_zones in any::<bool>(),
+        half in 3.0..4.2f64,
+    ) {
+        let zones = if with_zones { zones } else { vec![] };
+        let area = sidestep_geometry::Rect::new(Point2::new(-6.7, -half), Point2::new(6.7, half)).unwrap();
+        let q = q.within(area).unwrap_or(q);
+        let in_zone = |p: Point2<f64>| zones.iter().any(|z| z.covers(p));
+        prop_assume!(!in_zone(q.start.position) && !in_zone(q.goal));
+        let vg = exact(PlannerKind::Vg, 0.0, &zones).plan(&obs, &q);
+        let Ok(vg) = vg else { return Ok(()) };
+        let radii: Vec<Option<f64>> = obs.iter().map(|o| shrunk(o, &q)).collect();
+        let start_out = q.area.is_some_and(|a| !a.contains(q.start.position));
+        for (i, p) in walk(&vg, 0.01) {
+            for (o, r) in obs.iter().zip(&radii) {
+                if let Some(r) = r {
+                    prop_assert!((p - o.center()).norm() >= r - 1e-7, "enters a disc at {:?}", p);
+                }
+            }
+            prop_assert!(zones.iter().all(|z| z.point_gap(p) >= -1e-7), "enters a zone at {:?}", p);
+            if let (Some(a), false) = (q.area, start_out && i == 0) {
+                let inside = p.x >= a.min().x - 1e-7 && p.x <= a.max().x + 1e-7
+                    && p.y >= a.min().y - 1e-7 && p.y <= a.max().y + 1e-7;
+                prop_assert!(inside, "leaves F at {:?}", p);
+            }
+        }
+        for arc in &vg.arcs {
+            let on = obs.iter().zip(&radii).any(|(o, r)| {
+                r.is_some_and(|r| (o.center() - arc.center).norm() < 1e-12 && (r - arc.radius).abs() < 1e-12)
+            });
+            prop_assert!(on, "arc {:?} on no disc", arc);
+        }
+        for kind in [PlannerKind::Avg, PlannerKind::Davg] {
+            let p = exact(kind, 0.0, &zones).plan(&obs, &q).unwrap();
+            prop_assert!((p.length - vg.length).abs() < 1e-9, "{} {} vg {}", kind, p.length, vg.length);
+        }
+        let ps = polys(&obs, &settings(4, 0.0));
+        let escapes = ps.iter().any(|p| p.covers(q.start.position) || p.covers(q.goal));
+        if !escapes {
+            for sides in [4, 8, 10, 16, 32, 64] {
+                let mut poly = PlannerKind::Vg.build(settings(sides, 0.0)).unwrap();
+                poly.set_zones(&zones);
+                if let Ok(p) = poly.plan(&obs, &q) {
+                    prop_assert!(vg.length <= p.length + 1e-9, "{} sides: polygon {} exact {}", sides, p.length, vg.length);
+                }
+            }
+        }
+    }
+}
+
+/// The polygon's excess over the exact length shrinks like 1/n²: over 200
+/// seeded paper and random scenes (no start or goal in a polygon), the
+/// median ratio of the excess at 32 and 64 sides to that at 16 is close to
+/// (16/32)² and (16/64)². (The median, because a pair of discs a hair
+/// apart is a gap the polygons close at every number of sides here: one
+/// scene, seed 61, keeps a 0.135 m excess.)
+#[test]
+fn polygon_excess_shrinks_like_one_over_n_squared() {
+    let mut ratios = [vec![], vec![]];
+    for seed in 0..200u64 {
+        let layout = if seed % 2 == 0 { Layout::Paper } else { Layout::Random };
+        let (obs, q) = scene(layout, 2 + (seed % 12) as usize, seed);
+        let ps = polys(&obs, &settings(4, 0.0));
+        if ps.iter().any(|p| p.covers(q.start.position) || p.covers(q.goal)) {
+            continue;
+        }
+        let Ok(e) = exact(PlannerKind::Vg, 0.0, &[]).plan(&obs, &q) else { continue };
+        let excess: Vec<_> = [16, 32, 64]
+            .iter()
+            .map(|&n| solve(PlannerKind::Vg, settings(n, 0.0), &obs, &q).map(|p| p.length - e.length))
+            .collect();
+        if let [Ok(a), Ok(b), Ok(c)] = excess[..] {
+            assert!(a >= -1e-9 && b >= -1e-9 && c >= -1e-9);
+            if a > 1e-9 {
+                ratios[0].push(b / a);
+                ratios[1].push(c / a);
+            }
+        }
+    }
+    assert!(ratios[0].len() > 100, "{}", ratios[0].len());
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let (r32, r64) = (median(&mut ratios[0]), median(&mut ratios[1]));
+    assert!((0.2..0.3).contains(&r32), "32 sides: {r32}");
+    assert!((0.05..0.075).contains(&r64), "64 sides: {r64}");
+}
