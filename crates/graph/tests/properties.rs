@@ -575,7 +575,10 @@ fn walk(path: &Path, step: f64) -> Vec<(usize, Point2<f64>)> {
                 let phi0 = pa.y.atan2(pa.x);
                 for t in 0..=k {
                     let phi = phi0 + sense * sweep * t as f64 / k as f64;
-                    out.push((i, arc.center + nalgebra::Vector2::new(phi.cos(), phi.sin()) * arc.radius));
+                    out.push((
+                        i,
+                        arc.center + nalgebra::Vector2::new(phi.cos(), phi.sin()) * arc.radius,
+                    ));
                 }
             }
             None => {
@@ -660,16 +663,27 @@ proptest! {
 fn polygon_excess_shrinks_like_one_over_n_squared() {
     let mut ratios = [vec![], vec![]];
     for seed in 0..200u64 {
-        let layout = if seed % 2 == 0 { Layout::Paper } else { Layout::Random };
+        let layout = if seed % 2 == 0 {
+            Layout::Paper
+        } else {
+            Layout::Random
+        };
         let (obs, q) = scene(layout, 2 + (seed % 12) as usize, seed);
         let ps = polys(&obs, &settings(4, 0.0));
-        if ps.iter().any(|p| p.covers(q.start.position) || p.covers(q.goal)) {
+        if ps
+            .iter()
+            .any(|p| p.covers(q.start.position) || p.covers(q.goal))
+        {
             continue;
         }
-        let Ok(e) = exact(PlannerKind::Vg, 0.0, &[]).plan(&obs, &q) else { continue };
+        let Ok(e) = exact(PlannerKind::Vg, 0.0, &[]).plan(&obs, &q) else {
+            continue;
+        };
         let excess: Vec<_> = [16, 32, 64]
             .iter()
-            .map(|&n| solve(PlannerKind::Vg, settings(n, 0.0), &obs, &q).map(|p| p.length - e.length))
+            .map(|&n| {
+                solve(PlannerKind::Vg, settings(n, 0.0), &obs, &q).map(|p| p.length - e.length)
+            })
             .collect();
         if let [Ok(a), Ok(b), Ok(c)] = excess[..] {
             assert!(a >= -1e-9 && b >= -1e-9 && c >= -1e-9);

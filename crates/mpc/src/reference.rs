@@ -96,7 +96,7 @@ impl Reference {
             let t = elapsed + k as f64 * dt;
             // Advance to the segment containing t (at a vertex: the one starting there).
             while seg + 1 < pts.len() {
-                let len = (pts[seg + 1] - pts[seg]).norm() / v_nom;
+                let len = path.stretch_length(seg) / v_nom;
                 if t < seg_start_t + len {
                     break;
                 }
@@ -106,9 +106,16 @@ impl Reference {
             let moving = seg + 1 < pts.len();
             if moving {
                 let (a, b) = (pts[seg], pts[seg + 1]);
-                let frac = (t - seg_start_t) * v_nom / (b - a).norm();
-                let p = a + (b - a) * frac;
-                self.x.push([p.x, p.y, segment_heading(a, b)]);
+                if let Some(arc) = path.arc_of(seg) {
+                    // Along an arc (SPEC §2.6): the point `v·t` on, the
+                    // tangent heading.
+                    let p = arc.advance(a, (t - seg_start_t) * v_nom / arc.radius);
+                    self.x.push([p.x, p.y, arc.heading_at(p)]);
+                } else {
+                    let frac = (t - seg_start_t) * v_nom / (b - a).norm();
+                    let p = a + (b - a) * frac;
+                    self.x.push([p.x, p.y, segment_heading(a, b)]);
+                }
             } else {
                 self.x.push([goal.x, goal.y, end_heading]);
             }
@@ -203,6 +210,49 @@ mod tests {
         // End: goal heading π, unwrapped next to 2.5π → 3π.
         assert!((r.x[6][2] - 3.0 * PI).abs() < 1e-12);
         assert_eq!(r.u_at(5), &[0.0, 0.0]);
+    }
+
+    #[test]
+    fn along_an_arc_at_nominal_speed_with_the_tangent_heading() {
+        // A quarter circle of radius 2 counter-clockwise about the origin,
+        // from (2, 0) to (0, 2): at v = 1 it takes π s.
+        let mut path = Path::default();
+        let arc = sidestep_geometry::PathArc {
+            from: 0,
+            center: Point2::origin(),
+            radius: 2.0,
+            ccw: true,
+        };
+        path.set_pieces(
+            &[Point2::new(2.0, 0.0), Point2::new(0.0, 2.0)],
+            &[arc],
+            PI / 2.0,
+            None,
+            0.0,
+        );
+        let r = Reference::along_path(
+            &path,
+            None,
+            PI / 2.0,
+            &Sampling {
+                v_nom: 1.0,
+                dt: 0.5,
+                horizon: 8,
+                input_dim: 3,
+            },
+        );
+        for k in 0..=6 {
+            // t = 0.5 k, angle t / 2 on the circle, heading angle + π/2.
+            let phi = 0.25 * k as f64;
+            assert!((r.x[k][0] - 2.0 * phi.cos()).abs() < 1e-12, "{k}");
+            assert!((r.x[k][1] - 2.0 * phi.sin()).abs() < 1e-12, "{k}");
+            assert!((r.x[k][2] - (phi + PI / 2.0)).abs() < 1e-12, "{k}");
+            assert_eq!(r.u_at(k)[0], 1.0);
+        }
+        // t = 3.5 > π: hold the goal with the arc's final heading, π.
+        assert!((r.x[7][0]).abs() < 1e-12 && (r.x[7][1] - 2.0).abs() < 1e-12);
+        assert!((r.x[7][2] - PI).abs() < 1e-12);
+        assert_eq!(r.u_at(7), &[0.0, 0.0, 0.0]);
     }
 
     #[test]

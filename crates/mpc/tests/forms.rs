@@ -400,3 +400,62 @@ fn straight_reference(to: f64, s: &MpcSettings, input_dim: usize) -> Reference {
     };
     Reference::along_path(&path, None, 0.0, &sampling)
 }
+
+/// SPEC §3 along arcs: both forms track a curved path in closed loop. The
+/// path runs 2 m east, half a circle of radius 1.0 counter-clockwise round
+/// an obstacle whose inflated radius is 0.9, and 2 m west; the robot
+/// starts on it, and every tick applies the first input through the model.
+/// It stays within 1.5 cm of the path (7 mm measured), 2 cm of the arc's
+/// radius, and ends within 3 cm of the goal (the input penalty makes it
+/// lag, SPEC §5).
+#[test]
+fn both_forms_track_a_path_with_an_arc() {
+    let robot = Humanoid::new();
+    let s = MpcSettings {
+        dt: 0.1,
+        horizon: 20,
+        ..MpcSettings::defaults_for(&robot)
+    };
+    let pts = [
+        Point2::new(-2.0, -1.0),
+        Point2::new(0.0, -1.0),
+        Point2::new(0.0, 1.0),
+        Point2::new(-2.0, 1.0),
+    ];
+    let arc = sidestep_geometry::PathArc {
+        from: 1,
+        center: Point2::origin(),
+        radius: 1.0,
+        ccw: true,
+    };
+    let mut path = Path::default();
+    path.set_pieces(&pts, &[arc], 0.0, None, 0.0);
+    assert!((path.length - (4.0 + std::f64::consts::PI)).abs() < 1e-12);
+    let obstacles = [Obstacle::new(Point2::origin(), 0.9 - robot.radius()).unwrap()];
+    let samples = path.sample(0.005);
+    for backend in [Backend::DENSE, Backend::SQP_RTI_DENSE] {
+        let mut t = backend.build(Arc::new(Humanoid::new()), s.clone()).unwrap();
+        let mut x = [-2.0, -1.0, 0.0];
+        let mut reference = Reference::default();
+        let (mut worst, mut closest) = (0.0f64, f64::INFINITY);
+        for tick in 0..90 {
+            let elapsed = tick as f64 * s.dt;
+            reference.fill_along_path(&path, None, x[2], &s.sampling(0.8, 3), elapsed);
+            let sol = t.solve(&x, &reference, &obstacles).unwrap();
+            assert!(sol.status.is_success(), "{backend} tick {tick}");
+            let u = sol.u_at(0).to_vec();
+            x = robot.step(&x, &u, s.dt);
+            let p = Point2::new(x[0], x[1]);
+            let off = samples
+                .iter()
+                .map(|q| (q - p).norm())
+                .fold(f64::INFINITY, f64::min);
+            worst = worst.max(off);
+            closest = closest.min(p.coords.norm());
+        }
+        assert!(worst < 0.015, "{backend}: {worst} m off the path");
+        assert!(closest > 0.98, "{backend}: {closest} m from the centre");
+        let end = (Point2::new(x[0], x[1]) - pts[3]).norm();
+        assert!(end < 0.03, "{backend}: {end} m from the goal");
+    }
+}
