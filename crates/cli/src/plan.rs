@@ -4,7 +4,7 @@ use crate::CliError;
 use crate::svg::Svg;
 use sidestep::files::{self, PlanReport, Scenario};
 use sidestep::geometry::{Path, Point2};
-use sidestep::graph::{PlanError, Planner, PlannerKind};
+use sidestep::graph::{PlanError, Planner, PlannerKind, Shape};
 
 pub fn run(
     file: &std::path::Path,
@@ -36,10 +36,13 @@ pub fn run(
     if json {
         println!("{}", report.to_json());
     } else {
+        let shape = match sc.settings.shape {
+            Shape::Disc => "exact discs".to_owned(),
+            Shape::Polygon => format!("{} sides", sc.settings.sides),
+        };
         println!(
-            "planner  {}  ({} sides, turn weight {}, {} radius {} m)",
+            "planner  {}  ({shape}, turn weight {}, {} radius {} m)",
             p.kind(),
-            sc.settings.sides,
             sc.settings.turn_weight,
             sc.model.name(),
             sc.settings.robot_radius
@@ -59,8 +62,23 @@ pub fn run(
         );
         println!("time     {:.1} µs (warm re-plan)", report.solve_time_us);
         println!("path     {} points:", path.points.len());
-        for q in &path.points {
-            println!("         ({:8.4}, {:8.4})", q.x, q.y);
+        for (i, q) in path.points.iter().enumerate() {
+            match path.arc_of(i) {
+                Some(a) => println!(
+                    "         ({:8.4}, {:8.4})  then along the circle round ({:.4}, {:.4}), r {:.4}, {}",
+                    q.x,
+                    q.y,
+                    a.center.x,
+                    a.center.y,
+                    a.radius,
+                    if a.ccw {
+                        "counter-clockwise"
+                    } else {
+                        "clockwise"
+                    }
+                ),
+                None => println!("         ({:8.4}, {:8.4})", q.x, q.y),
+            }
         }
     }
     Ok(())
@@ -127,6 +145,20 @@ fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> St
         );
     }
     let active = p.active_obstacles().unwrap_or(&[]);
+    // Exact discs (SPEC §2.6): the inflated discs are what the planner sees.
+    if p.settings().shape == Shape::Disc {
+        for (i, o) in sc.obstacles.iter().enumerate() {
+            let stroke = if active.contains(&i) { "#d33" } else { "#777" };
+            svg.circle(
+                o.center(),
+                o.radius() + sc.settings.robot_radius,
+                &format!("fill=\"none\" stroke=\"{stroke}\" stroke-width=\"1.5\""),
+            );
+            svg.circle(o.center(), o.radius(), "fill=\"#555\" fill-opacity=\"0.8\"");
+            let (x, y) = svg.px(o.center());
+            svg.text_px(x - 4.0, y + 4.0, &i.to_string(), "fill=\"white\"");
+        }
+    }
     for (i, (o, poly)) in sc.obstacles.iter().zip(p.polygons()).enumerate() {
         let verts: Vec<_> = poly.vertices().collect();
         let stroke = if active.contains(&i) { "#d33" } else { "#777" };
@@ -144,11 +176,7 @@ fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> St
         let (x, y) = svg.px(o.center());
         svg.text_px(x - 4.0, y + 4.0, &i.to_string(), "fill=\"white\"");
     }
-    svg.poly(
-        &path.points,
-        false,
-        "fill=\"none\" stroke=\"#1565c0\" stroke-width=\"3\"",
-    );
+    svg.path(path, "fill=\"none\" stroke=\"#1565c0\" stroke-width=\"3\"");
     for q in &path.points {
         svg.circle(*q, 0.05, "fill=\"#1565c0\"");
     }
@@ -173,9 +201,16 @@ fn draw(sc: &Scenario, p: &(dyn Planner + Send), path: &Path, edges: bool) -> St
         "",
         &format!("{kind} path, cost {:.3}", path.cost),
     );
-    svg.legend(1, field_px, "#d33", "", "active obstacle polygon");
-    svg.legend(2, field_px, "#777", "", "other obstacle polygon");
-    svg.legend(3, field_px, "#aaa", "3 3", "inflated disc");
+    let what = if p.settings().shape == Shape::Disc {
+        "disc"
+    } else {
+        "polygon"
+    };
+    svg.legend(1, field_px, "#d33", "", &format!("active obstacle {what}"));
+    svg.legend(2, field_px, "#777", "", &format!("other obstacle {what}"));
+    if p.settings().shape == Shape::Polygon {
+        svg.legend(3, field_px, "#aaa", "3 3", "inflated disc");
+    }
     svg.legend(4, field_px, "#c90", "6 4", "active region");
     if edges {
         svg.legend(5, field_px, "#88a", "", "visibility edges built");

@@ -1,6 +1,6 @@
 //! A tiny SVG writer for field pictures: metres in, pixels out, y up.
 
-use sidestep::geometry::Point2;
+use sidestep::geometry::{Path, Point2};
 use std::fmt::Write as _;
 
 /// An SVG document over a rectangle of the field.
@@ -71,6 +71,40 @@ impl Svg {
             let _ = write!(s, "{x:.2},{y:.2} ");
         }
         let _ = write!(s, "\" {style}/>");
+        self.raw(&s);
+    }
+
+    /// A planned path: a polyline, or an SVG path with its arcs (SPEC §2.6)
+    /// drawn as circular arcs.
+    pub fn path(&mut self, path: &Path, style: &str) {
+        if path.arcs.is_empty() {
+            self.poly(&path.points, false, style);
+            return;
+        }
+        let mut d = String::new();
+        for (i, p) in path.points.iter().enumerate() {
+            let (x, y) = self.px(*p);
+            match i
+                .checked_sub(1)
+                .and_then(|j| path.arc_of(j).map(|a| (j, a)))
+            {
+                None if i == 0 => {
+                    let _ = write!(d, "M{x:.2},{y:.2}");
+                }
+                None => {
+                    let _ = write!(d, " L{x:.2},{y:.2}");
+                }
+                Some((j, arc)) => {
+                    let sweep = arc.sweep(path.points[j], *p);
+                    let r = arc.radius * self.scale;
+                    // y points down on screen: counter-clockwise in the
+                    // field is SVG's positive (clockwise) sweep.
+                    let (large, flag) = (u8::from(sweep > std::f64::consts::PI), u8::from(arc.ccw));
+                    let _ = write!(d, " A{r:.2},{r:.2} 0 {large} {flag} {x:.2},{y:.2}");
+                }
+            }
+        }
+        let s = format!("<path d=\"{d}\" {style}/>");
         self.raw(&s);
     }
 

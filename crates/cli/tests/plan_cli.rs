@@ -215,6 +215,53 @@ fn zones_scenario_rounds_the_penalty_area() {
 }
 
 #[test]
+fn exact_disc_scenario_reports_its_arcs() {
+    let f = root().join("examples/scenarios/exact_discs.json");
+    let out = std::env::temp_dir().join(format!("sidestep-disc-{}.svg", std::process::id()));
+    let (code, stdout, err) = run(&[
+        "plan",
+        f.to_str().expect("utf8"),
+        "--json",
+        "--svg",
+        out.to_str().expect("utf8"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&stdout).expect("json");
+    let arcs = v["arcs"].as_array().expect("arcs");
+    assert_eq!(arcs.len(), 3, "{}", v["arcs"]);
+    let path = v["path"].as_array().expect("path");
+    for a in arcs {
+        // The stretch from path[from] to path[from + 1] lies on the circle.
+        let from = a["from"].as_u64().expect("from") as usize;
+        let (c, r) = (&a["center"], a["radius"].as_f64().expect("radius"));
+        for p in &path[from..from + 2] {
+            let d = (p[0].as_f64().unwrap() - c[0].as_f64().unwrap())
+                .hypot(p[1].as_f64().unwrap() - c[1].as_f64().unwrap());
+            assert!((d - r).abs() < 1e-9, "{d} vs {r}");
+        }
+    }
+    // Longer than the chords: the arcs are measured along the circles.
+    let chords: f64 = path
+        .windows(2)
+        .map(|w| {
+            (w[1][0].as_f64().unwrap() - w[0][0].as_f64().unwrap())
+                .hypot(w[1][1].as_f64().unwrap() - w[0][1].as_f64().unwrap())
+        })
+        .sum();
+    assert!(v["length"].as_f64().unwrap() > chords);
+    let svg = std::fs::read_to_string(&out).expect("svg");
+    assert_eq!(svg.matches(" A").count(), 3, "three SVG arcs");
+    // An unknown shape is bad input naming planner.shape.
+    let bad = write_temp(
+        "shape.json",
+        r#"{"start": {"x": -5, "y": 0}, "goal": {"x": 5, "y": 0}, "obstacles": [], "planner": {"shape": "blob"}}"#,
+    );
+    let (code, _, err) = run(&["plan", bad.to_str().expect("utf8")]);
+    assert_eq!(code, 2);
+    assert!(err.contains("planner.shape"), "{err}");
+}
+
+#[test]
 fn no_path_is_exit_3() {
     let ring: Vec<String> = (0..12)
         .map(|k| {

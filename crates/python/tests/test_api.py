@@ -80,6 +80,32 @@ def test_zones_from_the_object_api():
     assert planner.plan([], (-3.0, 0.0), (3.0, 0.0)).length == pytest.approx(6.0)
 
 
+def test_exact_discs_from_the_object_api():
+    """SPEC §2.6: one disc of inflated radius 1 on the line, start and goal
+    3 m either side. The exact path is two tangents of length √8 and the arc
+    between them, 2·(√8 + acos(1/3)); arcs, point_at, heading_at and sample
+    follow the circle."""
+    planner = sidestep.Planner("vg", shape="disc", robot_radius=0.3)
+    path = planner.plan([(0.0, 0.0, 0.7)], (-3.0, 0.0), (3.0, 0.0))
+    half = math.asin(1.0 / 3.0)
+    want = 2.0 * math.sqrt(8.0) + 2.0 * half
+    assert path.length == pytest.approx(want, rel=1e-12)
+    assert path.turn == pytest.approx(3.0 * half, rel=1e-12)  # α in, 2α along, no goal term
+    (arc,) = path.arcs
+    assert arc["radius"] == pytest.approx(1.0) and arc["from"] == 1
+    # Halfway: the top (or bottom) of the circle, heading east.
+    mid = path.point_at(path.length / 2.0)
+    assert math.hypot(*mid) == pytest.approx(1.0, abs=1e-12)
+    assert abs(mid[1]) == pytest.approx(1.0, abs=1e-12)
+    assert path.heading_at(path.length / 2.0) == pytest.approx(0.0, abs=1e-12)
+    pts = path.sample(0.01)
+    assert np.all(np.hypot(pts[:, 0], pts[:, 1]) >= 1.0 - 1e-9)
+    assert np.all(np.hypot(*np.diff(pts, axis=0).T) <= 0.01 + 1e-12)
+    with pytest.raises(sidestep.InputError) as info:
+        sidestep.Planner("vg", shape="blob")
+    assert info.value.field == "shape"
+
+
 def test_straight_line_without_obstacles():
     path = sidestep.Planner("vg").plan([], (0.0, 0.0), (2.0, 1.0))
     assert path.points.tolist() == [[0.0, 0.0], [2.0, 1.0]]

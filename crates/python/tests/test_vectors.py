@@ -33,8 +33,13 @@ def test_plan_vector(name, scenario, expected, planner):
         assert got["active_obstacles"] == want["active_obstacles"]
         if "active_zones" in want:
             assert got["active_zones"] == want["active_zones"]
-    if planner == "vg":
+    if planner == "vg" or "arcs" in want:
         assert got["length"] == pytest.approx(want["length"], rel=1e-6, abs=1e-9)
+    if "arcs" in want:
+        # SPEC §2.6: exact discs report their arcs, and the turn matches.
+        assert got["turn"] == pytest.approx(want["turn"], rel=1e-6, abs=1e-9)
+        assert len(got["arcs"]) == len(want["arcs"])
+        assert all(set(a) == {"from", "center", "radius", "ccw"} for a in got["arcs"])
 
 
 def test_object_api_matches_file_api(paper_scene):

@@ -36,7 +36,19 @@ class Path:
     def points(self) -> npt.NDArray[np.float64]:
         """m × 2 points from start to goal."""
     @property
-    def length(self) -> float: ...
+    def arcs(self) -> list[dict[str, Any]]:
+        """Stretches along circles (exact discs, SPEC §2.6): dicts with
+        ``from``, ``center``, ``radius``, ``ccw``; ``points[from]`` →
+        ``points[from + 1]`` follows that circle. Empty for a polyline."""
+    def point_at(self, s: float) -> tuple[float, float]:
+        """The point ``s`` metres along the path (arcs followed; clamped)."""
+    def heading_at(self, s: float) -> Optional[float]:
+        """The direction of travel ``s`` metres along (None: a single point)."""
+    def sample(self, step: float) -> npt.NDArray[np.float64]:
+        """Points every ``step`` metres along the path, start and goal included."""
+    @property
+    def length(self) -> float:
+        """Length (m), arcs measured along their circles."""
     @property
     def turn(self) -> float: ...
     @property
@@ -58,7 +70,9 @@ class Planner:
         turn_weight: float = 0.0,
         robot_radius: float = 0.3,
         hysteresis: float = 0.0,
-    ) -> None: ...
+        shape: Literal["polygon", "disc"] = "polygon",
+    ) -> None:
+        """``shape="disc"`` plans on the inflated discs themselves (SPEC §2.6)."""
     def plan(
         self,
         obstacles: ObstacleRows,
