@@ -2,14 +2,18 @@
 //! the finished path (turning cost 0.3 m/rad), on the paper's grid and on
 //! larger random and corridor scenes, plus the brute-force petgraph reference.
 //!
+//! Exact discs (SPEC §2.6) get their own cells (`exact/…`).
+//!
 //! After the criterion groups it prints, per cell, the median and p99 of
 //! single calls over 32 seeded scenes, and how often DAVG's cost exceeds
-//! full-graph AVG's (the price of the active region).
+//! full-graph AVG's (the price of the active region); then the shape
+//! ablation: polygons of 4–64 sides against exact discs, DAVG time and the
+//! VG length's excess over the exact length.
 
 use criterion::{Criterion, criterion_group};
 use sidestep_geometry::{Obstacle, Path, RegularPolygon};
 use sidestep_graph::scenes::{Layout, scene};
-use sidestep_graph::{Planner, PlannerKind, PlannerSettings, Query, reference};
+use sidestep_graph::{Planner, PlannerKind, PlannerSettings, Query, Shape, reference};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -31,8 +35,25 @@ fn settings(sides: usize) -> PlannerSettings {
     }
 }
 
+/// `sides == 0` means exact discs.
 fn planner(kind: PlannerKind, sides: usize) -> Box<dyn Planner + Send> {
-    kind.build(settings(sides)).expect("valid settings")
+    let s = if sides == 0 {
+        PlannerSettings {
+            shape: Shape::Disc,
+            ..settings(10)
+        }
+    } else {
+        settings(sides)
+    };
+    kind.build(s).expect("valid settings")
+}
+
+fn sides_name(sides: usize) -> String {
+    if sides == 0 {
+        "disc".into()
+    } else {
+        sides.to_string()
+    }
 }
 
 fn bench_cell(c: &mut Criterion, group: &str, layout: Layout, n: usize, sides: usize) {
@@ -45,7 +66,12 @@ fn bench_cell(c: &mut Criterion, group: &str, layout: Layout, n: usize, sides: u
             let _ = p.plan_into(o, q, &mut path);
         }
         let mut i = 0;
-        g.bench_function(format!("{kind}/n{n}/s{sides}"), |b| {
+        let cell = if sides == 0 {
+            format!("{kind}/n{n}/exact")
+        } else {
+            format!("{kind}/n{n}/s{sides}")
+        };
+        g.bench_function(cell, |b| {
             b.iter(|| {
                 i = (i + 1) % sc.len();
                 let (o, q) = &sc[i];
@@ -74,6 +100,15 @@ fn large(c: &mut Criterion) {
         for (n, sides) in [(16, 10), (16, 16), (32, 16), (64, 4), (64, 10), (64, 16)] {
             bench_cell(c, name, layout, n, sides);
         }
+    }
+}
+
+fn exact(c: &mut Criterion) {
+    for n in [2, 4, 6, 8] {
+        bench_cell(c, "exact", Layout::Paper, n, 0);
+    }
+    for n in [16, 32, 64] {
+        bench_cell(c, "exact", Layout::Random, n, 0);
     }
 }
 
@@ -139,16 +174,16 @@ fn report() {
     );
     let cells: Vec<(Layout, usize, usize)> = [2, 4, 6, 8]
         .into_iter()
-        .flat_map(|n| [4, 10].map(|s| (Layout::Paper, n, s)))
+        .flat_map(|n| [4, 10, 0].map(|s| (Layout::Paper, n, s)))
         .chain(
             [16, 32, 64]
                 .into_iter()
-                .flat_map(|n| [4, 10, 16].map(|s| (Layout::Random, n, s))),
+                .flat_map(|n| [4, 10, 16, 0].map(|s| (Layout::Random, n, s))),
         )
         .chain(
             [16, 32, 64]
                 .into_iter()
-                .flat_map(|n| [4, 10, 16].map(|s| (Layout::Corridor, n, s))),
+                .flat_map(|n| [4, 10, 16, 0].map(|s| (Layout::Corridor, n, s))),
         )
         .collect();
     for (layout, n, sides) in cells {
@@ -169,10 +204,62 @@ fn report() {
             })
             .count();
         println!(
-            "{:<10} {n:>4} {sides:>5} | {} | {worse}/{SCENES}",
+            "{:<10} {n:>4} {:>5} | {} | {worse}/{SCENES}",
             format!("{layout:?}").to_lowercase(),
+            sides_name(sides),
             cols.join(" ")
         );
+    }
+    ablation();
+}
+
+/// The shape ablation: per number of sides (and exact), DAVG's median and
+/// p99 time and the VG length's excess over the exact VG length (mean and
+/// max over the scenes where neither start nor goal lies in a polygon, so
+/// that no escape rule differs).
+fn ablation() {
+    println!("\nshape ablation: DAVG time (µs) and VG length excess over exact discs");
+    println!(
+        "{:<10} {:>4} {:>5} | {:>17} | {:>10} {:>10}",
+        "layout", "obs", "sides", "DAVG p50/p99", "mean exc.", "max exc."
+    );
+    for (layout, n) in [(Layout::Paper, 8), (Layout::Random, 16), (Layout::Random, 64)] {
+        let sc = scenes(layout, n);
+        let mut exact = planner(PlannerKind::Vg, 0);
+        let exact_len: Vec<Option<f64>> = sc
+            .iter()
+            .map(|(o, q)| exact.plan(o, q).ok().map(|p| p.length))
+            .collect();
+        let clean: Vec<bool> = sc
+            .iter()
+            .map(|(o, q)| {
+                !o.iter().any(|d| {
+                    let poly = RegularPolygon::circumscribing(d, 0.3, 4).expect("polygon");
+                    poly.covers(q.start.position) || poly.covers(q.goal)
+                })
+            })
+            .collect();
+        for sides in [4, 8, 10, 16, 32, 64, 0] {
+            let (p50, p99) = percentiles(&sc, sides)[2];
+            let mut vg = planner(PlannerKind::Vg, sides);
+            let excess: Vec<f64> = sc
+                .iter()
+                .zip(&exact_len)
+                .zip(&clean)
+                .filter_map(|(((o, q), e), &ok)| {
+                    let e = (*e)?;
+                    let l = vg.plan(o, q).ok()?.length;
+                    (ok && e > 0.0).then(|| 100.0 * (l - e) / e)
+                })
+                .collect();
+            let mean = excess.iter().sum::<f64>() / excess.len().max(1) as f64;
+            let max = excess.iter().copied().fold(0.0f64, f64::max);
+            println!(
+                "{:<10} {n:>4} {:>5} | {p50:7.2} / {p99:7.2} | {mean:9.3}% {max:9.3}%",
+                format!("{layout:?}").to_lowercase(),
+                sides_name(sides),
+            );
+        }
     }
 }
 
@@ -182,7 +269,7 @@ criterion_group! {
         .sample_size(30)
         .warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_millis(900));
-    targets = paper_grid, large, brute_force
+    targets = paper_grid, large, exact, brute_force
 }
 
 fn main() {

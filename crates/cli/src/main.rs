@@ -86,6 +86,9 @@ enum Command {
         /// Planner: vg, avg or davg (default davg).
         #[arg(long)]
         planner: Option<String>,
+        /// What the planner goes round: polygon (10 sides) or disc (exact).
+        #[arg(long)]
+        shape: Option<String>,
         /// Tracker form: lmpc or nmpc.
         #[arg(long, default_value = "lmpc")]
         tracker: String,
@@ -162,6 +165,7 @@ fn main() -> ExitCode {
             episodes,
             seed,
             planner,
+            shape,
             tracker,
             solver,
             opponents,
@@ -172,6 +176,7 @@ fn main() -> ExitCode {
             episodes,
             seed,
             planner: planner.as_deref(),
+            shape: shape.as_deref(),
             tracker: &tracker,
             solver: solver.as_deref(),
             opponents,

@@ -3,7 +3,7 @@
 use crate::CliError;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
-use sidestep::graph::PlannerKind;
+use sidestep::graph::{PlannerKind, Shape};
 use sidestep::mpc::Form;
 use sidestep::sim::{
     EpisodeReport, Perception, Scenario, Stack, Summary, monte_carlo, monte_carlo_on,
@@ -15,6 +15,7 @@ pub struct SimArgs<'a> {
     pub episodes: u64,
     pub seed: u64,
     pub planner: Option<&'a str>,
+    pub shape: Option<&'a str>,
     pub tracker: &'a str,
     pub solver: Option<&'a str>,
     pub opponents: usize,
@@ -30,6 +31,11 @@ fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
             p.parse::<PlannerKind>()
                 .map_err(|e| CliError::input(format!("--planner: {e}")))?,
         );
+    }
+    if let Some(shape) = a.shape {
+        s.planner_settings.shape = shape
+            .parse::<Shape>()
+            .map_err(|e| CliError::input(format!("--shape: {e}")))?;
     }
     let form = match a.tracker {
         "lmpc" => Form::Linear,
@@ -186,6 +192,17 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
                 ..ours.clone()
             },
         ));
+        // The other shape (SPEC §2.6): exact discs against 10-gons.
+        let mut other = ours.clone();
+        other.planner_settings.shape = match ours.planner_settings.shape {
+            Shape::Polygon => Shape::Disc,
+            Shape::Disc => Shape::Polygon,
+        };
+        let label = match other.planner_settings.shape {
+            Shape::Disc => "(h) exact discs".to_owned(),
+            Shape::Polygon => format!("(h) {}-gons", ours.planner_settings.sides),
+        };
+        runs.push((label, other));
     }
     let mut all = Vec::new();
     for (label, s) in &runs {

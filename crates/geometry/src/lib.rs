@@ -25,11 +25,15 @@
 //! ```
 #![deny(missing_docs)]
 
+mod parry;
 mod path;
 mod polygon;
 mod zone;
 
 pub use nalgebra::{Point2, Vector2};
+/// The parry2d crate this crate's conversions speak (see the `From` and
+/// `TryFrom` impls on [`Obstacle`] and [`Zone`]).
+pub use parry2d_f64;
 pub use path::{Path, PathArc, Pose, path_turn, segment_heading};
 pub use polygon::{RegularPolygon, SideTable, tangent_at, unit_normal, unit_vertex};
 pub use zone::{Zone, ZoneError};
