@@ -15,7 +15,9 @@ use std::time::Duration;
 fn points(n: usize, seed: u64) -> Vec<Point2<f64>> {
     let mut s = seed;
     let mut next = move || {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (s >> 11) as f64 / (1u64 << 53) as f64 * 6.0 - 3.0
     };
     (0..n).map(|_| Point2::new(next(), next())).collect()

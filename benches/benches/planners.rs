@@ -223,7 +223,11 @@ fn ablation() {
         "{:<10} {:>4} {:>5} | {:>17} | {:>10} {:>10}",
         "layout", "obs", "sides", "DAVG p50/p99", "mean exc.", "max exc."
     );
-    for (layout, n) in [(Layout::Paper, 8), (Layout::Random, 16), (Layout::Random, 64)] {
+    for (layout, n) in [
+        (Layout::Paper, 8),
+        (Layout::Random, 16),
+        (Layout::Random, 64),
+    ] {
         let sc = scenes(layout, n);
         let mut exact = planner(PlannerKind::Vg, 0);
         let exact_len: Vec<Option<f64>> = sc

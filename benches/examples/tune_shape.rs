@@ -26,8 +26,8 @@ fn main() {
                 ..Stack::default()
             };
             s.planner_settings.shape = shape;
-            let r = monte_carlo(&s, &Perception::default(), episodes, seed, 4, &|| {})
-                .expect("valid");
+            let r =
+                monte_carlo(&s, &Perception::default(), episodes, seed, 4, &|| {}).expect("valid");
             let sum = Summary::of(&r);
             println!(
                 "{:<8} margin {margin:.2}  success {:5.1}%  collide {:4.1}%  time {:.2} s  flips {:.1}",

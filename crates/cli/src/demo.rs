@@ -68,6 +68,18 @@ fn print_summary(r: &EpisodeReport) {
         "ARTEMIS vs four opponents (two interceptors), DAVG + LMPC ({}), σ = 5 cm, FOV 120°",
         Stack::default().tracker
     );
+    // The closed-loop table decides the shape (docs/DESIGN.md, "Exact
+    // discs in the loop"): tuned on seeds 1, 1000, 2000, reported on
+    // 20000 and 30000.
+    let settings = Stack::default().planner_settings;
+    println!(
+        "{:<22} {} (exact discs collide more in closed loop: 0.5 % against 0.3 % of held-out matches)",
+        "planner shape",
+        match settings.shape {
+            sidestep::graph::Shape::Polygon => format!("{}-gons", settings.sides),
+            sidestep::graph::Shape::Disc => "exact discs".to_owned(),
+        }
+    );
     println!(
         "{:<22} {}",
         "reached goal",

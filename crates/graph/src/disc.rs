@@ -22,11 +22,9 @@
 //! an arc is split where it crosses a disc's, zone's or F's boundary and
 //! each piece's midpoint is tested.
 
-use crate::engine::Side;
+use crate::engine::{Side, atan2};
 use crate::{GraphStats, PlanError, Query};
-use sidestep_geometry::{
-    EPS, Path, PathArc, Point2, Vector2, Zone, distance_to_segment, wrap_angle,
-};
+use sidestep_geometry::{EPS, Path, PathArc, Point2, Vector2, Zone, distance_to_segment};
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 use std::f64::consts::TAU;
@@ -50,9 +48,19 @@ struct Leg {
     a: Point2<f64>,
     b: Point2<f64>,
     len: f64,
-    /// Direction of travel along the leg (for a zero-length leg, the
+    /// Unit direction of travel along the leg (for a zero-length leg, the
     /// tangent direction at its point).
-    head: f64,
+    dir: Vector2<f64>,
+}
+
+/// The angle between unit directions `u` and `v`, `|wrap(ψ_v − ψ_u)|`,
+/// with the search's fast arctangent.
+fn turn(u: Vector2<f64>, v: Vector2<f64>) -> f64 {
+    atan2(u.perp(&v).abs(), u.dot(&v))
+}
+
+fn unit(theta: f64) -> Vector2<f64> {
+    Vector2::new(theta.cos(), theta.sin())
 }
 
 #[derive(Clone, Copy, PartialEq, Eq)]
@@ -246,7 +254,7 @@ impl DiscEngine {
                 .ok_or(PlanError::NoEscape { which: "goal" })?;
         }
 
-        self.leave(START, NONE, 0.0, query.start.theta, s, query);
+        self.leave(START, NONE, 0.0, unit(query.start.theta), s, query);
         let mut found = NONE;
         while let Some(Entry {
             g: cost,
@@ -270,7 +278,7 @@ impl DiscEngine {
                 found = leg;
                 break;
             }
-            self.leave(l.to, leg, cost, l.head, l.b, query);
+            self.leave(l.to, leg, cost, l.dir, l.b, query);
         }
         if found == NONE {
             return Err(PlanError::NoPath);
@@ -318,7 +326,15 @@ impl DiscEngine {
     /// The search leaves place `x` (reached by leg `via`, NONE at the
     /// start) at point `at`, heading `head`, with cost `g`: queue every leg
     /// out of `x`, each with the arc along `x`'s circle that leads to it.
-    fn leave(&mut self, x: u32, via: u32, g: f64, head: f64, at: Point2<f64>, query: &Query) {
+    fn leave(
+        &mut self,
+        x: u32,
+        via: u32,
+        g: f64,
+        head: Vector2<f64>,
+        at: Point2<f64>,
+        query: &Query,
+    ) {
         if x == START && self.escape_start != NONE {
             if let Some(leg) = self.leg(START, self.escape_start, query, true) {
                 self.push(leg, via, g, head, at, query);
@@ -342,8 +358,17 @@ impl DiscEngine {
         }
     }
 
-    /// Queues leg `leg` after `via` (cost `g` at point `at`, heading `head`).
-    fn push(&mut self, leg: u32, via: u32, g: f64, head: f64, at: Point2<f64>, query: &Query) {
+    /// Queues leg `leg` after `via` (cost `g` at point `at`, unit direction
+    /// `head`).
+    fn push(
+        &mut self,
+        leg: u32,
+        via: u32,
+        g: f64,
+        head: Vector2<f64>,
+        at: Point2<f64>,
+        query: &Query,
+    ) {
         let l = self.legs[leg as usize];
         let w = self.w;
         let mut g2 = g + l.len;
@@ -352,11 +377,12 @@ impl DiscEngine {
                 let sweep = self.sweep(i, sense, at, l.a);
                 g2 += (self.circles[i].r + w) * sweep;
             }
-            None => g2 += w * wrap_angle(l.head - head).abs(),
+            None if w > 0.0 => g2 += w * turn(head, l.dir),
+            None => {}
         }
-        if l.to == GOAL {
+        if l.to == GOAL && w > 0.0 {
             if let Some(tg) = query.goal_heading {
-                g2 += w * wrap_angle(tg - l.head).abs();
+                g2 += w * turn(l.dir, unit(tg));
             }
         }
         if let (Some(side), true) = (self.hysteresis, via == NONE) {
@@ -381,7 +407,7 @@ impl DiscEngine {
         }
         let c = self.circles[i].c;
         let (a, b) = (p - c, q - c);
-        (sense * (b.y.atan2(b.x) - a.y.atan2(a.x))).rem_euclid(TAU)
+        (sense * atan2(a.perp(&b), a.dot(&b))).rem_euclid(TAU)
     }
 
     /// The leg from place `x` to place `y`, built on first use; `None` when
@@ -397,7 +423,7 @@ impl DiscEngine {
             Some((i, sense)) => (self.circles[i].c, self.circles[i].r, sense),
             None => (self.point_of(p, query), 0.0, 1.0),
         };
-        let Some((a, b, head)) = tangent(end(x), end(y)) else {
+        let Some((a, b, dir)) = tangent(end(x), end(y)) else {
             self.leg_of[slot] = NONE;
             return None;
         };
@@ -408,7 +434,7 @@ impl DiscEngine {
             a,
             b,
             len: (b - a).norm(),
-            head,
+            dir,
         });
         self.vis.push(Vis::Unknown);
         self.closed.push(NONE);
@@ -451,7 +477,7 @@ impl DiscEngine {
         self.arcs_checked += 1;
         let Circle { c, r } = self.circles[i];
         let rel = lb.b - c;
-        let phi0 = rel.y.atan2(rel.x);
+        let phi0 = atan2(rel.y, rel.x);
         self.cuts.clear();
         let cuts = &mut self.cuts;
         let mut add = |phi: f64| {
@@ -467,7 +493,7 @@ impl DiscEngine {
             if k == i || big <= 0.0 || d >= r + big || d <= (r - big).abs() {
                 continue;
             }
-            let base = (o.c.y - c.y).atan2(o.c.x - c.x);
+            let base = atan2(o.c.y - c.y, o.c.x - c.x);
             let half = ((r * r + d * d - big * big) / (2.0 * r * d))
                 .clamp(-1.0, 1.0)
                 .acos();
@@ -482,7 +508,7 @@ impl DiscEngine {
                 let h = (r * r - e * e).sqrt();
                 let t = Vector2::new(-n.y, n.x);
                 for q in [foot + t * h, foot - t * h] {
-                    add((q.y - c.y).atan2(q.x - c.x));
+                    add(atan2(q.y - c.y, q.x - c.x));
                 }
             }
         };
@@ -613,7 +639,7 @@ impl DiscEngine {
 
 /// The tangent segment from end `x` to end `y`, each `(centre, radius,
 /// sense)` (radius 0: a point; sense +1: the path runs counter-clockwise
-/// about it, the centre on its left): its two ends and heading. Two
+/// about it, the centre on its left): its two ends and unit direction. Two
 /// circles have an outer tangent (equal senses) only when `d > |ρ1 − ρ2| +
 /// EPS` and an inner one only when `d > ρ1 + ρ2 + EPS` (SPEC §2.6). A point
 /// on a circle (within EPS) touches it: a zero-length leg heading along the
@@ -621,13 +647,14 @@ impl DiscEngine {
 fn tangent(
     (c1, r1, s1): (Point2<f64>, f64, f64),
     (c2, r2, s2): (Point2<f64>, f64, f64),
-) -> Option<(Point2<f64>, Point2<f64>, f64)> {
+) -> Option<(Point2<f64>, Point2<f64>, Vector2<f64>)> {
     let dv = c2 - c1;
     let d = dv.norm();
-    let along = |l: Vector2<f64>| l.y.atan2(l.x) - std::f64::consts::FRAC_PI_2;
+    // The direction whose left normal is `l`.
+    let along = |l: Vector2<f64>| Vector2::new(l.y, -l.x);
     match (r1 > 0.0, r2 > 0.0) {
         (false, false) => {
-            return (d >= EPS).then(|| (c1, c2, dv.y.atan2(dv.x)));
+            return (d >= EPS).then(|| (c1, c2, dv / d));
         }
         (false, true) => {
             if d < r2 - EPS {
@@ -636,7 +663,7 @@ fn tangent(
             if d <= r2 + EPS {
                 // The point lies on the circle: the path joins it there.
                 let l = dv * (s2 / d);
-                return Some((c1, c1, wrap_angle(along(l))));
+                return Some((c1, c1, along(l)));
             }
         }
         (true, false) => {
@@ -645,7 +672,7 @@ fn tangent(
             }
             if d <= r1 + EPS {
                 let l = -dv * (s1 / d);
-                return Some((c2, c2, wrap_angle(along(l))));
+                return Some((c2, c2, along(l)));
             }
         }
         (true, true) => {
@@ -666,7 +693,7 @@ fn tangent(
     let left = Vector2::new(-u.y, u.x);
     let a = c1 - left * (s1 * r1);
     let b = c2 - left * (s2 * r2);
-    Some((a, b, u.y.atan2(u.x)))
+    Some((a, b, u))
 }
 
 #[cfg(test)]
@@ -677,18 +704,17 @@ mod tests {
     fn tangents_of_two_unit_circles() {
         let (c1, c2) = (Point2::new(0.0, 0.0), Point2::new(10.0, 0.0));
         // Counter-clockwise about both: the centres on the left, the path below.
-        let (a, b, h) = tangent((c1, 1.0, 1.0), (c2, 1.0, 1.0)).unwrap();
+        let (a, b, u) = tangent((c1, 1.0, 1.0), (c2, 1.0, 1.0)).unwrap();
         assert!((a - Point2::new(0.0, -1.0)).norm() < 1e-15);
         assert!((b - Point2::new(10.0, -1.0)).norm() < 1e-15);
-        assert!(h.abs() < 1e-15);
+        assert!((u - Vector2::x()).norm() < 1e-15);
         // Inner: below the first, above the second, crossing at (5, 0).
-        let (a, b, h) = tangent((c1, 1.0, 1.0), (c2, 1.0, -1.0)).unwrap();
-        assert!((h - (0.2f64).asin()).abs() < 1e-15);
+        let (a, b, u) = tangent((c1, 1.0, 1.0), (c2, 1.0, -1.0)).unwrap();
+        assert!((u.y.atan2(u.x) - (0.2f64).asin()).abs() < 1e-15);
         assert!(((a - c1).norm() - 1.0).abs() < 1e-15 && a.y < 0.0);
         assert!(((b - c2).norm() - 1.0).abs() < 1e-15 && b.y > 0.0);
         assert!(distance_to_segment(Point2::new(5.0, 0.0), a, b) < 1e-15);
         // Tangent at both ends: the radius is perpendicular to the leg.
-        let u = Vector2::new(h.cos(), h.sin());
         assert!((a - c1).dot(&u).abs() < 1e-14 && (b - c2).dot(&u).abs() < 1e-14);
         // Touching circles have no inner tangent; nested ones no outer.
         assert!(tangent((c1, 5.0, 1.0), (c2, 5.0, -1.0)).is_none());
@@ -700,8 +726,8 @@ mod tests {
         // Counter-clockwise about the circle: the centre on the left.
         assert!((b - a).perp(&(c2 - b)) > 0.0);
         // A point on the circle: a zero-length leg along the circle.
-        let (a, b, h) = tangent((Point2::new(4.0, 0.0), 0.0, 1.0), (c2, 6.0, 1.0)).unwrap();
+        let (a, b, u) = tangent((Point2::new(4.0, 0.0), 0.0, 1.0), (c2, 6.0, 1.0)).unwrap();
         assert_eq!((a, b), (Point2::new(4.0, 0.0), Point2::new(4.0, 0.0)));
-        assert!((h + std::f64::consts::FRAC_PI_2).abs() < 1e-15, "{h}");
+        assert!((u + Vector2::y()).norm() < 1e-15, "{u:?}");
     }
 }

@@ -807,6 +807,13 @@ impl Engine {
 /// `atan t = π/4 + atan((t − 1)/(t + 1))`.
 #[allow(clippy::excessive_precision, clippy::unreadable_literal)]
 fn heading(a: Point2<f64>, b: Point2<f64>) -> f64 {
+    atan2(b.y - a.y, b.x - a.x)
+}
+
+/// `y.atan2(x)` to within 1e-15 rad without the libm call (see
+/// [`heading`]); 0 for the origin.
+#[allow(clippy::excessive_precision, clippy::unreadable_literal)]
+pub(crate) fn atan2(y: f64, x: f64) -> f64 {
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
     const P: [f64; 5] = [
         -8.750608600031904122785e-1,
@@ -823,7 +830,6 @@ fn heading(a: Point2<f64>, b: Point2<f64>) -> f64 {
         1.945506571482613964425e2,
     ];
     const MOREBITS: f64 = 6.123233995736765886130e-17;
-    let (x, y) = (b.x - a.x, b.y - a.y);
     let (ax, ay) = (x.abs(), y.abs());
     let (lo, hi) = (ax.min(ay), ax.max(ay));
     if hi == 0.0 {

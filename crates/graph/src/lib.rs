@@ -8,6 +8,9 @@
 //!   start–goal line; also reports which obstacles were active.
 //!
 //! A start or goal inside an obstacle gets an escape vertex (SPEC §2.4).
+//! Every planner keeps to the playable area ([`Query::within`], SPEC §2.5)
+//! and out of the no-go zones ([`Planner::set_zones`]), and goes round
+//! either the paper's polygons or the exact discs ([`Shape`], SPEC §2.6).
 //! Planners keep their buffers between calls, so re-planning at 100+ Hz with
 //! [`Planner::plan_into`] allocates nothing once warmed up.
 //!
@@ -21,6 +24,38 @@
 //! let path = davg.plan(&obstacles, &query)?;
 //! assert!(path.length > 10.0 && path.length < 10.2);
 //! assert_eq!(davg.active_obstacles(), Some(&[0][..]));
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! Exact discs, a penalty area and the field: the path runs along the
+//! inflated circle (its arcs are in [`Path::arcs`]) and round the zone.
+//!
+//! ```
+//! use sidestep_geometry::{Obstacle, Point2, Pose, Rect, Zone};
+//! use sidestep_graph::{Planner, PlannerSettings, Query, Shape, Vg};
+//!
+//! let mut vg = Vg::new(PlannerSettings { shape: Shape::Disc, ..Default::default() })?;
+//! // One opponent of radius 0.7 (inflated 1.0) on the line: two tangents
+//! // of √8 and the arc between them, 2·asin(1/3).
+//! let opponent = [Obstacle::new(Point2::new(0.0, 0.0), 0.7)?];
+//! let q = Query::new(Pose::new(-3.0, 0.0, 0.0)?, Point2::new(3.0, 0.0), None)?;
+//! let path = vg.plan(&opponent, &q)?;
+//! let want = 2.0 * 8f64.sqrt() + 2.0 * (1.0f64 / 3.0).asin();
+//! assert!((path.length - want).abs() < 1e-12);
+//! assert_eq!(path.arcs.len(), 1);
+//! assert!((path.arcs[0].radius - 1.0).abs() < 1e-15);
+//!
+//! // A no-go zone across the line, and the field's playable area.
+//! vg.set_zones(&[Zone::new(&[
+//!     Point2::new(5.0, -1.0), Point2::new(6.0, -1.0),
+//!     Point2::new(6.0, 2.0), Point2::new(5.0, 2.0),
+//! ])?]);
+//! let area = Rect::new(Point2::new(-6.7, -4.2), Point2::new(6.7, 4.2))?;
+//! let q = Query::new(Pose::new(4.0, 0.0, 0.0)?, Point2::new(6.5, 0.0), None)?.within(area)?;
+//! let path = vg.plan(&[], &q)?;
+//! // Round the zone's lower corners (5, −1) and (6, −1).
+//! assert!(path.points.contains(&Point2::new(5.0, -1.0)));
+//! assert!((path.length - (2f64.sqrt() + 1.0 + 0.5f64.hypot(1.0))).abs() < 1e-12);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 //!
@@ -46,6 +81,14 @@
 //! graph takes 0.9–1.3 ms (criterion, this project's 2-core machine, across
 //! runs) and this lazy search about 7.5 µs median, so the hand-rolled search
 //! (flat edge arrays and a binary heap) is the one the planners use.
+//!
+//! Zones add their vertices as nodes free of the tangency rule with direct
+//! candidate edges from every node (zones are few); visibility tests them
+//! after the polygons. Exact discs use a second engine (module `disc`):
+//! A* over *legs* — common tangents of two circles, tangents from a point
+//! to a circle, segments between points — whose far end fixes the sense of
+//! travel, with the arc along a circle to the next leg's departure point
+//! charged and checked when that leg is popped (see `docs/DESIGN.md`).
 #![deny(missing_docs)]
 
 mod disc;
