@@ -407,7 +407,8 @@ impl DiscEngine {
         }
         let c = self.circles[i].c;
         let (a, b) = (p - c, q - c);
-        (sense * atan2(a.perp(&b), a.dot(&b))).rem_euclid(TAU)
+        let d = sense * atan2(a.perp(&b), a.dot(&b));
+        if d < 0.0 { d + TAU } else { d }
     }
 
     /// The leg from place `x` to place `y`, built on first use; `None` when
