@@ -1,6 +1,8 @@
 //! Runs one planner cell in a loop, for profilers: `profile_plan N SIDES
-//! [field] [disc]` (`field`: within the default field's playable area, SPEC
-//! §2.5; `disc`: exact discs, SPEC §2.6, `SIDES` ignored).
+//! [field] [zones] [disc]` (`field`: within the default field's playable
+//! area, SPEC §2.5; `zones`: the two penalty areas, x beyond ±5.4, |y| ≤ 2,
+//! as no-go zones; `corners`: four small zones in the corners of F;
+//! `disc`: exact discs, SPEC §2.6, `SIDES` ignored).
 //! Prints the total cost (a checksum: a change that keeps the answers keeps
 //! it) and the median / p99 of the single calls in microseconds.
 use sidestep_geometry::Path;
@@ -57,6 +59,30 @@ fn main() {
         hysteresis: 0.0,
     };
     let mut p = PlannerKind::Davg.build(settings).expect("settings");
+    if std::env::args().any(|a| a == "zones") {
+        let area = |x0: f64, x1: f64| {
+            let v = [(x0, -2.0), (x1, -2.0), (x1, 2.0), (x0, 2.0)];
+            sidestep_geometry::Zone::new(&v.map(|(x, y)| sidestep_geometry::Point2::new(x, y)))
+                .expect("zone")
+        };
+        p.set_zones(&[area(5.4, 7.0), area(-7.0, -5.4)]);
+    }
+    if std::env::args().any(|a| a == "corners") {
+        // Four small zones in the corners of F: present, rarely in the way.
+        let corner = |sx: f64, sy: f64| {
+            let v = [(6.2, 3.7), (6.7, 3.7), (6.7, 4.2), (6.2, 4.2)];
+            sidestep_geometry::Zone::new(
+                &v.map(|(x, y)| sidestep_geometry::Point2::new(sx * x, sy * y)),
+            )
+            .expect("zone")
+        };
+        p.set_zones(&[
+            corner(1.0, 1.0),
+            corner(-1.0, 1.0),
+            corner(1.0, -1.0),
+            corner(-1.0, -1.0),
+        ]);
+    }
     let mut path = Path::default();
     let mut total = 0.0;
     let mut times = Vec::with_capacity(20 * sc.len());

@@ -178,7 +178,10 @@ impl Zone {
     /// `p` lies inside by more than [`EPS`] (SPEC §2.5, "covered").
     #[must_use]
     pub fn covers(&self, p: Point2<f64>) -> bool {
-        self.point_gap(p) < -EPS
+        let b = self.bbox;
+        // Outside the bounding box is outside the zone (a cheap reject:
+        // planners ask this of every vertex).
+        p.x > b[0] && p.x < b[2] && p.y > b[1] && p.y < b[3] && self.point_gap(p) < -EPS
     }
 
     /// The open segment `a b` passes through the interior deeper than

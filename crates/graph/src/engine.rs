@@ -119,6 +119,10 @@ pub(crate) struct Engine {
     zones: Vec<Zone>,
     /// Node id of the first zone vertex (`2 + m·n`).
     zbase: usize,
+    /// Per zone vertex node: its zone neighbours' node ids, where the
+    /// tangency rule applies (NONE for a merged or escape vertex, or when
+    /// the start lies outside F).
+    zone_nb: Vec<(u32, u32)>,
     /// Node positions, indexed by node id.
     pos: Vec<Point2<f64>>,
     /// Canonical node of each node id (itself unless merged), NONE if covered.
@@ -385,6 +389,27 @@ impl Engine {
                 }
             }
         }
+        // Zone vertices obey the tangency rule too (a shortest path bends at
+        // a convex corner only with both legs tangent there), unless merged
+        // or an escape (set after the escapes below).
+        self.zone_nb.clear();
+        let mut first = self.zbase;
+        for z in &self.zones {
+            let k = z.vertices().len();
+            for i in 0..k {
+                let v = first + i;
+                let free = self.canon[v] == v as u32 && self.members[v] == 1 && !self.start_outside;
+                self.zone_nb.push(if free {
+                    (
+                        (first + (i + k - 1) % k) as u32,
+                        (first + (i + 1) % k) as u32,
+                    )
+                } else {
+                    (NONE, NONE)
+                });
+            }
+            first += k;
+        }
         if goal_cover {
             let sg = s - g;
             let len = sg.norm();
@@ -392,6 +417,11 @@ impl Engine {
                 .escape_vertex(g, |v| len < EPS || (v - g).dot(&sg) / len >= -EPS)
                 .ok_or(PlanError::NoEscape { which: "goal" })?;
             self.owner[self.escape_goal as usize].0 = NONE;
+        }
+        for e in [self.escape_start, self.escape_goal] {
+            if e != NONE && e as usize >= self.zbase {
+                self.zone_nb[e as usize - self.zbase] = (NONE, NONE);
+            }
         }
         Ok(nodes)
     }
@@ -616,7 +646,8 @@ impl Engine {
             }
         }
         // Zone vertices: direct candidates from every node (the start
-        // outside F already has every node).
+        // outside F already has every node); only those tangent at both
+        // ends are kept (see `zone_tangent`).
         if !(j == START && self.start_outside) {
             for t in self.zbase as u32..self.canon.len() as u32 {
                 if self.canon[t as usize] == t && t != self.escape_goal {
@@ -933,16 +964,42 @@ impl Engine {
     /// tangent at an end cannot be entered and are skipped by the visibility
     /// test.
     fn push_direct(&mut self, j: u32, t: u32, t_poly: u32) {
-        if t == NONE || t == j || t == START || !self.tangent_at_node(j, self.pos[t as usize]) {
+        if t == NONE
+            || t == j
+            || t == START
+            || !self.zone_tangent(t, self.pos[j as usize])
+            || !self.tangent_at_node(j, self.pos[t as usize])
+        {
             return;
         }
         let j_poly = self.tangent_owner(j).map_or(NONE, |(oi, _)| oi as u32);
         self.push_edge_skipping(j, t, Vis::Unknown, (j_poly, t_poly));
     }
 
+    /// The line from zone vertex `v` towards `p` is tangent to its zone at
+    /// `v` (true for other nodes and for zone vertices free of the rule).
+    fn zone_tangent(&self, v: u32, p: Point2<f64>) -> bool {
+        let Some(&(prev, next)) = (v as usize)
+            .checked_sub(self.zbase)
+            .and_then(|k| self.zone_nb.get(k))
+        else {
+            return true;
+        };
+        prev == NONE
+            || sidestep_geometry::tangent_at(
+                p,
+                self.pos[v as usize],
+                self.pos[prev as usize],
+                self.pos[next as usize],
+            )
+    }
+
     /// The line from node `j` towards `target` is tangent at `j` (always true
     /// for nodes free of the tangency rule).
     fn tangent_at_node(&self, j: u32, target: Point2<f64>) -> bool {
+        if !self.zone_tangent(j, target) {
+            return false;
+        }
         match self.tangent_owner(j) {
             None => true,
             Some((oi, k)) => {
