@@ -247,5 +247,15 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
         });
         row(label, &Summary::of(reports), same);
     }
+    println!(
+        "\ncollisions by kind: robot ran into a seen opponent (avoidable) / opponent ran into a stopped or retreating robot / flasher appeared / unseen"
+    );
+    for (label, reports) in &all {
+        let c = Summary::of(reports).contacts;
+        println!(
+            "{label:<26} {:>5} / {:>5} / {:>5} / {:>5}",
+            c.robot, c.opponent, c.flasher, c.unseen
+        );
+    }
     Ok(())
 }

@@ -880,6 +880,8 @@ pub fn episode_record(seed: u64, r: &sidestep_sim::EpisodeReport) -> Value {
         "seed": seed, "reached": r.reached, "time": r.time,
         "path_length": r.path_length, "min_clearance": r.min_clearance,
         "collisions": r.collisions, "solver_failures": r.solver_failures,
+        "contacts_robot": r.contacts.robot, "contacts_opponent": r.contacts.opponent,
+        "contacts_flasher": r.contacts.flasher, "contacts_unseen": r.contacts.unseen,
         "fallbacks": r.fallbacks, "flips": r.flips, "left_field": r.left_field,
         "entered_zone": r.entered_zone,
         "plan_p50_us": us(r.plan_time.p50), "plan_p99_us": us(r.plan_time.p99),

@@ -263,8 +263,10 @@ pub struct EpisodeReport {
     pub path_length: f64,
     /// Smallest true clearance robot disc to opponent disc (m; negative: overlap).
     pub min_clearance: f64,
-    /// Collisions: times a contact began.
+    /// Collisions: times a contact began (the sum of [`EpisodeReport::contacts`]).
     pub collisions: u32,
+    /// The collisions by kind (who ran into whom, and what the robot knew).
+    pub contacts: Contacts,
     /// Ticks whose solve did not succeed.
     pub solver_failures: u32,
     /// Ticks that applied the fallback input.
@@ -297,11 +299,44 @@ impl EpisodeReport {
             && self.path_length.to_bits() == other.path_length.to_bits()
             && self.min_clearance.to_bits() == other.min_clearance.to_bits()
             && self.collisions == other.collisions
+            && self.contacts == other.contacts
             && self.flips == other.flips
             && self.left_field == other.left_field
             && self.entered_zone == other.entered_zone
             && self.fallbacks == other.fallbacks
             && self.final_state.map(f64::to_bits) == other.final_state.map(f64::to_bits)
+    }
+}
+
+/// Collisions by kind, each classified when its contact begins, in this
+/// order of precedence (issue 13):
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Contacts {
+    /// A flasher appeared on the robot, or within [`FLASH_WINDOW`] of the
+    /// contact: within the robot's stopping distance, too late to react.
+    pub flasher: u32,
+    /// The opponent was not among the obstacles handed to the planner and
+    /// the MPC that tick: never seen, or out of view for longer than the
+    /// memory (typically behind the robot, outside its field of view).
+    pub unseen: u32,
+    /// An opponent ran into a robot that was stopped (below 5 cm/s) or
+    /// moving away from it.
+    pub opponent: u32,
+    /// The robot ran into an opponent it knew about: the avoidable kind,
+    /// the one to drive to zero.
+    pub robot: u32,
+}
+
+/// How recently (s) a flasher must have appeared for a contact to count as
+/// [`Contacts::flasher`]: half a second, about what the robot needs to stop
+/// from 1 m/s and turn away.
+pub const FLASH_WINDOW: f64 = 0.5;
+
+impl Contacts {
+    /// All kinds together.
+    #[must_use]
+    pub fn total(&self) -> u32 {
+        self.flasher + self.unseen + self.opponent + self.robot
     }
 }
 

@@ -148,6 +148,8 @@ pub struct Summary {
     pub mean_flips: f64,
     /// Fallbacks over all episodes.
     pub fallbacks: u32,
+    /// Collisions by kind, summed over all episodes.
+    pub contacts: crate::Contacts,
 }
 
 impl Summary {
@@ -187,6 +189,15 @@ impl Summary {
             ),
             mean_flips: reports.iter().map(|r| f64::from(r.flips)).sum::<f64>() / n,
             fallbacks: reports.iter().map(|r| r.fallbacks).sum(),
+            contacts: reports.iter().fold(crate::Contacts::default(), |a, r| {
+                let c = r.contacts;
+                crate::Contacts {
+                    flasher: a.flasher + c.flasher,
+                    unseen: a.unseen + c.unseen,
+                    opponent: a.opponent + c.opponent,
+                    robot: a.robot + c.robot,
+                }
+            }),
         }
     }
 }

@@ -5,8 +5,8 @@
 
 use crate::world::Rng;
 use crate::{
-    Behaviour, EpisodeReport, Observer, Opponent, Perception, Scenario, SimError, Stack,
-    TickRecord, Timing,
+    Behaviour, Contacts, EpisodeReport, FLASH_WINDOW, Observer, Opponent, Perception, Scenario,
+    SimError, Stack, TickRecord, Timing,
 };
 use sidestep_geometry::{Obstacle, Path, Point2, Pose, Rect, Vector2, side_of, wrap_angle};
 use sidestep_graph::{Planner, PlannerSettings, Query};
@@ -65,6 +65,8 @@ pub struct Pipeline<'a> {
     /// The robot's centre is more than 5 cm inside a zone (an entry counts
     /// when this begins).
     in_zone: bool,
+    /// Per opponent: when it last appeared (a flasher switching on).
+    appeared: Vec<f64>,
     /// World: per opponent whether it touches the robot.
     in_contact: Vec<bool>,
     plan_times: Vec<Duration>,
@@ -152,6 +154,7 @@ impl<'a> Pipeline<'a> {
             tolerated,
             outside: false,
             in_zone: false,
+            appeared: vec![f64::NEG_INFINITY; n],
             in_contact: vec![false; n],
             plan_times: Vec::new(),
             solve_times: Vec::new(),
@@ -161,6 +164,7 @@ impl<'a> Pipeline<'a> {
                 path_length: 0.0,
                 min_clearance: f64::INFINITY,
                 collisions: 0,
+                contacts: Contacts::default(),
                 solver_failures: 0,
                 fallbacks: 0,
                 flips: 0,
@@ -406,6 +410,7 @@ impl<'a> Pipeline<'a> {
         let next = self.model.step(&self.x, &self.u, tick);
         self.report.path_length +=
             ((next[0] - self.x[0]).powi(2) + (next[1] - self.x[1]).powi(2)).sqrt();
+        let velocity = Vector2::new(next[0] - self.x[0], next[1] - self.x[1]) / tick;
         self.x = next;
         let p = Point2::new(self.x[0], self.x[1]);
         let out = self.tolerated.is_some_and(|a| !a.contains(p));
@@ -419,7 +424,7 @@ impl<'a> Pipeline<'a> {
         }
         self.in_zone = inside;
         let radius = self.model.radius();
-        for (o, contact) in self.opponents.iter_mut().zip(self.in_contact.iter_mut()) {
+        for (id, o) in self.opponents.iter_mut().enumerate() {
             o.step(
                 tick,
                 p,
@@ -428,16 +433,31 @@ impl<'a> Pipeline<'a> {
                 &mut self.rng,
             );
             if !o.present(t + tick) {
-                *contact = false;
+                self.in_contact[id] = false;
                 continue;
+            }
+            if !o.present(t) {
+                self.appeared[id] = t + tick;
             }
             let clearance = (o.position - p).norm() - o.radius - radius;
             self.report.min_clearance = self.report.min_clearance.min(clearance);
             let now = clearance < 0.0;
-            if now && !*contact {
+            if now && !self.in_contact[id] {
                 self.report.collisions += 1;
+                let c = &mut self.report.contacts;
+                let handed = self.seen_of.iter().any(|&(i, _)| i == id);
+                let away = velocity.norm() < 0.05 || velocity.dot(&(o.position - p)) <= 0.0;
+                if t + tick - self.appeared[id] <= FLASH_WINDOW + 1e-9 {
+                    c.flasher += 1;
+                } else if !handed {
+                    c.unseen += 1;
+                } else if away {
+                    c.opponent += 1;
+                } else {
+                    c.robot += 1;
+                }
             }
-            *contact = now;
+            self.in_contact[id] = now;
         }
     }
 }

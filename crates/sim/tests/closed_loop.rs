@@ -437,3 +437,91 @@ fn zones_keep_the_robot_out() {
     let free = run(false);
     assert_eq!(free.entered_zone, 1, "{free:?}");
 }
+
+/// Issue 13: every collision is classified when it begins. One scene per
+/// kind, each built so that exactly that kind happens: the stack without
+/// planner or MPC obstacles drives straight along y = 0 from (−5.5, 0).
+mod contact_kinds {
+    use super::*;
+    use sidestep_sim::{Behaviour, EpisodeReport};
+
+    fn blind_stack() -> Stack {
+        Stack {
+            planner: None,
+            constraints: false,
+            ..Stack::default()
+        }
+    }
+
+    /// 3 s: long enough for every contact below, short enough that a
+    /// chaser does not bounce off the far line and come back head-on.
+    fn run(opponents: Vec<Opponent>, perception: &Perception) -> EpisodeReport {
+        let mut scenario = Scenario::crossing(opponents);
+        scenario.max_time = 3.0;
+        run_episode(&scenario, &blind_stack(), perception, 5, &mut ()).unwrap()
+    }
+
+    #[test]
+    fn the_robot_runs_into_a_seen_static_opponent() {
+        let r = run(
+            vec![Opponent::fixed(-3.5, 0.0, 0.3)],
+            &Perception::perfect(),
+        );
+        assert!(r.collisions >= 1, "{r:?}");
+        assert_eq!(r.contacts.robot, r.collisions, "{:?}", r.contacts);
+    }
+
+    #[test]
+    fn an_opponent_runs_into_the_robot_from_behind() {
+        // 3 m/s along the robot's line from behind: it catches the robot,
+        // which is moving away from it. Seen all along (360° perception).
+        let mut chaser = Opponent::new(-6.5, 0.0, 0.3, Behaviour::ConstantVelocity);
+        chaser.velocity = nalgebra::Vector2::new(3.0, 0.0);
+        let r = run(vec![chaser], &Perception::perfect());
+        assert!(r.contacts.opponent >= 1, "{r:?}");
+        assert_eq!(r.contacts.robot, 0, "{:?}", r.contacts);
+    }
+
+    #[test]
+    fn an_unseen_chaser_is_unseen() {
+        // The same chaser with a 120° field of view: never in view.
+        let mut chaser = Opponent::new(-6.5, 0.0, 0.3, Behaviour::ConstantVelocity);
+        chaser.velocity = nalgebra::Vector2::new(3.0, 0.0);
+        let perception = Perception {
+            fov: 120f64.to_radians(),
+            ..Perception::perfect()
+        };
+        let r = run(vec![chaser], &perception);
+        assert!(r.contacts.unseen >= 1, "{r:?}");
+        assert_eq!(
+            r.contacts.opponent + r.contacts.robot,
+            0,
+            "{:?}",
+            r.contacts
+        );
+    }
+
+    #[test]
+    fn a_flasher_appearing_on_the_robot_is_a_flasher() {
+        // Present 0.1 s of every 0.2 s on the robot's line: whenever the
+        // robot overlaps it, the contact begins as it switches on.
+        let flasher = Opponent::new(
+            -3.5,
+            0.0,
+            0.3,
+            Behaviour::Flasher {
+                period: 0.2,
+                duty: 0.5,
+            },
+        );
+        let r = run(vec![flasher], &Perception::perfect());
+        assert!(r.contacts.flasher >= 1, "{r:?}");
+        assert_eq!(r.contacts.total(), r.collisions);
+        assert_eq!(
+            r.contacts.robot + r.contacts.unseen + r.contacts.opponent,
+            0,
+            "{:?}",
+            r.contacts
+        );
+    }
+}
