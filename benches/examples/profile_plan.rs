@@ -57,6 +57,7 @@ fn main() {
         turn_weight: 0.3,
         robot_radius: 0.3,
         hysteresis: 0.0,
+        prediction: None,
     };
     let mut p = PlannerKind::Davg.build(settings).expect("settings");
     if std::env::args().any(|a| a == "zones") {

@@ -180,6 +180,63 @@ impl FromStr for Shape {
     }
 }
 
+/// How the planners use the obstacles' velocities (issue 13; SPEC §2 plans
+/// on the positions as given, which is `None` in
+/// [`PlannerSettings::prediction`]). The robot reaches a moving obstacle
+/// no sooner than `t = min(horizon, gap / speed)`, `gap` its distance from
+/// the start to the inflated disc; by then the obstacle has moved `v·t`.
+/// (Seeing it over a longer window, until the robot has passed it, was
+/// measured worse in closed loop: docs/DESIGN.md.) Obstacles at rest are
+/// never changed, so static answers stay exact.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Prediction {
+    /// The robot's nominal speed (m/s), > 0.
+    pub speed: f64,
+    /// The longest look-ahead (s), ≥ 0.
+    pub horizon: f64,
+    /// `false`: plan round the obstacle where it will be at `t`. `true`:
+    /// round the disc that covers its whole track over `[0, t]` (centre at
+    /// `c + v·t/2`, radius grown by `|v|·t/2`).
+    pub swept: bool,
+}
+
+impl Prediction {
+    /// Where and how large the planner takes `o` (centre, radius not
+    /// inflated) for a start at `s` with inflated radius `rho`.
+    #[must_use]
+    pub fn predict(&self, o: &Obstacle, s: Point2<f64>, rho: f64) -> (Point2<f64>, f64) {
+        let v = o.velocity();
+        if v == Vector2::zeros() {
+            return (o.center(), o.radius());
+        }
+        let gap = ((o.center() - s).norm() - rho).max(0.0);
+        let t = (gap / self.speed).min(self.horizon);
+        if self.swept {
+            (o.center() + v * (0.5 * t), o.radius() + 0.5 * v.norm() * t)
+        } else {
+            (o.center() + v * t, o.radius())
+        }
+    }
+
+    fn validate(&self) -> Result<(), PlanError> {
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            return Err(PlanError::BadSetting {
+                field: "prediction.speed",
+                requirement: "finite and > 0",
+                value: self.speed,
+            });
+        }
+        if !(self.horizon.is_finite() && self.horizon >= 0.0) {
+            return Err(PlanError::BadSetting {
+                field: "prediction.horizon",
+                requirement: "finite and >= 0",
+                value: self.horizon,
+            });
+        }
+        Ok(())
+    }
+}
+
 /// Settings shared by the three planners (SPEC §6 `planner`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PlannerSettings {
@@ -200,6 +257,9 @@ pub struct PlannerSettings {
     /// [`Planner::forget_previous`]); the reported cost never includes it.
     /// 0 (the default) keeps planning stateless.
     pub hysteresis: f64,
+    /// Plan round moving obstacles where the robot will meet them (see
+    /// [`Prediction`]); `None` (the default): as given, SPEC §2.
+    pub prediction: Option<Prediction>,
 }
 
 impl Default for PlannerSettings {
@@ -211,6 +271,7 @@ impl Default for PlannerSettings {
             turn_weight: 0.0,
             robot_radius: 0.3,
             hysteresis: 0.0,
+            prediction: None,
         }
     }
 }
@@ -249,7 +310,9 @@ impl PlannerSettings {
                 value: self.hysteresis,
             });
         }
-        Ok(())
+        self.prediction
+            .as_ref()
+            .map_or(Ok(()), Prediction::validate)
     }
 }
 
@@ -474,21 +537,24 @@ impl Core {
     fn load(&mut self, obstacles: &[Obstacle], query: &Query) -> Result<(), PlanError> {
         self.polys.clear();
         self.discs.clear();
-        if self.settings.shape == Shape::Disc {
-            let (s, g) = (query.start.position, query.goal);
-            for (index, o) in obstacles.iter().enumerate() {
-                let r = o
-                    .inflated_radius(self.settings.robot_radius)
-                    .map_err(|source| PlanError::Obstacle { index, source })?;
-                self.discs.push(disc::shrink(o.center(), r, s, g));
-            }
-            return Ok(());
-        }
+        let (s, g) = (query.start.position, query.goal);
+        let robot = self.settings.robot_radius;
         for (index, o) in obstacles.iter().enumerate() {
-            let poly =
-                RegularPolygon::circumscribing(o, self.settings.robot_radius, self.settings.sides)
-                    .map_err(|source| PlanError::Obstacle { index, source })?;
-            self.polys.push(poly);
+            let bad = |source| PlanError::Obstacle { index, source };
+            let rho = o.inflated_radius(robot).map_err(bad)?;
+            let (c, r) = match &self.settings.prediction {
+                Some(p) => p.predict(o, s, rho),
+                None => (o.center(), o.radius()),
+            };
+            match self.settings.shape {
+                Shape::Disc => self.discs.push(disc::shrink(c, r + robot, s, g)),
+                Shape::Polygon => {
+                    let o = Obstacle::new(c, r).map_err(bad)?;
+                    let poly = RegularPolygon::circumscribing(&o, robot, self.settings.sides)
+                        .map_err(bad)?;
+                    self.polys.push(poly);
+                }
+            }
         }
         Ok(())
     }

@@ -36,6 +36,7 @@ fn a_small_advantage_does_not_flip_the_plan_a_large_one_does() {
             turn_weight: 0.3,
             robot_radius: 0.3,
             hysteresis: 0.3,
+            prediction: None,
         };
         let mut held = kind.build(settings).unwrap();
         let mut plain = kind

@@ -47,6 +47,7 @@ fn warm_replanning_does_not_allocate() {
                 turn_weight: 0.3,
                 robot_radius: 0.3,
                 hysteresis: 0.0,
+                prediction: None,
             };
             let mut p = kind.build(settings).unwrap();
             let mut path = Path::default();

@@ -17,6 +17,7 @@ fn settings(sides: usize, w: f64) -> PlannerSettings {
         turn_weight: w,
         robot_radius: 0.3,
         hysteresis: 0.0,
+        prediction: None,
     }
 }
 

@@ -104,6 +104,7 @@ fn cases() -> Vec<Case> {
                 turn_weight: num(&input["planner"]["turn_weight"]),
                 robot_radius: num(&input["robot"]["radius"]),
                 hysteresis: 0.0,
+                prediction: None,
             };
             Case {
                 name,

@@ -204,6 +204,7 @@ fn planner_settings(
         turn_weight,
         robot_radius,
         hysteresis,
+        prediction: None,
     };
     s.validate().map_err(|e| plan_error(py, &e))?;
     Ok(s)

@@ -539,6 +539,7 @@ impl Scenario {
             turn_weight: spec.turn_weight.unwrap_or(0.0),
             robot_radius: radius,
             hysteresis: 0.0,
+            prediction: None,
         };
         settings.validate().map_err(|e| InputError::from_plan(&e))?;
         Ok(Self {

@@ -180,6 +180,7 @@ impl Default for Stack {
                 turn_weight: 0.3,
                 robot_radius: robot.radius(),
                 hysteresis: 0.3,
+                prediction: None,
             },
             tracker: Backend::DENSE,
             mpc: MpcSettings::defaults_for(&robot),
