@@ -98,6 +98,9 @@ enum Command {
         /// Opponents per match (the first two are interceptors).
         #[arg(long, default_value_t = 4)]
         opponents: usize,
+        /// Fast interceptors: 0.5–0.8 m/s instead of 0.2–0.35.
+        #[arg(long)]
+        fast: bool,
         /// Print the per-episode records as JSON.
         #[arg(long)]
         json: bool,
@@ -169,10 +172,12 @@ fn main() -> ExitCode {
             tracker,
             solver,
             opponents,
+            fast,
             json,
             compare,
             scenario,
         } => sim::run(&sim::SimArgs {
+            fast,
             episodes,
             seed,
             planner: planner.as_deref(),

@@ -6,7 +6,8 @@ use serde_json::json;
 use sidestep::graph::{PlannerKind, Shape};
 use sidestep::mpc::Form;
 use sidestep::sim::{
-    EpisodeReport, Perception, Scenario, Stack, Summary, monte_carlo, monte_carlo_on,
+    EpisodeReport, MatchFamily, Perception, Scenario, Stack, Summary, monte_carlo_in,
+    monte_carlo_on,
 };
 use std::io::IsTerminal;
 
@@ -19,6 +20,7 @@ pub struct SimArgs<'a> {
     pub tracker: &'a str,
     pub solver: Option<&'a str>,
     pub opponents: usize,
+    pub fast: bool,
     pub json: bool,
     pub compare: bool,
     pub scenario: Option<&'a std::path::Path>,
@@ -74,7 +76,11 @@ fn run_one(
     let perception = Perception::default();
     let reports = match scenario {
         Some(s) => monte_carlo_on(s, stack, &perception, a.episodes, a.seed, &tick),
-        None => monte_carlo(stack, &perception, a.episodes, a.seed, a.opponents, &tick),
+        None => {
+            let family = MatchFamily::new(a.opponents);
+            let family = if a.fast { family.fast() } else { family };
+            monte_carlo_in(stack, &perception, a.episodes, a.seed, &family, &tick)
+        }
     }
     .map_err(|e| CliError::input(e.to_string()))?;
     if let Some(b) = bar {
@@ -232,8 +238,11 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
             s.opponents.len()
         ),
         _ => println!(
-            "{} episodes from seed {}, {} opponents (two interceptors), σ = 5 cm, FOV 120°",
-            a.episodes, a.seed, a.opponents
+            "{} episodes from seed {}, {} opponents (two {}interceptors), σ = 5 cm, FOV 120°",
+            a.episodes,
+            a.seed,
+            a.opponents,
+            if a.fast { "fast " } else { "" }
         ),
     }
     header(a.compare);

@@ -30,7 +30,10 @@ pub use world::{Behaviour, Field, Opponent, Perception, Rng};
 mod monte_carlo;
 mod pipeline;
 mod record;
-pub use monte_carlo::{Summary, monte_carlo, monte_carlo_on, random_match};
+pub use monte_carlo::{
+    MatchFamily, Summary, monte_carlo, monte_carlo_in, monte_carlo_on, random_match,
+    random_match_in,
+};
 pub use pipeline::Pipeline;
 pub use record::{OpponentFrame, Recorder};
 

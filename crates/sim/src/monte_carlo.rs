@@ -6,12 +6,51 @@ use crate::{
 use rayon::prelude::*;
 use sidestep_geometry::{Point2, Pose};
 
+/// A family of random matches (issue 13's harder ones): how many
+/// opponents, and the interceptors' top speed range (m/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MatchFamily {
+    /// Opponents per match (the first two are interceptors).
+    pub opponents: usize,
+    /// The interceptors' top speed is drawn from this range (m/s).
+    pub interceptor_speed: (f64, f64),
+}
+
+impl MatchFamily {
+    /// The default family: `opponents` opponents, interceptors at
+    /// 0.2–0.35 m/s.
+    #[must_use]
+    pub fn new(opponents: usize) -> Self {
+        Self {
+            opponents,
+            interceptor_speed: (0.2, 0.35),
+        }
+    }
+
+    /// The same with fast interceptors, 0.5–0.8 m/s (`sim --fast`).
+    #[must_use]
+    pub fn fast(self) -> Self {
+        Self {
+            interceptor_speed: (0.5, 0.8),
+            ..self
+        }
+    }
+}
+
 /// A random match from `seed`: the robot crosses from the left to the ball
 /// on the right past `opponents` opponents, the first two interceptors
 /// (0.2–0.35 m/s), the rest static, random walkers and flashers around the
 /// middle of the field.
 #[must_use]
 pub fn random_match(seed: u64, opponents: usize) -> Scenario {
+    random_match_in(seed, &MatchFamily::new(opponents))
+}
+
+/// As [`random_match`] in a [`MatchFamily`] (the default family draws
+/// exactly [`random_match`]'s matches).
+#[must_use]
+pub fn random_match_in(seed: u64, family: &MatchFamily) -> Scenario {
+    let opponents = family.opponents;
     let mut rng = Rng::new(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ 0x5EED);
     let start = Point2::new(-5.5, rng.uniform(-2.0, 2.0));
     let goal = Point2::new(5.5, rng.uniform(-2.0, 2.0));
@@ -21,7 +60,8 @@ pub fn random_match(seed: u64, opponents: usize) -> Scenario {
             match i {
                 0 | 1 => {
                     let side = if i == 0 { 1.0 } else { -1.0 };
-                    let speed = rng.uniform(0.2, 0.35);
+                    let (lo, hi) = family.interceptor_speed;
+                    let speed = rng.uniform(lo, hi);
                     Opponent::new(
                         rng.uniform(-1.0, 3.0),
                         side * rng.uniform(2.5, 3.8),
@@ -113,8 +153,30 @@ pub fn monte_carlo(
     opponents: usize,
     progress: &(dyn Fn() + Sync),
 ) -> Result<Vec<EpisodeReport>, SimError> {
+    monte_carlo_in(
+        stack,
+        perception,
+        episodes,
+        seed,
+        &MatchFamily::new(opponents),
+        progress,
+    )
+}
+
+/// As [`monte_carlo`] over a [`MatchFamily`].
+///
+/// # Errors
+/// Invalid stack settings.
+pub fn monte_carlo_in(
+    stack: &Stack,
+    perception: &Perception,
+    episodes: u64,
+    seed: u64,
+    family: &MatchFamily,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Vec<EpisodeReport>, SimError> {
     episodes_of(
-        |s| random_match(s, opponents),
+        |s| random_match_in(s, family),
         stack,
         perception,
         episodes,

@@ -525,3 +525,24 @@ mod contact_kinds {
         );
     }
 }
+
+/// Issue 13's harder family: `MatchFamily::fast` draws the interceptors at
+/// 0.5–0.8 m/s, and the default family is exactly `random_match`.
+#[test]
+fn match_families_draw_what_they_say() {
+    use sidestep_sim::{MatchFamily, random_match_in};
+    for seed in 0..50 {
+        assert_eq!(
+            random_match_in(seed, &MatchFamily::new(6)),
+            sidestep_sim::random_match(seed, 6)
+        );
+        let fast = random_match_in(seed, &MatchFamily::new(8).fast());
+        assert_eq!(fast.opponents.len(), 8);
+        for o in &fast.opponents[..2] {
+            let Behaviour::Interceptor { max_speed } = o.behaviour else {
+                panic!("the first two are interceptors");
+            };
+            assert!((0.5..0.8).contains(&max_speed), "{max_speed}");
+        }
+    }
+}
