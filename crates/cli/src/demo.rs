@@ -34,7 +34,7 @@ pub fn match_scenario() -> Scenario {
     s
 }
 
-pub fn run(out: &FsPath) -> Result<(), CliError> {
+pub fn run(out: &FsPath, mcap: Option<&FsPath>) -> Result<(), CliError> {
     let scenario = match_scenario();
     let mut rec = Recorder::new(75);
     let report = run_episode(
@@ -53,6 +53,16 @@ pub fn run(out: &FsPath) -> Result<(), CliError> {
     };
     write("demo.svg", svg(&scenario, &rec, &report))?;
     write("demo.html", html(&scenario, &rec))?;
+    if let Some(path) = mcap {
+        crate::write_mcap(
+            path,
+            &scenario,
+            &Stack::default(),
+            &Perception::default(),
+            2024,
+        )?;
+        println!("wrote {} (open it in Foxglove)", path.display());
+    }
     print_summary(&report);
     println!(
         "wrote {} and {}",

@@ -74,6 +74,9 @@ enum Command {
         /// Output folder.
         #[arg(long, value_name = "DIR", default_value = "demo-out")]
         out: PathBuf,
+        /// Also write the episode as an MCAP log (Foxglove) to this file.
+        #[arg(long, value_name = "FILE")]
+        mcap: Option<PathBuf>,
     },
     /// Monte-Carlo over seeded random matches, in parallel, with a summary table.
     Sim {
@@ -111,6 +114,10 @@ enum Command {
         /// behaviours, timing) instead of random matches.
         #[arg(long, value_name = "FILE")]
         scenario: Option<PathBuf>,
+        /// Write the first episode (seed `--seed`, the first stack) as an
+        /// MCAP log (Foxglove) to this file.
+        #[arg(long, value_name = "FILE")]
+        mcap: Option<PathBuf>,
     },
     /// Solve one cf-MPC problem file (SPEC §6) and print the solution.
     Mpc {
@@ -146,6 +153,25 @@ fn quiet_broken_pipe() {
     }));
 }
 
+/// Runs one episode again with an MCAP log (episodes are deterministic
+/// in their seed, so it is the episode the summary reports) and writes it.
+pub(crate) fn write_mcap(
+    path: &std::path::Path,
+    scenario: &sidestep::sim::Scenario,
+    stack: &sidestep::sim::Stack,
+    perception: &sidestep::sim::Perception,
+    seed: u64,
+) -> Result<(), CliError> {
+    let fail = |e: &dyn std::fmt::Display| CliError::input(format!("{}: {e}", path.display()));
+    let file = std::fs::File::create(path).map_err(|e| fail(&e))?;
+    let mut log = sidestep::log::McapLog::new(std::io::BufWriter::new(file), scenario)
+        .map_err(|e| fail(&e))?;
+    sidestep::sim::run_episode(scenario, stack, perception, seed, &mut log)
+        .map_err(|e| CliError::input(e.to_string()))?;
+    log.finish().map_err(|e| fail(&e))?;
+    Ok(())
+}
+
 fn main() -> ExitCode {
     quiet_broken_pipe();
     let cli = Cli::parse();
@@ -163,7 +189,7 @@ fn main() -> ExitCode {
             solver,
             svg,
         } => mpc::run(&file, json, solver.as_deref(), svg.as_deref()),
-        Command::Demo { out } => demo::run(&out),
+        Command::Demo { out, mcap } => demo::run(&out, mcap.as_deref()),
         Command::Sim {
             episodes,
             seed,
@@ -176,7 +202,9 @@ fn main() -> ExitCode {
             json,
             compare,
             scenario,
+            mcap,
         } => sim::run(&sim::SimArgs {
+            mcap: mcap.as_deref(),
             fast,
             episodes,
             seed,

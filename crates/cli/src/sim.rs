@@ -24,6 +24,7 @@ pub struct SimArgs<'a> {
     pub json: bool,
     pub compare: bool,
     pub scenario: Option<&'a std::path::Path>,
+    pub mcap: Option<&'a std::path::Path>,
 }
 
 fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
@@ -209,6 +210,18 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
             Shape::Polygon => format!("(h) {}-gons", ours.planner_settings.sides),
         };
         runs.push((label, other));
+    }
+    if let Some(path) = a.mcap {
+        let first = match &scenario {
+            Some(s) => s.clone(),
+            None => {
+                let family = MatchFamily::new(a.opponents);
+                let family = if a.fast { family.fast() } else { family };
+                sidestep::sim::random_match_in(a.seed, &family)
+            }
+        };
+        crate::write_mcap(path, &first, &runs[0].1, &Perception::default(), a.seed)?;
+        eprintln!("wrote {} (seed {}, {})", path.display(), a.seed, runs[0].0);
     }
     let mut all = Vec::new();
     for (label, s) in &runs {

@@ -108,3 +108,65 @@ fn sim_prints_a_table_and_json_records() {
     let (code, _) = run(&["sim", "--tracker", "lmpc", "--solver", "sqp"]);
     assert_eq!(code, Some(2));
 }
+
+/// `demo --mcap` and `sim --mcap` write logs the `mcap` crate reads back,
+/// with the three channels and one message per tick on each.
+#[test]
+fn mcap_logs_read_back() {
+    let dir = std::env::temp_dir().join(format!("sidestep-mcap-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let demo = dir.join("demo.mcap");
+    let sim = dir.join("sim.mcap");
+    for args in [
+        vec![
+            "demo",
+            "--out",
+            dir.to_str().unwrap(),
+            "--mcap",
+            demo.to_str().unwrap(),
+        ],
+        vec![
+            "sim",
+            "--episodes",
+            "2",
+            "--seed",
+            "7",
+            "--mcap",
+            sim.to_str().unwrap(),
+        ],
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_sidestep"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    for file in [demo, sim] {
+        let bytes = std::fs::read(&file).unwrap();
+        let mut counts = std::collections::BTreeMap::<String, usize>::new();
+        for m in sidestep::log::mcap::MessageStream::new(&bytes).unwrap() {
+            *counts.entry(m.unwrap().channel.topic.clone()).or_default() += 1;
+        }
+        let ticks = counts["/robot"];
+        assert!(ticks > 100, "{counts:?}");
+        assert_eq!(counts["/scene"], ticks);
+        assert_eq!(counts["/metrics"], ticks);
+    }
+    // A file that cannot be written is bad input naming it.
+    let out = Command::new(env!("CARGO_BIN_EXE_sidestep"))
+        .args([
+            "sim",
+            "--episodes",
+            "1",
+            "--mcap",
+            "/nonexistent/dir/x.mcap",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/dir/x.mcap"));
+}

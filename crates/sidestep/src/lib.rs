@@ -44,6 +44,7 @@
 #![deny(missing_docs)]
 
 pub mod files;
+pub mod log;
 pub mod matches;
 
 /// The README's Rust example, compiled and run as a doctest.
