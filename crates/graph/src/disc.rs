@@ -150,6 +150,11 @@ pub(crate) struct DiscEngine {
     escape_start: u32,
     escape_goal: u32,
     arcs_checked: usize,
+    /// Per circle: the angular intervals `(centre angle, half width)` of
+    /// it that lie inside another disc (shrunk by EPS), a range into
+    /// `cover_iv`; a circle inside another disc has the interval (0, π).
+    cover_range: Vec<(u32, u32)>,
+    cover_iv: Vec<(f64, f64)>,
     w: f64,
     hysteresis: Option<Side>,
     first_bend: Option<Side>,
@@ -236,6 +241,7 @@ impl DiscEngine {
         self.exempt.clear();
         self.heap.clear();
         self.arcs_checked = 0;
+        self.covered_arcs();
         // SPEC §2.6: a start or goal inside a zone escapes by §2.4 through
         // the covering zones' vertices (the discs were shrunk already).
         self.escape_start = NONE;
@@ -290,6 +296,64 @@ impl DiscEngine {
         })
     }
 
+    /// The parts of every circle inside another disc (see `cover_range`):
+    /// an arc of the path can never run into one, so no departure lies
+    /// beyond the first one ahead (a prune; `arc_clear` stays exact).
+    fn covered_arcs(&mut self) {
+        self.cover_range.clear();
+        self.cover_iv.clear();
+        for (i, c) in self.circles.iter().enumerate() {
+            let begin = self.cover_iv.len() as u32;
+            for (k, o) in self.circles.iter().enumerate() {
+                let big = o.r - EPS;
+                let d = (o.c - c.c).norm();
+                if k == i || big <= 0.0 || d >= c.r + big {
+                    continue;
+                }
+                if d + c.r <= big {
+                    // Wholly inside disc k.
+                    self.cover_iv.push((0.0, std::f64::consts::PI));
+                    continue;
+                }
+                if d <= (c.r - big).abs() {
+                    // Disc k lies inside this circle: it does not reach it.
+                    continue;
+                }
+                let base = atan2(o.c.y - c.c.y, o.c.x - c.c.x);
+                let half = ((c.r * c.r + d * d - big * big) / (2.0 * c.r * d))
+                    .clamp(-1.0, 1.0)
+                    .acos();
+                self.cover_iv.push((base, half));
+            }
+            self.cover_range.push((begin, self.cover_iv.len() as u32));
+        }
+    }
+
+    /// How far (rad) the path may run along circle `i` in `sense` from
+    /// `p` before it enters another disc (`TAU` when nothing covers it).
+    fn free_sweep(&self, i: usize, sense: f64, p: Point2<f64>) -> f64 {
+        let (b, e) = self.cover_range[i];
+        let c = self.circles[i].c;
+        let phi = atan2(p.y - c.y, p.x - c.x);
+        let mut most = TAU;
+        for &(base, half) in &self.cover_iv[b as usize..e as usize] {
+            if half >= std::f64::consts::PI {
+                return 0.0;
+            }
+            // The interval's edge met first when running in `sense`.
+            let entry = base - sense * half;
+            let d = (sense * (entry - phi)).rem_euclid(TAU);
+            // Starting inside the interval (within rounding of its edge)
+            // is not a block: the arrival point is free.
+            let inside = (sense * (phi - base)).rem_euclid(TAU);
+            let within = inside < half - 1e-9 || inside > TAU - half + 1e-9;
+            if !within {
+                most = most.min(d);
+            }
+        }
+        most
+    }
+
     /// The free zone vertex closest to `p` among those of the zones
     /// covering `p`, preferring those passing `ahead`; ties to the lower
     /// place.
@@ -342,6 +406,9 @@ impl DiscEngine {
             return;
         }
         let own = self.circle_of(x).map(|(i, _)| i);
+        let room = self
+            .circle_of(x)
+            .map_or(TAU, |(i, sense)| self.free_sweep(i, sense, at));
         for y in 1..self.places() {
             if y == x || self.circle_of(y).is_some_and(|(j, _)| Some(j) == own) {
                 continue;
@@ -351,7 +418,13 @@ impl DiscEngine {
             }
             let exempt = y == GOAL && x == self.escape_goal;
             if let Some(leg) = self.leg(x, y, query, exempt) {
-                if self.closed[leg as usize] == NONE {
+                let ahead = match self.circle_of(x) {
+                    Some((i, sense)) if room < TAU => {
+                        self.sweep(i, sense, at, self.legs[leg as usize].a) <= room + 1e-9
+                    }
+                    _ => true,
+                };
+                if ahead && self.closed[leg as usize] == NONE {
                     self.push(leg, via, g, head, at, query);
                 }
             }
