@@ -59,6 +59,17 @@ fn turn(u: Vector2<f64>, v: Vector2<f64>) -> f64 {
     atan2(u.perp(&v).abs(), u.dot(&v))
 }
 
+/// `x` (within a few turns of 0) moved into `[0, 2π)` without `fmod`.
+fn turn_positive(mut x: f64) -> f64 {
+    while x < 0.0 {
+        x += TAU;
+    }
+    while x >= TAU {
+        x -= TAU;
+    }
+    x
+}
+
 fn unit(theta: f64) -> Vector2<f64> {
     Vector2::new(theta.cos(), theta.sin())
 }
@@ -306,10 +317,12 @@ impl DiscEngine {
             let begin = self.cover_iv.len() as u32;
             for (k, o) in self.circles.iter().enumerate() {
                 let big = o.r - EPS;
-                let d = (o.c - c.c).norm();
-                if k == i || big <= 0.0 || d >= c.r + big {
+                let reach = c.r + big;
+                let d2 = (o.c - c.c).norm_squared();
+                if k == i || big <= 0.0 || d2 >= reach * reach {
                     continue;
                 }
+                let d = d2.sqrt();
                 if d + c.r <= big {
                     // Wholly inside disc k.
                     self.cover_iv.push((0.0, std::f64::consts::PI));
@@ -333,6 +346,9 @@ impl DiscEngine {
     /// `p` before it enters another disc (`TAU` when nothing covers it).
     fn free_sweep(&self, i: usize, sense: f64, p: Point2<f64>) -> f64 {
         let (b, e) = self.cover_range[i];
+        if b == e {
+            return TAU;
+        }
         let c = self.circles[i].c;
         let phi = atan2(p.y - c.y, p.x - c.x);
         let mut most = TAU;
@@ -342,10 +358,10 @@ impl DiscEngine {
             }
             // The interval's edge met first when running in `sense`.
             let entry = base - sense * half;
-            let d = (sense * (entry - phi)).rem_euclid(TAU);
+            let d = turn_positive(sense * (entry - phi));
             // Starting inside the interval (within rounding of its edge)
             // is not a block: the arrival point is free.
-            let inside = (sense * (phi - base)).rem_euclid(TAU);
+            let inside = turn_positive(sense * (phi - base));
             let within = inside < half - 1e-9 || inside > TAU - half + 1e-9;
             if !within {
                 most = most.min(d);
@@ -401,14 +417,13 @@ impl DiscEngine {
     ) {
         if x == START && self.escape_start != NONE {
             if let Some(leg) = self.leg(START, self.escape_start, query, true) {
-                self.push(leg, via, g, head, at, query);
+                self.push_swept(leg, via, g, head, None, query);
             }
             return;
         }
         let own = self.circle_of(x).map(|(i, _)| i);
-        let room = self
-            .circle_of(x)
-            .map_or(TAU, |(i, sense)| self.free_sweep(i, sense, at));
+        let circle = self.circle_of(x);
+        let room = circle.map_or(TAU, |(i, sense)| self.free_sweep(i, sense, at));
         for y in 1..self.places() {
             if y == x || self.circle_of(y).is_some_and(|(j, _)| Some(j) == own) {
                 continue;
@@ -418,40 +433,38 @@ impl DiscEngine {
             }
             let exempt = y == GOAL && x == self.escape_goal;
             if let Some(leg) = self.leg(x, y, query, exempt) {
-                let ahead = match self.circle_of(x) {
-                    Some((i, sense)) if room < TAU => {
-                        self.sweep(i, sense, at, self.legs[leg as usize].a) <= room + 1e-9
-                    }
-                    _ => true,
-                };
-                if ahead && self.closed[leg as usize] == NONE {
-                    self.push(leg, via, g, head, at, query);
+                if self.closed[leg as usize] != NONE {
+                    continue;
+                }
+                // The arc to the leg's departure, in the sense of travel.
+                let sweep =
+                    circle.map(|(i, sense)| self.sweep(i, sense, at, self.legs[leg as usize].a));
+                if sweep.is_none_or(|d| d <= room + 1e-9) {
+                    self.push_swept(leg, via, g, head, sweep, query);
                 }
             }
         }
     }
 
-    /// Queues leg `leg` after `via` (cost `g` at point `at`, unit direction
-    /// `head`).
-    fn push(
+    /// Queues leg `leg` after `via` (cost `g` at its end, unit direction
+    /// `head` there); `sweep`: the arc along the leg's source circle before
+    /// it (`None` when the leg leaves a point).
+    fn push_swept(
         &mut self,
         leg: u32,
         via: u32,
         g: f64,
         head: Vector2<f64>,
-        at: Point2<f64>,
+        sweep: Option<f64>,
         query: &Query,
     ) {
         let l = self.legs[leg as usize];
         let w = self.w;
         let mut g2 = g + l.len;
-        match self.circle_of(l.from) {
-            Some((i, sense)) => {
-                let sweep = self.sweep(i, sense, at, l.a);
-                g2 += (self.circles[i].r + w) * sweep;
-            }
-            None if w > 0.0 => g2 += w * turn(head, l.dir),
-            None => {}
+        match (sweep, self.circle_of(l.from)) {
+            (Some(sweep), Some((i, _))) => g2 += (self.circles[i].r + w) * sweep,
+            _ if w > 0.0 => g2 += w * turn(head, l.dir),
+            _ => {}
         }
         if l.to == GOAL && w > 0.0 {
             if let Some(tg) = query.goal_heading {
