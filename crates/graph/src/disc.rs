@@ -166,6 +166,8 @@ pub(crate) struct DiscEngine {
     /// `cover_iv`; a circle inside another disc has the interval (0, π).
     cover_range: Vec<(u32, u32)>,
     cover_iv: Vec<(f64, f64)>,
+    /// The disc behind each interval of `cover_iv`.
+    cover_disc: Vec<u32>,
     w: f64,
     hysteresis: Option<Side>,
     first_bend: Option<Side>,
@@ -313,6 +315,7 @@ impl DiscEngine {
     fn covered_arcs(&mut self) {
         self.cover_range.clear();
         self.cover_iv.clear();
+        self.cover_disc.clear();
         for (i, c) in self.circles.iter().enumerate() {
             let begin = self.cover_iv.len() as u32;
             for (k, o) in self.circles.iter().enumerate() {
@@ -326,6 +329,7 @@ impl DiscEngine {
                 if d + c.r <= big {
                     // Wholly inside disc k.
                     self.cover_iv.push((0.0, std::f64::consts::PI));
+                    self.cover_disc.push(k as u32);
                     continue;
                 }
                 if d <= (c.r - big).abs() {
@@ -337,9 +341,21 @@ impl DiscEngine {
                     .clamp(-1.0, 1.0)
                     .acos();
                 self.cover_iv.push((base, half));
+                self.cover_disc.push(k as u32);
             }
             self.cover_range.push((begin, self.cover_iv.len() as u32));
         }
+    }
+
+    /// The point `q` of circle `i` lies more than EPS inside one of the
+    /// discs that overlap circle `i` (the only ones that can hold it).
+    fn on_covered_part(&self, i: usize, q: Point2<f64>) -> bool {
+        let (b, e) = self.cover_range[i];
+        self.cover_disc[b as usize..e as usize].iter().any(|&k| {
+            let o = &self.circles[k as usize];
+            let r = o.r - EPS;
+            (q - o.c).norm_squared() < r * r
+        })
     }
 
     /// How far (rad) the path may run along circle `i` in `sense` from
@@ -433,7 +449,7 @@ impl DiscEngine {
             }
             let exempt = y == GOAL && x == self.escape_goal;
             if let Some(leg) = self.leg(x, y, query, exempt) {
-                if self.closed[leg as usize] != NONE {
+                if self.closed[leg as usize] != NONE || self.vis[leg as usize] == Vis::Blocked {
                     continue;
                 }
                 // The arc to the leg's departure, in the sense of travel.
@@ -515,15 +531,27 @@ impl DiscEngine {
             return None;
         };
         let id = self.legs.len() as u32;
+        let len = (b - a).norm();
+        // A leg ending inside another disc is blocked, known without the
+        // visibility test (its ends on covered parts of their circles).
+        let covered = |p: u32, q: Point2<f64>| {
+            self.circle_of(p)
+                .is_some_and(|(i, _)| self.on_covered_part(i, q))
+        };
+        let vis = if !exempt && len > 0.0 && (covered(x, a) || covered(y, b)) {
+            Vis::Blocked
+        } else {
+            Vis::Unknown
+        };
         self.legs.push(Leg {
             from: x,
             to: y,
             a,
             b,
-            len: (b - a).norm(),
+            len,
             dir,
         });
-        self.vis.push(Vis::Unknown);
+        self.vis.push(vis);
         self.closed.push(NONE);
         self.exempt.push(exempt);
         self.leg_of[slot] = id + 1;
