@@ -168,6 +168,9 @@ pub(crate) struct DiscEngine {
     cover_iv: Vec<(f64, f64)>,
     /// The disc behind each interval of `cover_iv`.
     cover_disc: Vec<u32>,
+    /// Per circle: whether its intervals' angles are computed yet (they
+    /// are needed only where the search runs along the circle).
+    cover_done: Vec<bool>,
     w: f64,
     hysteresis: Option<Side>,
     first_bend: Option<Side>,
@@ -316,6 +319,8 @@ impl DiscEngine {
         self.cover_range.clear();
         self.cover_iv.clear();
         self.cover_disc.clear();
+        self.cover_done.clear();
+        self.cover_done.resize(self.circles.len(), false);
         for (i, c) in self.circles.iter().enumerate() {
             let begin = self.cover_iv.len() as u32;
             for (k, o) in self.circles.iter().enumerate() {
@@ -336,11 +341,8 @@ impl DiscEngine {
                     // Disc k lies inside this circle: it does not reach it.
                     continue;
                 }
-                let base = atan2(o.c.y - c.c.y, o.c.x - c.c.x);
-                let half = ((c.r * c.r + d * d - big * big) / (2.0 * c.r * d))
-                    .clamp(-1.0, 1.0)
-                    .acos();
-                self.cover_iv.push((base, half));
+                // Angles filled in by `free_sweep` when first needed.
+                self.cover_iv.push((f64::NAN, f64::NAN));
                 self.cover_disc.push(k as u32);
             }
             self.cover_range.push((begin, self.cover_iv.len() as u32));
@@ -360,12 +362,26 @@ impl DiscEngine {
 
     /// How far (rad) the path may run along circle `i` in `sense` from
     /// `p` before it enters another disc (`TAU` when nothing covers it).
-    fn free_sweep(&self, i: usize, sense: f64, p: Point2<f64>) -> f64 {
+    fn free_sweep(&mut self, i: usize, sense: f64, p: Point2<f64>) -> f64 {
         let (b, e) = self.cover_range[i];
         if b == e {
             return TAU;
         }
-        let c = self.circles[i].c;
+        let Circle { c, r } = self.circles[i];
+        if !self.cover_done[i] {
+            self.cover_done[i] = true;
+            for k in b as usize..e as usize {
+                if self.cover_iv[k].1.is_nan() {
+                    let o = self.circles[self.cover_disc[k] as usize];
+                    let (big, d) = (o.r - EPS, (o.c - c).norm());
+                    let base = atan2(o.c.y - c.y, o.c.x - c.x);
+                    let half = ((r * r + d * d - big * big) / (2.0 * r * d))
+                        .clamp(-1.0, 1.0)
+                        .acos();
+                    self.cover_iv[k] = (base, half);
+                }
+            }
+        }
         let phi = atan2(p.y - c.y, p.x - c.x);
         let mut most = TAU;
         for &(base, half) in &self.cover_iv[b as usize..e as usize] {
@@ -533,12 +549,13 @@ impl DiscEngine {
         let id = self.legs.len() as u32;
         let len = (b - a).norm();
         // A leg ending inside another disc is blocked, known without the
-        // visibility test (its ends on covered parts of their circles).
+        // visibility test (its far end on a covered part of its circle; a
+        // departure on one is never reached: see `free_sweep`).
         let covered = |p: u32, q: Point2<f64>| {
             self.circle_of(p)
                 .is_some_and(|(i, _)| self.on_covered_part(i, q))
         };
-        let vis = if !exempt && len > 0.0 && (covered(x, a) || covered(y, b)) {
+        let vis = if !exempt && len > 0.0 && covered(y, b) {
             Vis::Blocked
         } else {
             Vis::Unknown
