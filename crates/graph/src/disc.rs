@@ -144,6 +144,10 @@ pub(crate) struct DiscEngine {
     zv: Vec<Point2<f64>>,
     /// Per place pair (`from · P + to`): the leg's index + 1, 0 if unbuilt.
     leg_of: Vec<u32>,
+    /// The query each `leg_of` entry belongs to: entries of older queries
+    /// read as unbuilt, so the table is never cleared (it has P² slots).
+    leg_stamp: Vec<u32>,
+    stamp: u32,
     legs: Vec<Leg>,
     vis: Vec<Vis>,
     /// Per leg: the leg before it on the best path once closed (NONE - 1
@@ -249,8 +253,16 @@ impl DiscEngine {
         let (s, g) = (query.start.position, query.goal);
         self.start_outside = !query.allows(s);
         let p = self.places() as usize;
-        self.leg_of.clear();
-        self.leg_of.resize(p * p, 0);
+        if self.leg_of.len() < p * p {
+            self.leg_of.resize(p * p, 0);
+            self.leg_stamp.resize(p * p, 0);
+        }
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            // Wrapped: forget every entry once in 2³² queries.
+            self.leg_stamp.fill(0);
+            self.stamp = 1;
+        }
         self.legs.clear();
         self.vis.clear();
         self.closed.clear();
@@ -533,6 +545,10 @@ impl DiscEngine {
     /// the two have no tangent of the senses asked.
     fn leg(&mut self, x: u32, y: u32, query: &Query, exempt: bool) -> Option<u32> {
         let slot = (x * self.places() + y) as usize;
+        if self.leg_stamp[slot] != self.stamp {
+            self.leg_stamp[slot] = self.stamp;
+            self.leg_of[slot] = 0;
+        }
         match self.leg_of[slot] {
             0 => {}
             NONE => return None,
