@@ -211,28 +211,7 @@ impl RegularPolygon {
         if dist < lim && (a - b).norm() > 0.0 {
             return true;
         }
-        let (da, dd) = (a - c, b - a);
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        for u in normals {
-            let num = lim - da.dot(&u);
-            let den = dd.dot(&u);
-            if den == 0.0 {
-                if num < 0.0 || (strict && num == 0.0) {
-                    return false;
-                }
-                continue;
-            }
-            let t = num / den;
-            if den > 0.0 {
-                t1 = t1.min(t);
-            } else {
-                t0 = t0.max(t);
-            }
-            if t0 > t1 || (strict && t0 == t1) {
-                return false;
-            }
-        }
-        true
+        clip_planes(a - c, b - a, normals.map(|u| (u, lim)), strict)
     }
 
     /// Largest projection `max_k (V_k − c)·d` of a vertex onto the unit
@@ -476,6 +455,40 @@ impl SideTable {
             .map(|v| v.dot(&d))
             .fold(f64::NEG_INFINITY, f64::max)
     }
+}
+
+/// Cyrus–Beck: whether the segment `a + t·dd`, `t ∈ [0, 1]`, meets the
+/// intersection of the half-planes `n · x ≤ offset` (`a` given relative to
+/// the planes' origin), in a stretch of positive length when `strict`.
+/// Shared by [`RegularPolygon`] and [`Zone`](crate::Zone).
+#[inline]
+pub(crate) fn clip_planes(
+    a: Vector2<f64>,
+    dd: Vector2<f64>,
+    planes: impl Iterator<Item = (Vector2<f64>, f64)>,
+    strict: bool,
+) -> bool {
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (n, offset) in planes {
+        let num = offset - a.dot(&n);
+        let den = dd.dot(&n);
+        if den == 0.0 {
+            if num < 0.0 || (strict && num == 0.0) {
+                return false;
+            }
+            continue;
+        }
+        let t = num / den;
+        if den > 0.0 {
+            t1 = t1.min(t);
+        } else {
+            t0 = t0.max(t);
+        }
+        if t0 > t1 || (strict && t0 == t1) {
+            return false;
+        }
+    }
+    true
 }
 
 /// The line through `p` and `v` leaves `prev` and `next` (the neighbours of

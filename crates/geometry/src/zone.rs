@@ -48,7 +48,7 @@ pub enum ZoneError {
 /// assert!(!zone.blocks(Point2::new(5.4, -3.0), Point2::new(5.4, 3.0))); // along an edge
 /// # Ok::<(), sidestep_geometry::ZoneError>(())
 /// ```
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, PartialEq)]
 pub struct Zone {
     vertices: Vec<Point2<f64>>,
     /// Outward unit normal of edge `k` (from vertex `k` to `k + 1`).
@@ -57,6 +57,25 @@ pub struct Zone {
     offsets: Vec<f64>,
     /// `[min x, min y, max x, max y]`.
     bbox: [f64; 4],
+}
+
+impl Clone for Zone {
+    fn clone(&self) -> Self {
+        Self {
+            vertices: self.vertices.clone(),
+            normals: self.normals.clone(),
+            offsets: self.offsets.clone(),
+            bbox: self.bbox,
+        }
+    }
+
+    /// Reuses this zone's buffers (the planners copy their zones per query).
+    fn clone_from(&mut self, source: &Self) {
+        self.vertices.clone_from(&source.vertices);
+        self.normals.clone_from(&source.normals);
+        self.offsets.clone_from(&source.offsets);
+        self.bbox = source.bbox;
+    }
 }
 
 impl Zone {
@@ -256,28 +275,12 @@ impl Zone {
     /// Cyrus–Beck clipping of `a b` against the zone grown by `grow`:
     /// whether they meet, in a stretch of positive length when `strict`.
     fn clip(&self, a: Point2<f64>, b: Point2<f64>, grow: f64, strict: bool) -> bool {
-        let dd = b - a;
-        let (mut t0, mut t1) = (0.0f64, 1.0f64);
-        for (n, o) in self.normals.iter().zip(&self.offsets) {
-            let num = o + grow - n.dot(&a.coords);
-            let den = dd.dot(n);
-            if den == 0.0 {
-                if num < 0.0 || (strict && num == 0.0) {
-                    return false;
-                }
-                continue;
-            }
-            let t = num / den;
-            if den > 0.0 {
-                t1 = t1.min(t);
-            } else {
-                t0 = t0.max(t);
-            }
-            if t0 > t1 || (strict && t0 == t1) {
-                return false;
-            }
-        }
-        true
+        let planes = self
+            .normals
+            .iter()
+            .zip(&self.offsets)
+            .map(|(n, o)| (*n, o + grow));
+        crate::polygon::clip_planes(a.coords, b - a, planes, strict)
     }
 }
 

@@ -234,16 +234,7 @@ impl DiscEngine {
         self.first_bend = None;
         self.circles.clear();
         self.circles.extend(circles);
-        let mut kept = 0;
-        for z in zones {
-            if kept < self.zones.len() {
-                self.zones[kept].clone_from(z);
-            } else {
-                self.zones.push(z.clone());
-            }
-            kept += 1;
-        }
-        self.zones.truncate(kept);
+        crate::copy_zones(&mut self.zones, zones);
         self.zv.clear();
         for z in &self.zones {
             self.zv.extend_from_slice(z.vertices());

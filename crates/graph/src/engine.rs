@@ -256,17 +256,7 @@ impl Engine {
             [c.x - r, c.y - r, c.x + r, c.y + r]
         }));
         self.sides = self.polys.first().map_or(3, RegularPolygon::sides);
-        // Copy the zones into the kept ones, reusing their buffers.
-        let mut kept = 0;
-        for z in zones {
-            if kept < self.zones.len() {
-                self.zones[kept].clone_from(z);
-            } else {
-                self.zones.push(z.clone());
-            }
-            kept += 1;
-        }
-        self.zones.truncate(kept);
+        crate::copy_zones(&mut self.zones, zones);
         let nodes = self.setup(query)?;
         let node_level = turn_weight == 0.0;
         self.search(query, turn_weight, node_level, out)?;

@@ -509,6 +509,20 @@ pub trait Planner {
     }
 }
 
+/// Copies `src` into `dst`, reusing the buffers of the zones `dst` holds
+/// (the engines take the query's zones this way: no allocation once warm).
+pub(crate) fn copy_zones<'z>(dst: &mut Vec<Zone>, src: impl IntoIterator<Item = &'z Zone>) {
+    let mut kept = 0;
+    for z in src {
+        match dst.get_mut(kept) {
+            Some(slot) => slot.clone_from(z),
+            None => dst.push(z.clone()),
+        }
+        kept += 1;
+    }
+    dst.truncate(kept);
+}
+
 /// What the three planners share: settings, polygons and the search engine.
 #[derive(Default)]
 struct Core {
