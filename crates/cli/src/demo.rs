@@ -2,7 +2,9 @@
 
 use crate::CliError;
 use crate::svg::Svg;
+use serde_json::json;
 use sidestep::geometry::{Point2, Pose, Vector2};
+use sidestep::robot::RobotModel as _;
 use sidestep::sim::{
     Behaviour, EpisodeReport, Opponent, Perception, Recorder, Scenario, Stack, run_episode,
 };
@@ -36,7 +38,7 @@ pub fn match_scenario() -> Scenario {
 
 pub fn run(out: &FsPath, mcap: Option<&FsPath>) -> Result<(), CliError> {
     let scenario = match_scenario();
-    let mut rec = Recorder::new(75);
+    let mut rec = Recorder::new(75).with_frames(FRAME_EVERY);
     let report = run_episode(
         &scenario,
         &Stack::default(),
@@ -145,6 +147,19 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
             "fill=\"none\" stroke=\"#7e57c2\" stroke-width=\"1\" stroke-opacity=\"0.5\"",
         );
     }
+    // The MPC's predicted horizon at the same moments.
+    for f in rec
+        .frames
+        .iter()
+        .filter(|f| rec.plans.iter().any(|(t, _)| (t - f.t).abs() < 1e-9))
+    {
+        let pts: Vec<Point2<f64>> = f.horizon.iter().map(|x| Point2::new(x[0], x[1])).collect();
+        svg.poly(
+            &pts,
+            false,
+            "fill=\"none\" stroke=\"#ef6c00\" stroke-width=\"2.5\"",
+        );
+    }
     // Opponent traces and final discs.
     let colors = [
         "#d32f2f", "#f57c00", "#616161", "#00897b", "#5d4037", "#c2185b",
@@ -220,6 +235,7 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
         ("robot trace".into(), "#1565c0".into()),
         ("heading every 0.5 s".into(), "#000".into()),
         ("plans at a few moments".into(), "#7e57c2".into()),
+        ("MPC horizon at those moments".into(), "#ef6c00".into()),
     ];
     for (j, o) in s.opponents.iter().enumerate() {
         let kind = match o.behaviour {
@@ -250,131 +266,123 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
         ));
         svg.text_px(lx + 30.0, y, label, "");
     }
-    // Time series panel.
+    // Time series panel: three plots with axis ticks and labels.
     let top = field_px + 10.0;
-    let w = svg.width_px() - 80.0;
+    let (left, w) = (60.0, svg.width_px() - 80.0);
     let series: [(&str, &[f64], &str); 3] = [
         ("tracking error (m)", &rec.tracking_error, "#1565c0"),
-        ("max slack", &rec.slack, "#d32f2f"),
+        ("max slack (m)", &rec.slack, "#d32f2f"),
         ("plan + solve (µs)", &rec.compute_us, "#2e7d32"),
     ];
-    let h = PANEL / 3.0 - 14.0;
+    let h = PANEL / 3.0 - 24.0;
     let t_end = rec.t.last().copied().unwrap_or(1.0).max(1e-9);
     for (i, (label, ys, color)) in series.iter().enumerate() {
-        let y0 = top + i as f64 * (h + 14.0);
+        let y0 = top + i as f64 * (h + 24.0);
         let ymax = ys.iter().fold(0.0f64, |a, &b| a.max(b)).max(1e-9);
+        let yticks = crate::svg::nice_ticks(0.0, ymax, 3);
+        let ytop = yticks.last().copied().unwrap_or(ymax).max(ymax);
         svg.raw(&format!(
-            "<rect x=\"60\" y=\"{y0:.1}\" width=\"{w:.1}\" height=\"{h:.1}\" fill=\"#fafafa\" stroke=\"#ccc\"/>"
+            "<rect x=\"{left}\" y=\"{y0:.1}\" width=\"{w:.1}\" height=\"{h:.1}\" fill=\"#fafafa\" stroke=\"#ccc\"/>"
         ));
+        for v in yticks {
+            let py = y0 + h - v / ytop * h;
+            svg.raw(&format!(
+                "<line x1=\"{:.1}\" y1=\"{py:.1}\" x2=\"{:.1}\" y2=\"{py:.1}\" stroke=\"#e0e0e0\"/>",
+                left - 4.0,
+                left + w
+            ));
+            svg.text_px(
+                left - 6.0,
+                py + 4.0,
+                &format!("{v}"),
+                "text-anchor=\"end\" font-size=\"11\"",
+            );
+        }
+        for v in crate::svg::nice_ticks(0.0, t_end, 10) {
+            let px = left + v / t_end * w;
+            svg.raw(&format!(
+                "<line x1=\"{px:.1}\" y1=\"{:.1}\" x2=\"{px:.1}\" y2=\"{:.1}\" stroke=\"#666\"/>",
+                y0 + h,
+                y0 + h + 4.0
+            ));
+            svg.text_px(
+                px,
+                y0 + h + 15.0,
+                &format!("{v}"),
+                "text-anchor=\"middle\" font-size=\"10\"",
+            );
+        }
         let mut pts = String::new();
         for (t, y) in rec.t.iter().zip(ys.iter()) {
-            let px = 60.0 + t / t_end * w;
-            let py = y0 + h - y / ymax * h;
+            let px = left + t / t_end * w;
+            let py = y0 + h - y / ytop * h;
             let _ = write!(pts, "{px:.1},{py:.1} ");
         }
         svg.raw(&format!(
             "<polyline points=\"{pts}\" fill=\"none\" stroke=\"{color}\" stroke-width=\"1.2\"/>"
         ));
-        svg.text_px(64.0, y0 + 13.0, &format!("{label}, max {ymax:.3}"), "");
+        svg.text_px(
+            left + 4.0,
+            y0 + 13.0,
+            &format!("{label}, max {ymax:.3}"),
+            &format!("fill=\"{color}\""),
+        );
     }
     svg.text_px(
-        60.0,
-        top + PANEL + 12.0,
-        &format!("time 0 … {t_end:.1} s"),
-        "",
+        left + w + 18.0,
+        top + PANEL - 9.0,
+        "t (s)",
+        "text-anchor=\"end\" font-size=\"11\"",
     );
     svg.finish()
 }
 
+/// Ticks per frame of demo.html (10 Hz at the 50 Hz tick).
+pub const FRAME_EVERY: usize = 5;
+
+/// demo.html: the shared field drawing (web/field.js) replaying the
+/// recorder's frames, with the time series below linked to the slider.
 fn html(s: &Scenario, rec: &Recorder) -> String {
-    let f = s.field;
-    let every = 5;
-    let mut robot = String::new();
-    let mut opp = String::new();
-    for (k, x) in rec.states.iter().enumerate().step_by(every) {
-        let _ = write!(robot, "[{:.3},{:.3},{:.3}],", x[0], x[1], x[2]);
-        opp.push('[');
-        for o in &rec.opponents[k] {
-            match o {
-                Some((p, r)) => {
-                    let _ = write!(opp, "[{:.3},{:.3},{:.3}],", p.x, p.y, r);
-                }
-                None => opp.push_str("null,"),
-            }
-        }
-        opp.push_str("],");
-    }
-    let (w, h) = (f.max.x - f.min.x, f.max.y - f.min.y);
-    format!(
-        r##"<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"/><title>sidestep demo</title>
-<style>body{{font-family:sans-serif;margin:16px}} svg{{background:#e8f4e8;border:1px solid #6a6}}</style></head>
-<body>
-<h3>sidestep demo: ARTEMIS vs four opponents (DAVG + LMPC)</h3>
-<svg id="field" width="840" height="540" viewBox="{x0} {ny1} {w} {h}">
-<g transform="scale(1,-1)">
-<polyline id="trace" fill="none" stroke="#1565c0" stroke-width="0.04" points=""/>
-<g id="opps"></g>
-<circle id="robot" r="0.3" fill="#1565c0" fill-opacity="0.6"/>
-<line id="heading" stroke="#0d47a1" stroke-width="0.05"/>
-<circle cx="{gx}" cy="{gy}" r="0.11" fill="#fff" stroke="#333" stroke-width="0.03"/>
-</g></svg>
-<div><button id="play" type="button">pause</button>
-<input id="slider" type="range" min="0" max="0" value="0" style="width:700px"/>
-<span id="time"></span></div>
-<script>//<![CDATA[
-const R = [{robot}];
-const O = [{opp}];
-const dt = {dt};
-const ns = "http://www.w3.org/2000/svg";
-const slider = document.getElementById("slider");
-slider.max = R.length - 1;
-const opps = document.getElementById("opps");
-const colors = ["#d32f2f", "#f57c00", "#616161", "#00897b", "#5d4037", "#c2185b"];
-const discs = (O[0] || []).map((_, j) => {{
-  const c = document.createElementNS(ns, "circle");
-  c.setAttribute("fill", colors[j % colors.length]);
-  c.setAttribute("fill-opacity", "0.7");
-  opps.appendChild(c);
-  return c;
-}});
-function show(k) {{
-  const [x, y, th] = R[k];
-  const robot = document.getElementById("robot");
-  robot.setAttribute("cx", x); robot.setAttribute("cy", y);
-  const hd = document.getElementById("heading");
-  hd.setAttribute("x1", x); hd.setAttribute("y1", y);
-  hd.setAttribute("x2", x + 0.5 * Math.cos(th)); hd.setAttribute("y2", y + 0.5 * Math.sin(th));
-  document.getElementById("trace").setAttribute("points", R.slice(0, k + 1).map(p => p[0] + "," + p[1]).join(" "));
-  O[k].forEach((o, j) => {{
-    if (o) {{ discs[j].setAttribute("cx", o[0]); discs[j].setAttribute("cy", o[1]); discs[j].setAttribute("r", o[2]); discs[j].style.display = ""; }}
-    else {{ discs[j].style.display = "none"; }}
-  }});
-  document.getElementById("time").textContent = "t = " + (k * dt).toFixed(2) + " s";
-}}
-let playing = true;
-document.getElementById("play").onclick = () => {{
-  playing = !playing;
-  document.getElementById("play").textContent = playing ? "pause" : "play";
-}};
-slider.oninput = () => show(+slider.value);
-setInterval(() => {{
-  if (!playing) return;
-  slider.value = (+slider.value + 1) % R.length;
-  show(+slider.value);
-}}, 1000 * dt);
-show(0);
-//]]></script>
-</body></html>
-"##,
-        x0 = f.min.x,
-        ny1 = -f.max.y,
-        w = w,
-        h = h,
-        gx = s.goal.x,
-        gy = s.goal.y,
-        robot = robot,
-        opp = opp,
-        dt = s.tick * every as f64,
-    )
+    let xy = |p: Point2<f64>| json!([p.x, p.y]);
+    let frames: Vec<_> = rec
+        .frames
+        .iter()
+        .enumerate()
+        .map(|(i, f)| {
+            let k = i * FRAME_EVERY;
+            let opponents: Vec<_> = rec.opponents[k]
+                .iter()
+                .enumerate()
+                .map(|(j, o)| o.map(|(p, r)| json!([j, p.x, p.y, r])))
+                .collect();
+            json!({
+                "t": f.t,
+                "robot": rec.states[k],
+                "opponents": opponents,
+                "plan": f.plan.iter().map(|&p| xy(p)).collect::<Vec<_>>(),
+                "horizon": f.horizon,
+                "obstacles": f.obstacles.iter().map(|(c, r)| json!([c.x, c.y, r])).collect::<Vec<_>>(),
+                "active": f.active,
+                "slack": f.slacks,
+                "fallback": rec.fallback[k],
+            })
+        })
+        .collect();
+    let data = json!({
+        "title": format!("sidestep demo: ARTEMIS vs four opponents (DAVG + LMPC {})", Stack::default().tracker),
+        "field": {"min": xy(s.field.min), "max": xy(s.field.max)},
+        "zones": s.zones.iter().map(|z| z.vertices().iter().map(|&p| xy(p)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+        "start": [s.start.position.x, s.start.position.y, s.start.theta],
+        "goal": xy(s.goal),
+        "robot_radius": sidestep::robot::Humanoid::new().radius(),
+        "frame_dt": s.tick * FRAME_EVERY as f64,
+        "frames": frames,
+        "series": {
+            "t": rec.t,
+            "tracking_error": rec.tracking_error,
+            "slack": rec.slack,
+            "compute_us": rec.compute_us,
+        },
+    });
+    crate::web::page(include_str!("web/demo.html"), &data)
 }

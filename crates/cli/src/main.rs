@@ -8,6 +8,7 @@ mod mpc;
 mod plan;
 mod sim;
 mod svg;
+mod web;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

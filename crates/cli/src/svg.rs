@@ -128,8 +128,14 @@ impl Svg {
 
     /// Text at pixel coordinates.
     pub fn text_px(&mut self, x: f64, y: f64, text: &str, style: &str) {
+        // 13 px unless the style sets a size (an attribute may not repeat).
+        let size = if style.contains("font-size") {
+            ""
+        } else {
+            " font-size=\"13\""
+        };
         let s = format!(
-            "<text x=\"{x:.1}\" y=\"{y:.1}\" font-family=\"sans-serif\" font-size=\"13\" {style}>{}</text>",
+            "<text x=\"{x:.1}\" y=\"{y:.1}\" font-family=\"sans-serif\"{size} {style}>{}</text>",
             escape(text)
         );
         self.raw(&s);
@@ -165,4 +171,40 @@ pub fn escape(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
+}
+
+/// Round tick values (1, 2 or 5 × 10^k apart) covering `[lo, hi]` with
+/// about `n` ticks (the page's `niceTicks`, web/field.js).
+pub fn nice_ticks(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    let span = (hi - lo).max(1e-12);
+    let raw = span / n.max(1) as f64;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|f| f * mag)
+        .find(|&s| s >= raw * (1.0 - 1e-12))
+        .unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil() as i64;
+    let last = ((hi + 1e-9 * span) / step).floor() as i64;
+    // Rounded to 12 significant digits so that 0.1 × 3 prints as 0.3.
+    (first..=last)
+        .map(|k| format!("{:.12e}", k as f64 * step).parse().unwrap_or(0.0))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::nice_ticks;
+
+    #[test]
+    fn nice_ticks_by_hand() {
+        assert_eq!(
+            nice_ticks(0.0, 10.0, 5),
+            vec![0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
+        );
+        assert_eq!(nice_ticks(0.0, 0.0145, 3), vec![0.0, 0.005, 0.01]);
+        assert_eq!(nice_ticks(0.0, 0.3, 3), vec![0.0, 0.1, 0.2, 0.3]);
+        assert_eq!(nice_ticks(0.0, 180.0, 3), vec![0.0, 100.0]);
+        assert_eq!(nice_ticks(-1.0, 1.0, 2), vec![-1.0, 0.0, 1.0]);
+    }
 }

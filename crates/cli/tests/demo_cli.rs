@@ -42,8 +42,20 @@ fn demo_writes_wellformed_svg_and_html() {
         .descendants()
         .filter_map(|n| n.attribute("id"))
         .collect();
-    for id in ["field", "slider", "play", "robot"] {
+    for id in [
+        "field",
+        "slider",
+        "play",
+        "plot-error",
+        "plot-slack",
+        "plot-compute",
+    ] {
         assert!(ids.contains(&id), "missing #{id}");
+    }
+    // The frames carry the plan, the horizon, the obstacles and the slack
+    // (drawn by web/field.js; tests/browser checks the drawing).
+    for key in ["\"plan\":", "\"horizon\":", "\"active\":", "\"slack\":"] {
+        assert!(html.contains(key), "no {key} in the frames");
     }
     // Nothing is fetched from a network.
     assert!(!html.contains("src=\"http") && !html.contains("href=\"http"));

@@ -342,6 +342,20 @@ pub fn distance_to_segment(p: Point2<f64>, a: Point2<f64>, b: Point2<f64>) -> f6
     (a + d * t - p).norm()
 }
 
+/// Euclidean distance from `p` to the polyline through `points` (to the
+/// point itself for one point, 0 for none): a robot's cross-track error.
+#[must_use]
+pub fn distance_to_polyline(p: Point2<f64>, points: &[Point2<f64>]) -> f64 {
+    match points {
+        [] => 0.0,
+        [a] => (p - a).norm(),
+        _ => points
+            .windows(2)
+            .map(|w| distance_to_segment(p, w[0], w[1]))
+            .fold(f64::INFINITY, f64::min),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -428,5 +442,15 @@ mod tests {
         assert_eq!(orientation(a, b, Point2::new(5.0, 1e-12)), 0);
         assert!((distance_to_segment(Point2::new(3.0, 4.0), a, b) - 17f64.sqrt()).abs() < 1e-12);
         assert!((distance_to_segment(Point2::new(1.0, 4.0), a, b) - 4.0).abs() < 1e-12);
+        let l = [
+            Point2::new(0.0, 0.0),
+            Point2::new(2.0, 0.0),
+            Point2::new(2.0, 2.0),
+        ];
+        assert_eq!(distance_to_polyline(Point2::new(1.0, 0.5), &l), 0.5);
+        assert_eq!(distance_to_polyline(Point2::new(3.0, 1.0), &l), 1.0);
+        assert_eq!(distance_to_polyline(Point2::new(-3.0, 4.0), &l), 5.0);
+        assert_eq!(distance_to_polyline(Point2::new(-3.0, 4.0), &l[..1]), 5.0);
+        assert_eq!(distance_to_polyline(Point2::new(1.0, 1.0), &[]), 0.0);
     }
 }

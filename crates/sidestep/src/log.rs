@@ -8,8 +8,9 @@
 //!   the opponents (discs as line loops), the plan and the MPC's predicted
 //!   horizon (line strips), in frame `field`;
 //! * `/robot` — `foxglove.PoseInFrame`: the true pose;
-//! * `/metrics` — `sidestep.Metrics`: slack, plan and solve time (µs),
-//!   fallback, for the Plot panel.
+//! * `/metrics` — `sidestep.Metrics`: the tracking error (the robot's
+//!   distance from the plan it was following, m), slack, plan and solve
+//!   time (µs), fallback, for the Plot panel.
 //!
 //! ```
 //! use sidestep::log::McapLog;
@@ -50,7 +51,7 @@ impl From<mcap::McapError> for LogError {
 /// the fields we write, and our metrics message.
 const SCENE_SCHEMA: &str = r#"{"title":"foxglove.SceneUpdate","type":"object","properties":{"deletions":{"type":"array"},"entities":{"type":"array"}}}"#;
 const POSE_SCHEMA: &str = r#"{"title":"foxglove.PoseInFrame","type":"object","properties":{"timestamp":{"type":"object"},"frame_id":{"type":"string"},"pose":{"type":"object"}}}"#;
-const METRICS_SCHEMA: &str = r#"{"title":"sidestep.Metrics","type":"object","properties":{"t":{"type":"number"},"slack":{"type":"number"},"plan_us":{"type":"number"},"solve_us":{"type":"number"},"fallback":{"type":"boolean"}}}"#;
+const METRICS_SCHEMA: &str = r#"{"title":"sidestep.Metrics","type":"object","properties":{"t":{"type":"number"},"tracking_error":{"type":"number"},"slack":{"type":"number"},"plan_us":{"type":"number"},"solve_us":{"type":"number"},"fallback":{"type":"boolean"}}}"#;
 
 /// An [`Observer`] that writes the episode as MCAP (see the module docs).
 /// Writing errors are kept and returned by [`McapLog::finish`]; the episode
@@ -61,6 +62,8 @@ pub struct McapLog<W: Write + Seek> {
     sequence: u32,
     /// The static part of every scene: field and zones.
     statics: Vec<Value>,
+    /// The previous tick's plan (for the tracking error).
+    previous_plan: Vec<sidestep_geometry::Point2<f64>>,
     error: Option<LogError>,
 }
 
@@ -101,6 +104,7 @@ impl<W: Write + Seek> McapLog<W> {
             channels,
             sequence: 0,
             statics,
+            previous_plan: Vec::new(),
             error: None,
         })
     }
@@ -169,8 +173,12 @@ impl<W: Write + Seek> McapLog<W> {
             },
         });
         self.write(1, r.t, &pose)?;
+        let here = sidestep_geometry::Point2::new(r.state[0], r.state[1]);
+        let tracking_error = sidestep_geometry::distance_to_polyline(here, &self.previous_plan);
+        self.previous_plan.clone_from(&r.plan.points);
         let metrics = json!({
             "t": r.t,
+            "tracking_error": tracking_error,
             "slack": r.slack,
             "plan_us": r.plan_time.as_secs_f64() * 1e6,
             "solve_us": r.solve_time.as_secs_f64() * 1e6,

@@ -71,8 +71,13 @@ fn an_episode_reads_back_tick_for_tick() {
     assert_eq!(ids, ["field", "zone0", "opponent0", "plan", "horizon"]);
     let horizon = &per_topic["/scene"][10]["entities"][4]["lines"][0]["points"];
     assert_eq!(horizon.as_array().unwrap().len(), 1 + stack.mpc.horizon);
-    // Metrics: the recorded slack, tick for tick.
+    // Metrics: the recorded slack and tracking error, tick for tick.
     for (k, m) in per_topic["/metrics"].iter().enumerate() {
         assert_eq!(m["slack"].as_f64().unwrap(), rec.slack[k], "tick {k}");
+        assert_eq!(
+            m["tracking_error"].as_f64().unwrap(),
+            rec.tracking_error[k],
+            "tick {k}"
+        );
     }
 }

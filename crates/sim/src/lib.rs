@@ -35,9 +35,9 @@ pub use monte_carlo::{
     random_match_in,
 };
 pub use pipeline::Pipeline;
-pub use record::{OpponentFrame, Recorder};
+pub use record::{Frame, OpponentFrame, Recorder};
 
-use sidestep_geometry::{Path, Point2, Pose, Zone};
+use sidestep_geometry::{Obstacle, Path, Point2, Pose, Zone};
 use sidestep_graph::{PlannerKind, PlannerSettings, Shape};
 use sidestep_mpc::{Backend, MpcSettings, Reference, Tracker};
 use sidestep_robot::{Humanoid, RobotModel};
@@ -213,6 +213,16 @@ pub struct TickRecord<'a> {
     pub reference: &'a Reference,
     /// The MPC prediction `X_1..N` (empty after a failed solve).
     pub prediction: &'a [[f64; 3]],
+    /// The obstacles handed to the planner and the MPC this tick: the
+    /// perceived and remembered opponents, grown by the margin (the
+    /// planner may see some of them wider, [`Squeeze`]).
+    pub obstacles: &'a [Obstacle],
+    /// The planner's active set, indices into `obstacles` (DAVG; `None`:
+    /// the planner considers all, or there is no planner).
+    pub active: Option<&'a [usize]>,
+    /// Slack per obstacle of `obstacles` (empty after a failed solve or
+    /// without constraints).
+    pub slacks: &'a [f64],
     /// Largest slack of the tick's solution (0 after a failure).
     pub slack: f64,
     /// Whether the fallback input was applied.

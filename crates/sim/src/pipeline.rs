@@ -371,6 +371,9 @@ impl<'a> Pipeline<'a> {
             plan: &self.path,
             reference: &self.reference,
             prediction: &[],
+            obstacles: &self.seen,
+            active: self.planner.as_ref().and_then(|p| p.active_obstacles()),
+            slacks: &[],
             slack: 0.0,
             fallback: false,
             plan_time,
@@ -389,6 +392,7 @@ impl<'a> Pipeline<'a> {
                 self.fallback.remember(&sol.u, m);
                 self.since_good = 0.0;
                 record.prediction = &sol.x;
+                record.slacks = &sol.slack;
                 record.slack = sol.slack.iter().fold(0.0, |a: f64, &b| a.max(b));
                 observer.tick(&record);
             }

@@ -1,10 +1,29 @@
 //! A ready-made [`Observer`] that keeps what pictures need.
 
 use crate::{Observer, TickRecord};
-use sidestep_geometry::{Point2, distance_to_segment};
+use sidestep_geometry::{Path, Point2, distance_to_polyline};
 
 /// An opponent seen in a frame: centre and radius, `None` while absent.
 pub type OpponentFrame = Option<(Point2<f64>, f64)>;
+
+/// What the stack saw and decided at one tick (kept by a [`Recorder`]
+/// every [`Recorder::frame_every`] ticks): for pictures that replay the
+/// plan and the MPC's horizon.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Frame {
+    /// Time (s).
+    pub t: f64,
+    /// The plan as a polyline (arcs sampled every 10 cm).
+    pub plan: Vec<Point2<f64>>,
+    /// The MPC's predicted states `X_1..N` (empty after a failed solve).
+    pub horizon: Vec<[f64; 3]>,
+    /// The obstacles handed to the planner and the MPC: centre, radius.
+    pub obstacles: Vec<(Point2<f64>, f64)>,
+    /// The planner's active set (indices into `obstacles`; `None`: all).
+    pub active: Option<Vec<usize>>,
+    /// Slack per obstacle (empty after a failed solve).
+    pub slacks: Vec<f64>,
+}
 
 /// Records the robot's trace, the opponents' traces, a plan every
 /// `plan_every` ticks, and per-tick tracking error, slack and compute time.
@@ -29,6 +48,10 @@ pub struct Recorder {
     pub compute_us: Vec<f64>,
     /// Whether the fallback was used per tick.
     pub fallback: Vec<bool>,
+    /// Keep a [`Frame`] every this many ticks (0: none, the default).
+    pub frame_every: usize,
+    /// Kept frames.
+    pub frames: Vec<Frame>,
     /// The last tick's plan.
     previous_plan: Vec<Point2<f64>>,
 }
@@ -41,6 +64,24 @@ impl Recorder {
             plan_every,
             ..Self::default()
         }
+    }
+
+    /// Also keeps a [`Frame`] every `every` ticks (0: none).
+    #[must_use]
+    pub fn with_frames(self, every: usize) -> Self {
+        Self {
+            frame_every: every,
+            ..self
+        }
+    }
+}
+
+/// `path` as a polyline: its points, or samples every 10 cm along its arcs.
+fn polyline(path: &Path) -> Vec<Point2<f64>> {
+    if path.arcs.is_empty() {
+        path.points.clone()
+    } else {
+        path.sample(0.1)
     }
 }
 
@@ -67,18 +108,20 @@ impl Observer for Recorder {
         self.compute_us
             .push((r.plan_time + r.solve_time).as_secs_f64() * 1e6);
         self.fallback.push(r.fallback);
-    }
-}
-
-/// Distance from `p` to the polyline `points` (0 for an empty one).
-fn distance_to_polyline(p: Point2<f64>, points: &[Point2<f64>]) -> f64 {
-    match points {
-        [] => 0.0,
-        [a] => (p - a).norm(),
-        _ => points
-            .windows(2)
-            .map(|w| distance_to_segment(p, w[0], w[1]))
-            .fold(f64::INFINITY, f64::min),
+        if self.frame_every > 0 && n % self.frame_every == 0 {
+            self.frames.push(Frame {
+                t: r.t,
+                plan: polyline(r.plan),
+                horizon: r.prediction.to_vec(),
+                obstacles: r
+                    .obstacles
+                    .iter()
+                    .map(|o| (o.center(), o.radius()))
+                    .collect(),
+                active: r.active.map(<[usize]>::to_vec),
+                slacks: r.slacks.to_vec(),
+            });
+        }
     }
 }
 
@@ -87,15 +130,52 @@ mod tests {
     use super::*;
 
     #[test]
-    fn distance_to_a_polyline_by_hand() {
-        let l = [
-            Point2::new(0.0, 0.0),
-            Point2::new(2.0, 0.0),
-            Point2::new(2.0, 2.0),
-        ];
-        assert_eq!(distance_to_polyline(Point2::new(1.0, 0.5), &l), 0.5);
-        assert_eq!(distance_to_polyline(Point2::new(3.0, 1.0), &l), 1.0);
-        assert_eq!(distance_to_polyline(Point2::new(-3.0, 4.0), &l), 5.0);
-        assert_eq!(distance_to_polyline(Point2::new(1.0, 1.0), &[]), 0.0);
+    fn frames_hold_the_plan_the_horizon_and_the_slack_of_their_tick() {
+        use crate::{Opponent, Perception, Scenario, Stack, run_episode};
+        let scenario = Scenario::crossing(vec![
+            Opponent::fixed(0.0, 0.1, 0.3),
+            Opponent::fixed(2.5, -1.5, 0.3),
+        ]);
+        let stack = Stack::default();
+        let mut rec = Recorder::new(0).with_frames(10);
+        let report =
+            run_episode(&scenario, &stack, &Perception::perfect(), 3, &mut rec).expect("runs");
+        assert!(report.reached);
+        let ticks = rec.t.len();
+        assert_eq!(rec.frames.len(), ticks.div_ceil(10));
+        for (k, f) in rec.frames.iter().enumerate() {
+            assert_eq!(f.t, rec.t[10 * k]);
+            assert_eq!(f.horizon.len(), stack.mpc.horizon);
+            assert_eq!(f.slacks.len(), f.obstacles.len());
+            // Perfect perception: the obstacles are the opponents grown by
+            // the margin.
+            for (c, r) in &f.obstacles {
+                assert!(
+                    scenario
+                        .opponents
+                        .iter()
+                        .any(|o| (o.position - c).norm() < 1e-12
+                            && (o.radius + stack.margin - r).abs() < 1e-12)
+                );
+            }
+            let active = f.active.as_deref().expect("DAVG has an active set");
+            assert!(active.iter().all(|&i| i < f.obstacles.len()));
+            // The plan starts at the robot and ends at the ball.
+            let x = rec.states[10 * k];
+            assert!((f.plan[0] - Point2::new(x[0], x[1])).norm() < 1e-9);
+            assert_eq!(f.plan.last(), Some(&scenario.goal));
+            // The horizon's first state is one MPC step (dt) of travel
+            // away, below 2 m/s.
+            let h = f.horizon[0];
+            assert!((Point2::new(h[0], h[1]) - f.plan[0]).norm() < 2.0 * stack.mpc.dt);
+        }
+        // The disc at (0, 0.1) lies on the straight line: the first frame
+        // plans round it, so it is active.
+        assert!(
+            rec.frames[0]
+                .active
+                .as_deref()
+                .is_some_and(|a| !a.is_empty())
+        );
     }
 }
