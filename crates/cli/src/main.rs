@@ -8,6 +8,7 @@ mod mpc;
 mod plan;
 mod sim;
 mod svg;
+mod view;
 mod web;
 
 use clap::{Parser, Subcommand};
@@ -134,6 +135,16 @@ enum Command {
         #[arg(long, value_name = "OUT")]
         svg: Option<PathBuf>,
     },
+    /// Serve the live page on 127.0.0.1: drag obstacles, start and goal,
+    /// change the planner and the MPC, watch them re-plan; play a match.
+    View {
+        /// Port (0: any free one; the address is printed).
+        #[arg(long, default_value_t = 8080)]
+        port: u16,
+        /// Open this scenario file (SPEC §6) instead of the built-in scene.
+        #[arg(long, value_name = "FILE")]
+        scenario: Option<PathBuf>,
+    },
 }
 
 /// `println!` panics when stdout is a closed pipe (`sidestep … | head`):
@@ -191,6 +202,7 @@ fn main() -> ExitCode {
             svg,
         } => mpc::run(&file, json, solver.as_deref(), svg.as_deref()),
         Command::Demo { out, mcap } => demo::run(&out, mcap.as_deref()),
+        Command::View { port, scenario } => view::run(port, scenario.as_deref()),
         Command::Sim {
             episodes,
             seed,
