@@ -120,6 +120,10 @@ enum Command {
         /// MCAP log (Foxglove) to this file.
         #[arg(long, value_name = "FILE")]
         mcap: Option<PathBuf>,
+        /// Also print the histogram of tick times (plan + solve) over all
+        /// episodes of the first stack.
+        #[arg(long)]
+        histogram: bool,
     },
     /// Solve one cf-MPC problem file (SPEC §6) and print the solution.
     Mpc {
@@ -216,8 +220,10 @@ fn main() -> ExitCode {
             compare,
             scenario,
             mcap,
+            histogram,
         } => sim::run(&sim::SimArgs {
             mcap: mcap.as_deref(),
+            histogram,
             fast,
             episodes,
             seed,

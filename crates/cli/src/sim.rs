@@ -25,6 +25,7 @@ pub struct SimArgs<'a> {
     pub compare: bool,
     pub scenario: Option<&'a std::path::Path>,
     pub mcap: Option<&'a std::path::Path>,
+    pub histogram: bool,
 }
 
 fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
@@ -92,7 +93,7 @@ fn run_one(
 
 fn header(compare: bool) {
     print!(
-        "{:<26} {:>8} {:>10} {:>8} {:>8} {:>9} {:>11} {:>10} {:>10} {:>7}",
+        "{:<26} {:>8} {:>10} {:>8} {:>8} {:>9} {:>11} {:>8} {:>8} {:>8} {:>8} {:>6} {:>7}",
         "stack",
         "success",
         "collision",
@@ -100,8 +101,11 @@ fn header(compare: bool) {
         "in zone",
         "time (s)",
         "clear. (m)",
-        "p50 (µs)",
-        "p99 (µs)",
+        "p50 µs",
+        "p99",
+        "p99.99",
+        "max",
+        "max it",
         "flips"
     );
     if compare {
@@ -114,7 +118,7 @@ fn header(compare: bool) {
 /// bit (with `--compare`).
 fn row(label: &str, s: &Summary, same: Option<usize>) {
     print!(
-        "{:<26} {:>7.1}% {:>9.1}% {:>7.1}% {:>7.1}% {:>9.2} {:>11.3} {:>10.1} {:>10.1} {:>7.1}",
+        "{:<26} {:>7.1}% {:>9.1}% {:>7.1}% {:>7.1}% {:>9.2} {:>11.3} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>6} {:>7.1}",
         label,
         100.0 * s.success_rate,
         100.0 * s.collision_rate,
@@ -122,8 +126,11 @@ fn row(label: &str, s: &Summary, same: Option<usize>) {
         100.0 * s.entered_zone_rate,
         s.mean_time,
         s.median_clearance,
-        s.compute_p50_us,
-        s.compute_p99_us,
+        s.tick_p50_us,
+        s.tick_p99_us,
+        s.tick_p9999_us,
+        s.tick_max_us,
+        s.max_iterations,
         s.mean_flips
     );
     if let Some(n) = same {
@@ -279,5 +286,51 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
             c.robot, c.opponent, c.flasher, c.unseen
         );
     }
+    deadlines(&all);
+    if a.histogram {
+        histogram(&all[0].0, &Summary::of(&all[0].1).ticks);
+    }
     Ok(())
+}
+
+/// Episodes with a tick (plan + solve) of at least 0.5, 1 and 2 ms: the
+/// real-time budget is judged on the worst tick, not on the median.
+fn deadlines(all: &[(String, Vec<EpisodeReport>)]) {
+    let ms = |m: f64| std::time::Duration::from_secs_f64(m * 1e-3);
+    println!(
+        "\nticks (plan + solve; p50 … p99.99 read from a histogram of 20 bins per decade, so at most 12 % high; max exact): episodes with a tick ≥ 0.5 / 1 / 2 ms"
+    );
+    for (label, reports) in all {
+        let over = |limit: f64| {
+            reports
+                .iter()
+                .filter(|r| r.tick_time.max >= ms(limit))
+                .count()
+        };
+        println!(
+            "{label:<26} {:>5} / {:>5} / {:>5}   of {}",
+            over(0.5),
+            over(1.0),
+            over(2.0),
+            reports.len()
+        );
+    }
+}
+
+/// The pooled tick-time histogram of the first stack, one row per
+/// non-empty bin with a bar.
+fn histogram(label: &str, h: &sidestep::sim::TickHistogram) {
+    let total = h.count().max(1) as f64;
+    println!("\ntick-time histogram of {label} ({} ticks):", h.count());
+    for (lo, hi, c) in h.bins() {
+        let share = f64::from(c) / total;
+        let bar = "#".repeat(((share * 60.0).ceil() as usize).min(60));
+        println!(
+            "{:>9.1} – {:>9.1} µs {:>9} {:>8.4}% {bar}",
+            lo.as_secs_f64() * 1e6,
+            hi.as_secs_f64() * 1e6,
+            c,
+            100.0 * share
+        );
+    }
 }

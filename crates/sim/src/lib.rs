@@ -27,9 +27,11 @@ mod world;
 
 pub use world::{Behaviour, Field, Opponent, Perception, Rng};
 
+mod histogram;
 mod monte_carlo;
 mod pipeline;
 mod record;
+pub use histogram::TickHistogram;
 pub use monte_carlo::{
     MatchFamily, Summary, monte_carlo, monte_carlo_in, monte_carlo_on, random_match,
     random_match_in,
@@ -297,6 +299,13 @@ pub struct EpisodeReport {
     pub plan_time: Timing,
     /// MPC compute time per tick.
     pub solve_time: Timing,
+    /// Plan + MPC compute time per tick (the control loop's deadline).
+    pub tick_time: Timing,
+    /// Every tick's plan + MPC time, binned: pool episodes with
+    /// [`TickHistogram::merge`] for tails over many episodes.
+    pub ticks: TickHistogram,
+    /// The most solver iterations one tick's MPC solve took (the work bound).
+    pub max_iterations: u32,
     /// The robot's true final state.
     pub final_state: [f64; 3],
 }

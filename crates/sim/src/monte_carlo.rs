@@ -202,10 +202,19 @@ pub struct Summary {
     pub mean_time: f64,
     /// Median of the episodes' minimum clearance (m).
     pub median_clearance: f64,
-    /// Median of the episodes' plan + solve medians (µs).
-    pub compute_p50_us: f64,
-    /// 99th percentile of the episodes' plan + solve p99 (µs).
-    pub compute_p99_us: f64,
+    /// Every tick's plan + solve time, pooled over the episodes.
+    pub ticks: crate::TickHistogram,
+    /// Median tick (plan + solve) over all ticks (µs; read from
+    /// [`Summary::ticks`], so at most 12.2 % above the exact one).
+    pub tick_p50_us: f64,
+    /// 99th percentile tick over all ticks (µs; as `tick_p50_us`).
+    pub tick_p99_us: f64,
+    /// 99.99th percentile tick over all ticks (µs; as `tick_p50_us`).
+    pub tick_p9999_us: f64,
+    /// The longest tick of all (µs, exact).
+    pub tick_max_us: f64,
+    /// The most MPC solver iterations of one tick, over all episodes.
+    pub max_iterations: u32,
     /// Mean plan side flips per episode.
     pub mean_flips: f64,
     /// Fallbacks over all episodes.
@@ -227,6 +236,11 @@ impl Summary {
             v[((v.len() - 1) as f64 * q).round() as usize]
         };
         let reached: Vec<&EpisodeReport> = reports.iter().filter(|r| r.reached).collect();
+        let mut ticks = crate::TickHistogram::default();
+        for r in reports {
+            ticks.merge(&r.ticks);
+        }
+        let us = |d: std::time::Duration| d.as_secs_f64() * 1e6;
         Self {
             episodes: reports.len(),
             success_rate: reached.len() as f64 / n,
@@ -235,20 +249,12 @@ impl Summary {
             entered_zone_rate: reports.iter().filter(|r| r.entered_zone > 0).count() as f64 / n,
             mean_time: reached.iter().map(|r| r.time).sum::<f64>() / reached.len().max(1) as f64,
             median_clearance: pct(reports.iter().map(|r| r.min_clearance).collect(), 0.5),
-            compute_p50_us: pct(
-                reports
-                    .iter()
-                    .map(|r| (r.plan_time.p50 + r.solve_time.p50).as_secs_f64() * 1e6)
-                    .collect(),
-                0.5,
-            ),
-            compute_p99_us: pct(
-                reports
-                    .iter()
-                    .map(|r| (r.plan_time.p99 + r.solve_time.p99).as_secs_f64() * 1e6)
-                    .collect(),
-                0.99,
-            ),
+            ticks,
+            tick_p50_us: us(ticks.quantile(0.5)),
+            tick_p99_us: us(ticks.quantile(0.99)),
+            tick_p9999_us: us(ticks.quantile(0.9999)),
+            tick_max_us: us(ticks.max()),
+            max_iterations: reports.iter().map(|r| r.max_iterations).max().unwrap_or(0),
             mean_flips: reports.iter().map(|r| f64::from(r.flips)).sum::<f64>() / n,
             fallbacks: reports.iter().map(|r| r.fallbacks).sum(),
             contacts: reports.iter().fold(crate::Contacts::default(), |a, r| {

@@ -3,6 +3,7 @@
 //! between ticks (rapier's `step` shape: settings and data in, a reusable
 //! pipeline, hooks as `&mut dyn Observer`).
 
+use crate::TickHistogram;
 use crate::world::Rng;
 use crate::{
     Behaviour, Contacts, EpisodeReport, FLASH_WINDOW, Observer, Opponent, Perception, Scenario,
@@ -172,6 +173,9 @@ impl<'a> Pipeline<'a> {
                 entered_zone: 0,
                 plan_time: Timing::default(),
                 solve_time: Timing::default(),
+                tick_time: Timing::default(),
+                ticks: TickHistogram::default(),
+                max_iterations: 0,
                 final_state: x,
             },
         })
@@ -201,6 +205,16 @@ impl<'a> Pipeline<'a> {
             self.step_world(t);
         }
         self.report.final_state = self.x;
+        let ticks: Vec<Duration> = self
+            .plan_times
+            .iter()
+            .zip(&self.solve_times)
+            .map(|(p, s)| *p + *s)
+            .collect();
+        for &t in &ticks {
+            self.report.ticks.record(t);
+        }
+        self.report.tick_time = Timing::of(ticks);
         self.report.plan_time = Timing::of(self.plan_times);
         self.report.solve_time = Timing::of(self.solve_times);
         self.report
@@ -364,6 +378,9 @@ impl<'a> Pipeline<'a> {
         let result = self.tracker.solve(estimate, &self.reference, obstacles);
         let solve_time = t0.elapsed();
         self.solve_times.push(solve_time);
+        if let Ok(sol) = &result {
+            self.report.max_iterations = self.report.max_iterations.max(sol.iterations);
+        }
         let mut record = TickRecord {
             t,
             state: &self.x,

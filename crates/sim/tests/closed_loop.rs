@@ -25,6 +25,21 @@ fn static_scene_reaches_the_goal_without_collision() {
     assert!(r.min_clearance > 0.0);
     // Roughly the 11 m crossing at about 1 m/s.
     assert!(r.time > 10.0 && r.time < 20.0, "{}", r.time);
+    // Every tick is binned once; the worst tick is at least the worst
+    // plan and the worst solve, and at most both together.
+    let ticks = (r.time / scenario.tick).round() as u64;
+    assert_eq!(r.ticks.count(), ticks);
+    assert_eq!(r.ticks.max(), r.tick_time.max);
+    assert!(r.tick_time.max >= r.plan_time.max.max(r.solve_time.max));
+    assert!(r.tick_time.max <= r.plan_time.max + r.solve_time.max);
+    assert!(r.max_iterations >= 1);
+    // Pooled over episodes: counts add, the maximum is the exact one.
+    let s = sidestep_sim::Summary::of(&[r.clone(), r.clone()]);
+    assert_eq!(s.ticks.count(), 2 * ticks);
+    assert_eq!(s.tick_max_us, r.tick_time.max.as_secs_f64() * 1e6);
+    assert!(s.tick_p50_us <= s.tick_p99_us && s.tick_p99_us <= s.tick_p9999_us);
+    assert!(s.tick_p9999_us <= s.tick_max_us);
+    assert_eq!(s.max_iterations, r.max_iterations);
 }
 
 use sidestep_geometry::{Obstacle, Point2, Pose};
@@ -120,6 +135,7 @@ fn injected_solver_failures_are_survived_by_the_fallback() {
         .unwrap();
     let mut failed = a_solution();
     failed.status = sidestep_solvers::SolveStatus::MaxIterations;
+    failed.iterations = 777;
     let flaky = Box::new(Flaky {
         inner,
         calls: 0,
@@ -139,6 +155,8 @@ fn injected_solver_failures_are_survived_by_the_fallback() {
     .unwrap();
     assert!(r.solver_failures > 100, "{r:?}");
     assert_eq!(r.fallbacks, r.solver_failures);
+    // The work bound counts the failed ticks too.
+    assert_eq!(r.max_iterations, 777);
     assert!(r.reached && r.collisions == 0, "{r:?}");
 }
 
