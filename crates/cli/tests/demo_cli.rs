@@ -80,7 +80,12 @@ fn sim_prints_a_table_and_json_records() {
     assert!(v[0]["reached"].is_boolean() && v[0]["collisions"].is_u64());
     let (code, out) = run(&["sim", "--episodes", "2", "--compare", "--histogram"]);
     assert_eq!(code, Some(0));
-    for text in ["p99.99", "max it", "episodes with a tick", "tick-time histogram"] {
+    for text in [
+        "p99.99",
+        "max it",
+        "episodes with a tick",
+        "tick-time histogram",
+    ] {
         assert!(out.contains(text), "{out}");
     }
     for label in [

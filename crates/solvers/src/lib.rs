@@ -6,6 +6,10 @@
 //!   built), [`DenseQp`] (Goldfarb–Idnani dual active set for small dense
 //!   problems with a positive definite `P`, such as a condensed MPC; always
 //!   built) and `OsqpQp` (ADMM, warm-started; cargo feature `osqp`).
+//! * [`RiccatiQp`]: an interior point for optimal-control QPs ([`OcpQp`]:
+//!   stage-wise dynamics, costs and rows, plus a few global variables such
+//!   as an MPC's slacks) whose Newton steps are Riccati recursions, so its
+//!   work grows linearly in the horizon.
 //! * [`NlpSolver`]: a smooth NLP given by an [`NlpProblem`]; backend [`Sqp`],
 //!   sequential quadratic programming on top of any [`QpSolver`] with a
 //!   Hessian of the Lagrangian kept positive semi-definite, an ℓ1 merit line
@@ -35,6 +39,7 @@ mod dense_qp;
 #[cfg(feature = "osqp")]
 mod osqp_qp;
 mod panoc;
+mod riccati;
 mod sqp;
 
 pub use clarabel::algebra::CscMatrix;
@@ -43,6 +48,7 @@ pub use dense_qp::DenseQp;
 #[cfg(feature = "osqp")]
 pub use osqp_qp::OsqpQp;
 pub use panoc::Panoc;
+pub use riccati::{OcpDims, OcpQp, OcpSolution, RiccatiQp};
 pub use sqp::{
     NlpProblem, NlpSettings, NlpSolution, NlpSolver, Sqp, SqpMode, SqpSettings, csc_from_pattern,
 };
@@ -115,6 +121,13 @@ pub enum SolveStatus {
     LineSearchFailed,
     /// Not solved yet.
     Unsolved,
+}
+
+impl Default for SolveStatus {
+    /// [`SolveStatus::Unsolved`].
+    fn default() -> Self {
+        Self::Unsolved
+    }
 }
 
 impl SolveStatus {

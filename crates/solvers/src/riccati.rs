@@ -1,0 +1,1228 @@
+//! A structure-exploiting interior-point solver for optimal-control QPs:
+//! each Newton step is a Riccati recursion over the stages, so the work
+//! grows linearly in the horizon (the approach of HPIPM, written for small
+//! stages: nx, nu of a few, a handful of rows per stage).
+//!
+//! The problem ([`OcpQp`]) has stages `k = 0 … N−1` with dynamics
+//! `x_{k+1} = A_k x_k + B_k u_k + c_k` from a fixed `x_0`, a stage cost
+//! `½ x_kᵀQ_k x_k + x_kᵀS_kᵀu_k + ½ u_kᵀR_k u_k + q_kᵀx_k + r_kᵀu_k`
+//! (`x_k` for `k ≥ 1`, with the terminal `x_N`), box bounds on the inputs,
+//! rows `lg ≤ C_k x_k + E_k p ≤ ug` on the states `x_1 … x_N`, and a few
+//! *global* variables `p` (with a diagonal cost `½ pᵀdiag(w)p + p_gᵀp` and
+//! box bounds) that every stage's rows may share — an MPC's obstacle
+//! slacks. The global variables are eliminated by a Schur complement: one
+//! homogeneous Riccati solve per global variable that any row uses.
+//!
+//! The method is Mehrotra's predictor–corrector on the primal–dual
+//! system, started cold from the inputs' guess (interior points do not
+//! warm-start usefully); statuses and limits as the other backends.
+
+use crate::{QpSettings, SolveStatus, SolverError};
+use std::time::{Duration, Instant};
+
+/// Dimensions of an [`OcpQp`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct OcpDims {
+    /// Horizon N (stages with an input).
+    pub horizon: usize,
+    /// State dimension.
+    pub nx: usize,
+    /// Input dimension.
+    pub nu: usize,
+    /// Rows per state `x_1 … x_N`.
+    pub ng: usize,
+    /// Global variables.
+    pub np: usize,
+}
+
+/// An optimal-control QP (see the module docs). Matrices are row-major,
+/// one block per stage after another: `a[k·nx·nx …]` is `A_k`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OcpQp {
+    /// Dimensions.
+    pub dims: OcpDims,
+    /// Initial state (nx).
+    pub x0: Vec<f64>,
+    /// `A_k`, k = 0 … N−1 (N · nx · nx).
+    pub a: Vec<f64>,
+    /// `B_k` (N · nx · nu).
+    pub b: Vec<f64>,
+    /// `c_k` (N · nx).
+    pub c: Vec<f64>,
+    /// `Q` of `x_k`, k = 1 … N, at block k − 1 (N · nx · nx, symmetric).
+    pub q: Vec<f64>,
+    /// `S_k` (nu × nx) coupling `u_k` and `x_k`, k = 1 … N−1, at block k
+    /// (block 0 is unused: `x_0` is fixed) (N · nu · nx).
+    pub s: Vec<f64>,
+    /// `R_k` (N · nu · nu, symmetric positive definite).
+    pub r: Vec<f64>,
+    /// Gradient of `x_k`, k = 1 … N, at block k − 1 (N · nx).
+    pub qv: Vec<f64>,
+    /// Gradient of `u_k` (N · nu).
+    pub rv: Vec<f64>,
+    /// Input bounds (N · nu each; ±∞ for none).
+    pub u_lo: Vec<f64>,
+    /// Upper input bounds.
+    pub u_hi: Vec<f64>,
+    /// `C` of the rows on `x_k`, k = 1 … N, at block k − 1 (N · ng · nx).
+    pub cg: Vec<f64>,
+    /// `E` of the same rows on the global variables (N · ng · np).
+    pub eg: Vec<f64>,
+    /// Row bounds (N · ng each; ±∞ for none).
+    pub g_lo: Vec<f64>,
+    /// Upper row bounds.
+    pub g_hi: Vec<f64>,
+    /// Diagonal Hessian of the global variables (np, > 0).
+    pub w: Vec<f64>,
+    /// Gradient of the global variables (np).
+    pub pv: Vec<f64>,
+    /// Global variables' bounds (np each).
+    pub p_lo: Vec<f64>,
+    /// Upper bounds of the global variables.
+    pub p_hi: Vec<f64>,
+}
+
+impl OcpQp {
+    /// A problem of `dims` with zero data, no bounds and unit `w`.
+    #[must_use]
+    pub fn new(dims: OcpDims) -> Self {
+        let OcpDims {
+            horizon: n,
+            nx,
+            nu,
+            ng,
+            np,
+        } = dims;
+        Self {
+            dims,
+            x0: vec![0.0; nx],
+            a: vec![0.0; n * nx * nx],
+            b: vec![0.0; n * nx * nu],
+            c: vec![0.0; n * nx],
+            q: vec![0.0; n * nx * nx],
+            s: vec![0.0; n * nu * nx],
+            r: vec![0.0; n * nu * nu],
+            qv: vec![0.0; n * nx],
+            rv: vec![0.0; n * nu],
+            u_lo: vec![f64::NEG_INFINITY; n * nu],
+            u_hi: vec![f64::INFINITY; n * nu],
+            cg: vec![0.0; n * ng * nx],
+            eg: vec![0.0; n * ng * np],
+            g_lo: vec![f64::NEG_INFINITY; n * ng],
+            g_hi: vec![f64::INFINITY; n * ng],
+            w: vec![1.0; np],
+            pv: vec![0.0; np],
+            p_lo: vec![f64::NEG_INFINITY; np],
+            p_hi: vec![f64::INFINITY; np],
+        }
+    }
+
+    /// Checks sizes, NaNs and bound order.
+    ///
+    /// # Errors
+    /// [`SolverError::Dimension`] or [`SolverError::BadValue`] naming the field.
+    pub fn check(&self) -> Result<(), SolverError> {
+        let OcpDims {
+            horizon: n,
+            nx,
+            nu,
+            ng,
+            np,
+        } = self.dims;
+        let fields: [(&'static str, &[f64], usize); 19] = [
+            ("x0", &self.x0, nx),
+            ("a", &self.a, n * nx * nx),
+            ("b", &self.b, n * nx * nu),
+            ("c", &self.c, n * nx),
+            ("q", &self.q, n * nx * nx),
+            ("s", &self.s, n * nu * nx),
+            ("r", &self.r, n * nu * nu),
+            ("qv", &self.qv, n * nx),
+            ("rv", &self.rv, n * nu),
+            ("u_lo", &self.u_lo, n * nu),
+            ("u_hi", &self.u_hi, n * nu),
+            ("cg", &self.cg, n * ng * nx),
+            ("eg", &self.eg, n * ng * np),
+            ("g_lo", &self.g_lo, n * ng),
+            ("g_hi", &self.g_hi, n * ng),
+            ("w", &self.w, np),
+            ("pv", &self.pv, np),
+            ("p_lo", &self.p_lo, np),
+            ("p_hi", &self.p_hi, np),
+        ];
+        for (field, v, expected) in fields {
+            if v.len() != expected {
+                return Err(SolverError::Dimension {
+                    field,
+                    expected,
+                    got: v.len(),
+                });
+            }
+            if let Some(index) = v.iter().position(|x| x.is_nan()) {
+                return Err(SolverError::BadValue {
+                    field,
+                    index,
+                    value: f64::NAN,
+                });
+            }
+        }
+        for (field, lo, hi) in [
+            ("u_lo", &self.u_lo, &self.u_hi),
+            ("g_lo", &self.g_lo, &self.g_hi),
+            ("p_lo", &self.p_lo, &self.p_hi),
+        ] {
+            if let Some(index) = lo.iter().zip(hi.iter()).position(|(l, h)| l > h) {
+                return Err(SolverError::BadValue {
+                    field,
+                    index,
+                    value: lo[index],
+                });
+            }
+        }
+        if let Some(index) = self.w.iter().position(|&w| w.is_nan() || w <= 0.0) {
+            return Err(SolverError::BadValue {
+                field: "w",
+                index,
+                value: self.w[index],
+            });
+        }
+        Ok(())
+    }
+
+    /// The objective at `(x_1…x_N, u, p)`.
+    #[must_use]
+    pub fn objective(&self, x: &[f64], u: &[f64], p: &[f64]) -> f64 {
+        let OcpDims {
+            horizon: n, nx, nu, ..
+        } = self.dims;
+        let mut f = 0.0;
+        for k in 0..n {
+            let xk = &x[k * nx..(k + 1) * nx];
+            let uk = &u[k * nu..(k + 1) * nu];
+            f += 0.5 * quad(&self.q[k * nx * nx..], xk) + dot(&self.qv[k * nx..], xk);
+            f += 0.5 * quad(&self.r[k * nu * nu..], uk) + dot(&self.rv[k * nu..], uk);
+            if k >= 1 {
+                // S_k couples u_k and x_k (x_k is at block k − 1).
+                let xs = &x[(k - 1) * nx..k * nx];
+                for i in 0..nu {
+                    f += uk[i] * dot(&self.s[(k * nu + i) * nx..], xs);
+                }
+            }
+        }
+        for j in 0..p.len() {
+            f += 0.5 * self.w[j] * p[j] * p[j] + self.pv[j] * p[j];
+        }
+        f
+    }
+}
+
+/// The solution of an [`OcpQp`].
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OcpSolution {
+    /// Status.
+    pub status: SolveStatus,
+    /// States `x_1 … x_N` (N · nx).
+    pub x: Vec<f64>,
+    /// Inputs (N · nu).
+    pub u: Vec<f64>,
+    /// Global variables (np).
+    pub p: Vec<f64>,
+    /// Multipliers of the rows (N · ng; positive: lower bound active).
+    pub y_g: Vec<f64>,
+    /// Multipliers of the input bounds (N · nu).
+    pub y_u: Vec<f64>,
+    /// Multipliers of the global variables' bounds (np).
+    pub y_p: Vec<f64>,
+    /// Objective.
+    pub objective: f64,
+    /// Interior-point iterations.
+    pub iterations: u32,
+    /// Wall time of the solve.
+    pub solve_time: Duration,
+}
+
+/// The interior-point solver with its workspace, sized once for its
+/// [`OcpDims`]: a solve allocates nothing.
+#[derive(Debug, Clone)]
+pub struct RiccatiQp {
+    dims: OcpDims,
+    settings: QpSettings,
+    /// Constraint expressions e (rows, inputs, globals: ne of them), their
+    /// slacks and multipliers per side (a side with an infinite bound has
+    /// s = 1, λ = 0 and takes no part).
+    e: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    s_lo: Vec<f64>,
+    s_hi: Vec<f64>,
+    l_lo: Vec<f64>,
+    l_hi: Vec<f64>,
+    ds_lo: Vec<f64>,
+    ds_hi: Vec<f64>,
+    dl_lo: Vec<f64>,
+    dl_hi: Vec<f64>,
+    /// Combined Σ = λ/s per expression and a combined vector ν.
+    sigma: Vec<f64>,
+    nu: Vec<f64>,
+    de: Vec<f64>,
+    /// Primal iterate and step.
+    x: Vec<f64>,
+    u: Vec<f64>,
+    p: Vec<f64>,
+    dx: Vec<f64>,
+    du: Vec<f64>,
+    dp: Vec<f64>,
+    /// Gradients and residuals.
+    gx: Vec<f64>,
+    gu: Vec<f64>,
+    gp: Vec<f64>,
+    rdyn: Vec<f64>,
+    costate: Vec<f64>,
+    /// Riccati factors: P_k (N+1 blocks; P_0 unused), gains K_k, Cholesky
+    /// of H_uu per stage, and the vectors of one solve.
+    pm: Vec<f64>,
+    kg: Vec<f64>,
+    luu: Vec<f64>,
+    pv: Vec<f64>,
+    kff: Vec<f64>,
+    /// Homogeneous responses to each used global variable: dx and du per
+    /// global (np · N · nx, np · N · nu), the coupling G = Cᵀ Σ E per stage
+    /// (N · nx · np), the Schur complement (np × np) and its factor.
+    zx: Vec<f64>,
+    zu: Vec<f64>,
+    gcoup: Vec<f64>,
+    schur: Vec<f64>,
+    used: Vec<bool>,
+    /// The linear terms of one LQ solve (∇f − Jeᵀν), the column of one
+    /// homogeneous solve, zero inputs' terms.
+    lx: Vec<f64>,
+    lu: Vec<f64>,
+    lp: Vec<f64>,
+    colx: Vec<f64>,
+    zero_u: Vec<f64>,
+    /// Scratch: vectors, P B (nx × nu), H_ux (nu × nx), P A (nx × nx).
+    t1: Vec<f64>,
+    t2: Vec<f64>,
+    pb: Vec<f64>,
+    hux: Vec<f64>,
+    pa: Vec<f64>,
+    solution: OcpSolution,
+}
+
+impl RiccatiQp {
+    /// A solver for problems of `dims`.
+    ///
+    /// # Errors
+    /// [`SolverError::Setting`] for invalid settings.
+    pub fn new(dims: OcpDims, settings: QpSettings) -> Result<Self, SolverError> {
+        settings.validate()?;
+        let OcpDims {
+            horizon: n,
+            nx,
+            nu,
+            ng,
+            np,
+        } = dims;
+        let ne = n * ng + n * nu + np;
+        let z = |len: usize| vec![0.0; len];
+        Ok(Self {
+            dims,
+            settings,
+            e: z(ne),
+            lo: z(ne),
+            hi: z(ne),
+            s_lo: z(ne),
+            s_hi: z(ne),
+            l_lo: z(ne),
+            l_hi: z(ne),
+            ds_lo: z(ne),
+            ds_hi: z(ne),
+            dl_lo: z(ne),
+            dl_hi: z(ne),
+            sigma: z(ne),
+            nu: z(ne),
+            de: z(ne),
+            x: z(n * nx),
+            u: z(n * nu),
+            p: z(np),
+            dx: z(n * nx),
+            du: z(n * nu),
+            dp: z(np),
+            gx: z(n * nx),
+            gu: z(n * nu),
+            gp: z(np),
+            rdyn: z(n * nx),
+            costate: z((n + 1) * nx),
+            pm: z((n + 1) * nx * nx),
+            kg: z(n * nu * nx),
+            luu: z(n * nu * nu),
+            pv: z((n + 1) * nx),
+            kff: z(n * nu),
+            zx: z(np * n * nx),
+            zu: z(np * n * nu),
+            gcoup: z(n * nx * np),
+            schur: z(np * np),
+            used: vec![false; np],
+            lx: z(n * nx),
+            lu: z(n * nu),
+            lp: z(np),
+            colx: z(n * nx),
+            zero_u: z(n * nu),
+            t1: z(nx.max(nu).max(np)),
+            t2: z(nx.max(nu).max(np)),
+            pb: z(nx * nu),
+            hux: z(nu * nx),
+            pa: z(nx * nx),
+            solution: OcpSolution {
+                x: z(n * nx),
+                u: z(n * nu),
+                p: z(np),
+                y_g: z(n * ng),
+                y_u: z(n * nu),
+                y_p: z(np),
+                ..OcpSolution::default()
+            },
+        })
+    }
+
+    /// The dimensions it solves.
+    #[must_use]
+    pub fn dims(&self) -> OcpDims {
+        self.dims
+    }
+
+    /// Sets the wall-time budget of a solve (`None`: none).
+    pub fn set_time_limit(&mut self, limit: Option<Duration>) {
+        self.settings.time_limit = limit;
+    }
+
+    /// Solves `qp` from the guess `(u, p)` (the states follow by rollout;
+    /// `None`: zero inputs). An iteration or time limit returns the last
+    /// iterate with [`SolveStatus::MaxIterations`] or
+    /// [`SolveStatus::MaxTime`].
+    ///
+    /// # Errors
+    /// Dimensions other than the solver's, or invalid data.
+    pub fn solve(
+        &mut self,
+        qp: &OcpQp,
+        guess: Option<(&[f64], &[f64])>,
+    ) -> Result<&OcpSolution, SolverError> {
+        let t0 = Instant::now();
+        if qp.dims != self.dims {
+            return Err(SolverError::Structure(format!(
+                "dimensions {:?}, solver built for {:?}",
+                qp.dims, self.dims
+            )));
+        }
+        qp.check()?;
+        let (status, iterations) = self.run(qp, guess, t0);
+        let OcpDims {
+            horizon: n, nu, ng, ..
+        } = self.dims;
+        let sol = &mut self.solution;
+        sol.x.copy_from_slice(&self.x);
+        sol.u.copy_from_slice(&self.u);
+        sol.p.copy_from_slice(&self.p);
+        let y = |i: usize| self.l_lo[i] - self.l_hi[i];
+        for i in 0..n * ng {
+            sol.y_g[i] = y(i);
+        }
+        for i in 0..n * nu {
+            sol.y_u[i] = y(n * ng + i);
+        }
+        for j in 0..self.dims.np {
+            sol.y_p[j] = y(n * ng + n * nu + j);
+        }
+        sol.objective = qp.objective(&self.x, &self.u, &self.p);
+        sol.status = status;
+        sol.iterations = iterations;
+        sol.solve_time = t0.elapsed();
+        Ok(&self.solution)
+    }
+
+    fn run(
+        &mut self,
+        qp: &OcpQp,
+        guess: Option<(&[f64], &[f64])>,
+        t0: Instant,
+    ) -> (SolveStatus, u32) {
+        let d = self.dims;
+        let (n, nu, ng, np) = (d.horizon, d.nu, d.ng, d.np);
+        // Start: the guess's inputs and globals, the states rolled out.
+        match guess {
+            Some((u, p)) if u.len() == n * nu && p.len() == np => {
+                self.u.copy_from_slice(u);
+                self.p.copy_from_slice(p);
+            }
+            _ => {
+                self.u.iter_mut().for_each(|v| *v = 0.0);
+                self.p.iter_mut().for_each(|v| *v = 0.0);
+            }
+        }
+        self.rollout(qp);
+        // Bounds of every expression, and a centred start of the slacks.
+        for k in 0..n * ng {
+            self.lo[k] = qp.g_lo[k];
+            self.hi[k] = qp.g_hi[k];
+        }
+        for k in 0..n * nu {
+            self.lo[n * ng + k] = qp.u_lo[k];
+            self.hi[n * ng + k] = qp.u_hi[k];
+        }
+        for j in 0..np {
+            self.lo[n * ng + n * nu + j] = qp.p_lo[j];
+            self.hi[n * ng + n * nu + j] = qp.p_hi[j];
+        }
+        self.expressions(qp);
+        let mut sides = 0usize;
+        for i in 0..self.e.len() {
+            let (lo, hi) = (finite(self.lo[i]), finite(self.hi[i]));
+            self.s_lo[i] = if lo {
+                (self.e[i] - self.lo[i]).max(1.0)
+            } else {
+                1.0
+            };
+            self.s_hi[i] = if hi {
+                (self.hi[i] - self.e[i]).max(1.0)
+            } else {
+                1.0
+            };
+            self.l_lo[i] = if lo { 1.0 } else { 0.0 };
+            self.l_hi[i] = if hi { 1.0 } else { 0.0 };
+            sides += usize::from(lo) + usize::from(hi);
+        }
+        // The globals that some row uses (the others decouple).
+        for j in 0..np {
+            self.used[j] = (0..n * ng).any(|i| qp.eg[i * np + j] != 0.0 && !self.free_row(i));
+        }
+        let eps = self.settings.eps_abs;
+        let mut iters = 0u32;
+        loop {
+            self.expressions(qp);
+            self.gradients(qp);
+            let mu = if sides == 0 {
+                0.0
+            } else {
+                (0..self.e.len())
+                    .map(|i| self.s_lo[i] * self.l_lo[i] + self.s_hi[i] * self.l_hi[i])
+                    .sum::<f64>()
+                    / sides as f64
+            };
+            let (primal, dual, scale) = self.residuals(qp);
+            let eps_dual = eps + self.settings.eps_rel * scale;
+            if primal <= eps && dual <= eps_dual && mu <= eps {
+                return (SolveStatus::Solved, iters);
+            }
+            if iters >= self.settings.max_iter {
+                return (SolveStatus::MaxIterations, iters);
+            }
+            if let Some(limit) = self.settings.time_limit {
+                if t0.elapsed() >= limit {
+                    return (SolveStatus::MaxTime, iters);
+                }
+            }
+            iters += 1;
+            // Σ per expression, then the Riccati factorisation of the
+            // Hessian with the barrier terms, and the responses to the
+            // global variables.
+            for i in 0..self.e.len() {
+                self.sigma[i] = self.l_lo[i] / self.s_lo[i] + self.l_hi[i] / self.s_hi[i];
+            }
+            if !self.factor(qp) {
+                // Barrier terms of 1e12 and more can break the factor
+                // down near the end: close enough is AlmostSolved.
+                let close = primal <= 1e3 * eps && dual <= 1e3 * eps_dual && mu <= 1e3 * eps;
+                let status = if close {
+                    SolveStatus::AlmostSolved
+                } else {
+                    SolveStatus::NumericalError
+                };
+                return (status, iters);
+            }
+            // Predictor (affine: target 0), then the corrector with
+            // Mehrotra's centring σ = (μ_aff/μ)³ and second-order term.
+            self.direction(qp, 0.0, false);
+            let alpha = self.step_length().min(1.0);
+            let mut mu_aff = 0.0;
+            for i in 0..self.e.len() {
+                mu_aff += (self.s_lo[i] + alpha * self.ds_lo[i])
+                    * (self.l_lo[i] + alpha * self.dl_lo[i])
+                    + (self.s_hi[i] + alpha * self.ds_hi[i])
+                        * (self.l_hi[i] + alpha * self.dl_hi[i]);
+            }
+            let sigma = if sides == 0 {
+                0.0
+            } else {
+                (mu_aff / sides as f64 / mu.max(1e-300))
+                    .clamp(0.0, 1.0)
+                    .powi(3)
+            };
+            self.direction(qp, sigma * mu, true);
+            let alpha = (0.995 * self.step_length()).min(1.0);
+            for (v, dv) in self.x.iter_mut().zip(&self.dx) {
+                *v += alpha * dv;
+            }
+            for (v, dv) in self.u.iter_mut().zip(&self.du) {
+                *v += alpha * dv;
+            }
+            for (v, dv) in self.p.iter_mut().zip(&self.dp) {
+                *v += alpha * dv;
+            }
+            for i in 0..self.e.len() {
+                if finite(self.lo[i]) {
+                    self.s_lo[i] = (self.s_lo[i] + alpha * self.ds_lo[i]).max(1e-300);
+                    self.l_lo[i] = (self.l_lo[i] + alpha * self.dl_lo[i]).max(1e-300);
+                }
+                if finite(self.hi[i]) {
+                    self.s_hi[i] = (self.s_hi[i] + alpha * self.ds_hi[i]).max(1e-300);
+                    self.l_hi[i] = (self.l_hi[i] + alpha * self.dl_hi[i]).max(1e-300);
+                }
+            }
+        }
+    }
+
+    /// A row with no finite bound takes no part.
+    fn free_row(&self, i: usize) -> bool {
+        !finite(self.lo[i]) && !finite(self.hi[i])
+    }
+
+    /// States from the inputs by the dynamics.
+    fn rollout(&mut self, qp: &OcpQp) {
+        let OcpDims {
+            horizon: n, nx, nu, ..
+        } = self.dims;
+        for k in 0..n {
+            for i in 0..nx {
+                let prev = if k == 0 {
+                    &qp.x0[..]
+                } else {
+                    &self.x[(k - 1) * nx..k * nx]
+                };
+                let mut v =
+                    qp.c[k * nx + i] + dot(&qp.a[(k * nx + i) * nx..(k * nx + i + 1) * nx], prev);
+                v += dot(
+                    &qp.b[(k * nx + i) * nu..(k * nx + i + 1) * nu],
+                    &self.u[k * nu..(k + 1) * nu],
+                );
+                self.t1[i] = v;
+            }
+            self.x[k * nx..(k + 1) * nx].copy_from_slice(&self.t1[..nx]);
+        }
+    }
+
+    /// e = (rows, inputs, globals) at the iterate.
+    fn expressions(&mut self, qp: &OcpQp) {
+        let OcpDims {
+            horizon: n,
+            nx,
+            nu,
+            ng,
+            np,
+        } = self.dims;
+        for k in 0..n {
+            let xk = &self.x[k * nx..(k + 1) * nx];
+            for i in 0..ng {
+                let row = k * ng + i;
+                self.e[row] = dot(&qp.cg[row * nx..(row + 1) * nx], xk)
+                    + dot(&qp.eg[row * np..(row + 1) * np], &self.p);
+            }
+        }
+        self.e[n * ng..n * ng + n * nu].copy_from_slice(&self.u);
+        self.e[n * ng + n * nu..].copy_from_slice(&self.p);
+    }
+
+    /// ∇f at the iterate, in gx, gu, gp.
+    fn gradients(&mut self, qp: &OcpQp) {
+        let OcpDims {
+            horizon: n, nx, nu, ..
+        } = self.dims;
+        for k in 0..n {
+            let xk = &self.x[k * nx..(k + 1) * nx];
+            for i in 0..nx {
+                let mut g =
+                    qp.qv[k * nx + i] + dot(&qp.q[(k * nx + i) * nx..(k * nx + i + 1) * nx], xk);
+                // S_{k+1}ᵀ u_{k+1}: x_{k+1} (block k) meets u_{k+1}.
+                if k + 1 < n {
+                    for j in 0..nu {
+                        g += qp.s[((k + 1) * nu + j) * nx + i] * self.u[(k + 1) * nu + j];
+                    }
+                }
+                self.gx[k * nx + i] = g;
+            }
+            for j in 0..nu {
+                let mut g = qp.rv[k * nu + j]
+                    + dot(
+                        &qp.r[(k * nu + j) * nu..(k * nu + j + 1) * nu],
+                        &self.u[k * nu..(k + 1) * nu],
+                    );
+                if k >= 1 {
+                    g += dot(
+                        &qp.s[(k * nu + j) * nx..(k * nu + j + 1) * nx],
+                        &self.x[(k - 1) * nx..k * nx],
+                    );
+                }
+                self.gu[k * nu + j] = g;
+            }
+        }
+        for j in 0..self.dims.np {
+            self.gp[j] = qp.w[j] * self.p[j] + qp.pv[j];
+        }
+    }
+
+    /// The largest primal (dynamics, bounds) and dual (stationarity)
+    /// residuals, with the costate from the states' stationarity, and the
+    /// scale the dual one is relative to (gradients and multipliers).
+    fn residuals(&mut self, qp: &OcpQp) -> (f64, f64, f64) {
+        let OcpDims {
+            horizon: n, nx, nu, ..
+        } = self.dims;
+        let mut primal = 0.0f64;
+        for k in 0..n {
+            for i in 0..nx {
+                let prev = if k == 0 {
+                    &qp.x0[..]
+                } else {
+                    &self.x[(k - 1) * nx..k * nx]
+                };
+                let r = qp.c[k * nx + i]
+                    + dot(&qp.a[(k * nx + i) * nx..(k * nx + i + 1) * nx], prev)
+                    + dot(
+                        &qp.b[(k * nx + i) * nu..(k * nx + i + 1) * nu],
+                        &self.u[k * nu..(k + 1) * nu],
+                    )
+                    - self.x[k * nx + i];
+                self.rdyn[k * nx + i] = r;
+                primal = primal.max(r.abs());
+            }
+        }
+        for i in 0..self.e.len() {
+            if finite(self.lo[i]) {
+                primal = primal.max((self.e[i] - self.lo[i] - self.s_lo[i]).abs());
+            }
+            if finite(self.hi[i]) {
+                primal = primal.max((self.hi[i] - self.e[i] - self.s_hi[i]).abs());
+            }
+        }
+        // Stationarity: ∇f − Jeᵀ(λ_lo − λ_hi) + the dynamics' terms. With
+        // the costate π_N = ∂/∂x_N, π_k = ∂/∂x_k + A_kᵀ π_{k+1} the states'
+        // rows hold exactly; the inputs' and the globals' are the residual.
+        let mut scale = 1.0f64;
+        for i in 0..self.e.len() {
+            self.nu[i] = self.l_lo[i] - self.l_hi[i];
+            scale = scale.max(self.nu[i].abs());
+        }
+        for v in self.gu.iter().chain(&self.gp) {
+            scale = scale.max(v.abs());
+        }
+        self.lagrangian_gradient(qp);
+        let cs = &mut self.costate;
+        cs[n * nx..(n + 1) * nx].copy_from_slice(&self.lx[(n - 1) * nx..n * nx]);
+        for k in (1..n).rev() {
+            for i in 0..nx {
+                let mut v = self.lx[(k - 1) * nx + i];
+                for r in 0..nx {
+                    v += qp.a[(k * nx + r) * nx + i] * cs[(k + 1) * nx + r];
+                }
+                cs[k * nx + i] = v;
+            }
+        }
+        let mut dual = 0.0f64;
+        for k in 0..n {
+            for j in 0..nu {
+                let mut v = self.lu[k * nu + j];
+                for r in 0..nx {
+                    v += qp.b[(k * nx + r) * nu + j] * cs[(k + 1) * nx + r];
+                }
+                dual = dual.max(v.abs());
+            }
+        }
+        for &v in &self.lp {
+            dual = dual.max(v.abs());
+        }
+        (primal, dual, scale)
+    }
+
+    /// (lx, lu, lp) = ∇f − Jeᵀ ν.
+    fn lagrangian_gradient(&mut self, qp: &OcpQp) {
+        let OcpDims {
+            horizon: n,
+            nx,
+            nu,
+            ng,
+            np,
+        } = self.dims;
+        self.lx.copy_from_slice(&self.gx);
+        self.lu.copy_from_slice(&self.gu);
+        self.lp.copy_from_slice(&self.gp);
+        for row in 0..n * ng {
+            let v = self.nu[row];
+            if v == 0.0 {
+                continue;
+            }
+            let k = row / ng;
+            for i in 0..nx {
+                self.lx[k * nx + i] -= v * qp.cg[row * nx + i];
+            }
+            for j in 0..np {
+                self.lp[j] -= v * qp.eg[row * np + j];
+            }
+        }
+        for i in 0..n * nu {
+            self.lu[i] -= self.nu[n * ng + i];
+        }
+        for j in 0..np {
+            self.lp[j] -= self.nu[n * ng + n * nu + j];
+        }
+    }
+
+    /// Riccati factorisation with the barrier Hessian, and the coupling
+    /// of the states to the global variables; false on a breakdown.
+    fn factor(&mut self, qp: &OcpQp) -> bool {
+        let OcpDims {
+            horizon: n,
+            nx,
+            nu,
+            ng,
+            np,
+        } = self.dims;
+        // P_N = Q_N + C_Nᵀ Σ C_N (x_N at block N − 1).
+        let pn = n * nx * nx;
+        self.pm[pn..pn + nx * nx].copy_from_slice(&qp.q[(n - 1) * nx * nx..n * nx * nx]);
+        self.add_ctsc(qp, n - 1, n);
+        for k in (0..n).rev() {
+            let a = &qp.a[k * nx * nx..(k + 1) * nx * nx];
+            let b = &qp.b[k * nx * nu..(k + 1) * nx * nu];
+            let (head, tail) = self.pm.split_at_mut((k + 1) * nx * nx);
+            let p1 = &tail[..nx * nx];
+            // P B (nx × nu).
+            for i in 0..nx {
+                for j in 0..nu {
+                    self.pb[i * nu + j] = (0..nx).map(|r| p1[i * nx + r] * b[r * nu + j]).sum();
+                }
+            }
+            // H_uu = R + Σ_u + Bᵀ P B, factored.
+            let l = &mut self.luu[k * nu * nu..(k + 1) * nu * nu];
+            for i in 0..nu {
+                for j in 0..nu {
+                    let mut v = qp.r[(k * nu + i) * nu + j];
+                    v += (0..nx)
+                        .map(|r| b[r * nu + i] * self.pb[r * nu + j])
+                        .sum::<f64>();
+                    if i == j {
+                        v += self.sigma[n * ng + k * nu + i];
+                    }
+                    l[i * nu + j] = v;
+                }
+            }
+            if !cholesky(l, nu) {
+                return false;
+            }
+            if k == 0 {
+                break;
+            }
+            // H_ux = S + Bᵀ P A (nu × nx); P A (nx × nx).
+            for i in 0..nx {
+                for j in 0..nx {
+                    self.pa[i * nx + j] = (0..nx).map(|r| p1[i * nx + r] * a[r * nx + j]).sum();
+                }
+            }
+            for i in 0..nu {
+                for j in 0..nx {
+                    self.hux[i * nx + j] = qp.s[(k * nu + i) * nx + j]
+                        + (0..nx)
+                            .map(|r| self.pb[r * nu + i] * a[r * nx + j])
+                            .sum::<f64>();
+                }
+            }
+            // P_k = Q + Aᵀ P A − H_uxᵀ H_uu⁻¹ H_ux, and K = −H_uu⁻¹ H_ux,
+            // column by column.
+            let pk = &mut head[k * nx * nx..];
+            for i in 0..nx {
+                for j in 0..nx {
+                    pk[i * nx + j] = qp.q[((k - 1) * nx + i) * nx + j]
+                        + (0..nx)
+                            .map(|r| a[r * nx + i] * self.pa[r * nx + j])
+                            .sum::<f64>();
+                }
+            }
+            let kg = &mut self.kg[k * nu * nx..(k + 1) * nu * nx];
+            for j in 0..nx {
+                for i in 0..nu {
+                    self.t1[i] = self.hux[i * nx + j];
+                }
+                chol_solve(
+                    &self.luu[k * nu * nu..(k + 1) * nu * nu],
+                    nu,
+                    &mut self.t1[..nu],
+                );
+                for i in 0..nx {
+                    pk[i * nx + j] -= (0..nu)
+                        .map(|r| self.hux[r * nx + i] * self.t1[r])
+                        .sum::<f64>();
+                }
+                for i in 0..nu {
+                    kg[i * nx + j] = -self.t1[i];
+                }
+            }
+            self.add_ctsc(qp, k - 1, k);
+            symmetrize(&mut self.pm[k * nx * nx..(k + 1) * nx * nx], nx);
+        }
+        // The coupling G_k = C_kᵀ Σ E_k (x_k at block k − 1).
+        for k in 0..n {
+            for i in 0..nx {
+                for j in 0..np {
+                    let mut v = 0.0;
+                    for g in 0..ng {
+                        let row = k * ng + g;
+                        v += qp.cg[row * nx + i] * self.sigma[row] * qp.eg[row * np + j];
+                    }
+                    self.gcoup[(k * nx + i) * np + j] = v;
+                }
+            }
+        }
+        true
+    }
+
+    /// Adds C_bᵀ Σ C_b (rows of block `block`) to P_{stage}.
+    fn add_ctsc(&mut self, qp: &OcpQp, block: usize, stage: usize) {
+        let OcpDims { nx, ng, .. } = self.dims;
+        let p = &mut self.pm[stage * nx * nx..(stage + 1) * nx * nx];
+        for g in 0..ng {
+            let row = block * ng + g;
+            let sg = self.sigma[row];
+            if sg == 0.0 {
+                continue;
+            }
+            let c = &qp.cg[row * nx..(row + 1) * nx];
+            for i in 0..nx {
+                for j in 0..nx {
+                    p[i * nx + j] += c[i] * sg * c[j];
+                }
+            }
+        }
+    }
+
+    /// The Riccati solve of the LQ problem with linear terms (gx, gu) and
+    /// dynamics offsets `off` (None: zero): dx, du into (ox, ou).
+    fn lq_solve(
+        &mut self,
+        qp: &OcpQp,
+        gx: &[f64],
+        gu: &[f64],
+        off: Option<&[f64]>,
+        ox: &mut [f64],
+        ou: &mut [f64],
+    ) {
+        let OcpDims {
+            horizon: n, nx, nu, ..
+        } = self.dims;
+        let c = |k: usize, i: usize| off.map_or(0.0, |o| o[k * nx + i]);
+        // p_N = g_{x_N}.
+        self.pv[n * nx..(n + 1) * nx].copy_from_slice(&gx[(n - 1) * nx..n * nx]);
+        for k in (0..n).rev() {
+            let p1 = &self.pm[(k + 1) * nx * nx..(k + 2) * nx * nx];
+            // v = P c + p.
+            for i in 0..nx {
+                self.t1[i] = self.pv[(k + 1) * nx + i]
+                    + (0..nx).map(|r| p1[i * nx + r] * c(k, r)).sum::<f64>();
+            }
+            // h_u = g_u + Bᵀ v; kff = −H_uu⁻¹ h_u.
+            for j in 0..nu {
+                self.t2[j] = gu[k * nu + j]
+                    + (0..nx)
+                        .map(|r| qp.b[(k * nx + r) * nu + j] * self.t1[r])
+                        .sum::<f64>();
+            }
+            let h = &mut self.kff[k * nu..(k + 1) * nu];
+            h.copy_from_slice(&self.t2[..nu]);
+            chol_solve(&self.luu[k * nu * nu..(k + 1) * nu * nu], nu, h);
+            h.iter_mut().for_each(|v| *v = -*v);
+            if k >= 1 {
+                // p_k = g_x + Aᵀ v + Kᵀ h_u.
+                let kg = &self.kg[k * nu * nx..(k + 1) * nu * nx];
+                for i in 0..nx {
+                    let mut v = gx[(k - 1) * nx + i];
+                    v += (0..nx)
+                        .map(|r| qp.a[(k * nx + r) * nx + i] * self.t1[r])
+                        .sum::<f64>();
+                    v += (0..nu).map(|r| kg[r * nx + i] * self.t2[r]).sum::<f64>();
+                    self.pv[k * nx + i] = v;
+                }
+            }
+        }
+        // Forward: dx_0 = 0.
+        for k in 0..n {
+            for j in 0..nu {
+                let mut v = self.kff[k * nu + j];
+                if k >= 1 {
+                    v += dot(
+                        &self.kg[(k * nu + j) * nx..(k * nu + j + 1) * nx],
+                        &ox[(k - 1) * nx..k * nx],
+                    );
+                }
+                ou[k * nu + j] = v;
+            }
+            for i in 0..nx {
+                let mut v = c(k, i)
+                    + dot(
+                        &qp.b[(k * nx + i) * nu..(k * nx + i + 1) * nu],
+                        &ou[k * nu..(k + 1) * nu],
+                    );
+                if k >= 1 {
+                    v += dot(
+                        &qp.a[(k * nx + i) * nx..(k * nx + i + 1) * nx],
+                        &ox[(k - 1) * nx..k * nx],
+                    );
+                }
+                ox[k * nx + i] = v;
+            }
+        }
+    }
+
+    /// The Newton direction for complementarity target `target` (σμ), with
+    /// the second-order term of the last predictor when `corrector`.
+    fn direction(&mut self, qp: &OcpQp, target: f64, corrector: bool) {
+        let OcpDims {
+            horizon: n,
+            nx,
+            nu,
+            ng,
+            np,
+        } = self.dims;
+        // ν per expression: (τ/s − Σ r) of the lower side minus the upper's.
+        for i in 0..self.e.len() {
+            let mut v = 0.0;
+            if finite(self.lo[i]) {
+                let r = self.e[i] - self.lo[i] - self.s_lo[i];
+                let tau = target
+                    - if corrector {
+                        self.ds_lo[i] * self.dl_lo[i]
+                    } else {
+                        0.0
+                    };
+                v += (tau - self.l_lo[i] * r) / self.s_lo[i];
+            }
+            if finite(self.hi[i]) {
+                let r = self.hi[i] - self.e[i] - self.s_hi[i];
+                let tau = target
+                    - if corrector {
+                        self.ds_hi[i] * self.dl_hi[i]
+                    } else {
+                        0.0
+                    };
+                v -= (tau - self.l_hi[i] * r) / self.s_hi[i];
+            }
+            self.nu[i] = v;
+        }
+        // The LQ problem's linear terms ∇f − Jeᵀν; the base solve with the
+        // dynamics residuals as offsets.
+        self.lagrangian_gradient(qp);
+        let (lx, lu, rdyn) = (
+            std::mem::take(&mut self.lx),
+            std::mem::take(&mut self.lu),
+            std::mem::take(&mut self.rdyn),
+        );
+        let (mut dx, mut du) = (std::mem::take(&mut self.dx), std::mem::take(&mut self.du));
+        self.lq_solve(qp, &lx, &lu, Some(&rdyn), &mut dx, &mut du);
+        (self.lx, self.lu, self.rdyn) = (lx, lu, rdyn);
+        // The responses Z_j to a unit change of each used global variable
+        // (the predictor computes them; the corrector's Σ is the same).
+        if !corrector {
+            let (mut colx, zero_u) = (
+                std::mem::take(&mut self.colx),
+                std::mem::take(&mut self.zero_u),
+            );
+            let (mut zx, mut zu) = (std::mem::take(&mut self.zx), std::mem::take(&mut self.zu));
+            for j in 0..np {
+                if !self.used[j] {
+                    continue;
+                }
+                for r in 0..n * nx {
+                    colx[r] = self.gcoup[r * np + j];
+                }
+                self.lq_solve(
+                    qp,
+                    &colx,
+                    &zero_u,
+                    None,
+                    &mut zx[j * n * nx..(j + 1) * n * nx],
+                    &mut zu[j * n * nu..(j + 1) * n * nu],
+                );
+            }
+            (self.colx, self.zero_u, self.zx, self.zu) = (colx, zero_u, zx, zu);
+        }
+        // The Schur system (H_p + Σ_p + Σ EᵀΣE + Gᵀ Z) dp = −l_p − Gᵀ dx₀.
+        let ne0 = self.e.len() - np;
+        for a in 0..np {
+            for b in 0..np {
+                let mut v = self.ete(qp, a, b);
+                if a == b {
+                    v += qp.w[a] + self.sigma[ne0 + a];
+                }
+                if self.used[b] {
+                    v += (0..n * nx)
+                        .map(|r| self.gcoup[r * np + a] * self.zx[b * n * nx + r])
+                        .sum::<f64>();
+                }
+                self.schur[a * np + b] = v;
+            }
+            self.dp[a] = -self.lp[a]
+                - (0..n * nx)
+                    .map(|r| self.gcoup[r * np + a] * dx[r])
+                    .sum::<f64>();
+        }
+        symmetrize(&mut self.schur, np);
+        if np > 0 {
+            // Positive definite by construction (w > 0); a breakdown leaves
+            // dp as the right-hand side, and the step length guards.
+            if cholesky(&mut self.schur, np) {
+                chol_solve(&self.schur, np, &mut self.dp);
+            }
+        }
+        for j in (0..np).filter(|&j| self.used[j]) {
+            let dpj = self.dp[j];
+            for r in 0..n * nx {
+                dx[r] += dpj * self.zx[j * n * nx + r];
+            }
+            for r in 0..n * nu {
+                du[r] += dpj * self.zu[j * n * nu + r];
+            }
+        }
+        // de = Je (dx, du, dp); then ds and dλ per side.
+        for k in 0..n {
+            for g in 0..ng {
+                let row = k * ng + g;
+                self.de[row] = dot(&qp.cg[row * nx..(row + 1) * nx], &dx[k * nx..(k + 1) * nx])
+                    + dot(&qp.eg[row * np..(row + 1) * np], &self.dp);
+            }
+        }
+        self.de[n * ng..n * ng + n * nu].copy_from_slice(&du);
+        self.de[n * ng + n * nu..].copy_from_slice(&self.dp);
+        (self.dx, self.du) = (dx, du);
+        for i in 0..self.e.len() {
+            if finite(self.lo[i]) {
+                let r = self.e[i] - self.lo[i] - self.s_lo[i];
+                let tau = target
+                    - if corrector {
+                        self.ds_lo[i] * self.dl_lo[i]
+                    } else {
+                        0.0
+                    };
+                let ds = self.de[i] + r;
+                self.dl_lo[i] = (tau - self.l_lo[i] * ds) / self.s_lo[i] - self.l_lo[i];
+                self.ds_lo[i] = ds;
+            }
+            if finite(self.hi[i]) {
+                let r = self.hi[i] - self.e[i] - self.s_hi[i];
+                let tau = target
+                    - if corrector {
+                        self.ds_hi[i] * self.dl_hi[i]
+                    } else {
+                        0.0
+                    };
+                let ds = -self.de[i] + r;
+                self.dl_hi[i] = (tau - self.l_hi[i] * ds) / self.s_hi[i] - self.l_hi[i];
+                self.ds_hi[i] = ds;
+            }
+        }
+    }
+
+    /// Σ_k (E_kᵀ Σ E_k)_{ab}.
+    fn ete(&self, qp: &OcpQp, a: usize, b: usize) -> f64 {
+        let OcpDims {
+            horizon: n, ng, np, ..
+        } = self.dims;
+        (0..n * ng)
+            .map(|row| qp.eg[row * np + a] * self.sigma[row] * qp.eg[row * np + b])
+            .sum()
+    }
+
+    /// The largest step keeping every slack and multiplier positive (∞
+    /// when nothing limits it).
+    fn step_length(&self) -> f64 {
+        let mut alpha = f64::INFINITY;
+        let mut limit = |v: f64, dv: f64| {
+            if dv < 0.0 {
+                alpha = alpha.min(-v / dv);
+            }
+        };
+        for i in 0..self.e.len() {
+            if finite(self.lo[i]) {
+                limit(self.s_lo[i], self.ds_lo[i]);
+                limit(self.l_lo[i], self.dl_lo[i]);
+            }
+            if finite(self.hi[i]) {
+                limit(self.s_hi[i], self.ds_hi[i]);
+                limit(self.l_hi[i], self.dl_hi[i]);
+            }
+        }
+        alpha
+    }
+}
+
+fn finite(b: f64) -> bool {
+    b.abs() < crate::INFINITY_BOUND
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// xᵀ M x for the n × n row-major block at the start of `m` (n = x.len()).
+fn quad(m: &[f64], x: &[f64]) -> f64 {
+    let n = x.len();
+    (0..n).map(|i| x[i] * dot(&m[i * n..(i + 1) * n], x)).sum()
+}
+
+fn symmetrize(m: &mut [f64], n: usize) {
+    for i in 0..n {
+        for j in i + 1..n {
+            let v = 0.5 * (m[i * n + j] + m[j * n + i]);
+            m[i * n + j] = v;
+            m[j * n + i] = v;
+        }
+    }
+}
+
+/// In-place Cholesky of the n × n row-major `m` (lower factor, upper part
+/// left as it was); false when not positive definite.
+fn cholesky(m: &mut [f64], n: usize) -> bool {
+    for j in 0..n {
+        let mut d = m[j * n + j];
+        for k in 0..j {
+            d -= m[j * n + k] * m[j * n + k];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let d = d.sqrt();
+        m[j * n + j] = d;
+        for i in j + 1..n {
+            let mut v = m[i * n + j];
+            for k in 0..j {
+                v -= m[i * n + k] * m[j * n + k];
+            }
+            m[i * n + j] = v / d;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b in place with the factor of [`cholesky`].
+fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[i * n + k] * b[k];
+        }
+        b[i] = v / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut v = b[i];
+        for k in i + 1..n {
+            v -= l[k * n + i] * b[k];
+        }
+        b[i] = v / l[i * n + i];
+    }
+}

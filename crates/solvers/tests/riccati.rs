@@ -1,0 +1,457 @@
+//! The Riccati interior point ([`RiccatiQp`]) against Clarabel and the dense
+//! active-set method on random optimal-control QPs (the same problem as a
+//! sparse QP), with its own KKT residuals, limits and statuses.
+
+#![allow(clippy::unwrap_used)]
+
+use proptest::prelude::*;
+use sidestep_solvers::{
+    ClarabelQp, CscMatrix, DenseQp, OcpDims, OcpQp, QpProblem, QpSettings, QpSolver, RiccatiQp,
+    SolveStatus,
+};
+
+/// A small deterministic generator (xorshift64*).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        let v = self.0.wrapping_mul(0x2545_F491_4F6C_DD1D);
+        (v >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn sym(&mut self) -> f64 {
+        2.0 * self.next() - 1.0
+    }
+}
+
+/// A random feasible OCP QP: stable-ish dynamics, positive definite stage
+/// costs with cross terms, input boxes, rows on the states sharing the
+/// global variables (slack-like: p ≥ 0 with a weight), some rows absent.
+fn random(seed: u64, dims: OcpDims) -> OcpQp {
+    let OcpDims {
+        horizon: n,
+        nx,
+        nu,
+        ng,
+        np,
+    } = dims;
+    let mut g = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut qp = OcpQp::new(dims);
+    for v in &mut qp.x0 {
+        *v = g.sym();
+    }
+    for k in 0..n {
+        for i in 0..nx {
+            for j in 0..nx {
+                qp.a[(k * nx + i) * nx + j] = f64::from(u8::from(i == j)) + 0.2 * g.sym();
+            }
+            for j in 0..nu {
+                qp.b[(k * nx + i) * nu + j] = 0.5 * g.sym();
+            }
+            qp.c[k * nx + i] = 0.1 * g.sym();
+        }
+        // A positive definite (x, u) block: MᵀM + 0.1 I.
+        let d = nx + nu;
+        let m: Vec<f64> = (0..d * d).map(|_| g.sym()).collect();
+        let h = |i: usize, j: usize| {
+            (0..d).map(|r| m[r * d + i] * m[r * d + j]).sum::<f64>()
+                + if i == j { 0.1 } else { 0.0 }
+        };
+        for i in 0..nu {
+            for j in 0..nu {
+                qp.r[(k * nu + i) * nu + j] = h(nx + i, nx + j);
+            }
+            for j in 0..nx {
+                // S_k for k ≥ 1 (x_0 is fixed).
+                qp.s[(k * nu + i) * nx + j] = if k >= 1 { h(nx + i, j) } else { 0.0 };
+            }
+            qp.rv[k * nu + i] = g.sym();
+            qp.u_lo[k * nu + i] = -1.0;
+            qp.u_hi[k * nu + i] = 1.0;
+        }
+        // Q of x_{k+1} (block k); blocks 0 … N−2 are redrawn below with
+        // their S, x_N's stays.
+        for i in 0..nx {
+            for j in 0..nx {
+                qp.q[(k * nx + i) * nx + j] = h(i, j);
+            }
+            qp.qv[k * nx + i] = g.sym();
+        }
+    }
+    // Every stage k ≥ 1: [Q_k S_kᵀ; S_k R_k] from one positive definite
+    // block (Q of x_k is block k − 1), so the whole Hessian is positive
+    // definite.
+    for k in 1..n {
+        let d = nx + nu;
+        let m: Vec<f64> = (0..d * d).map(|_| g.sym()).collect();
+        let h = |i: usize, j: usize| {
+            (0..d).map(|r| m[r * d + i] * m[r * d + j]).sum::<f64>()
+                + if i == j { 0.1 } else { 0.0 }
+        };
+        for i in 0..nx {
+            for j in 0..nx {
+                qp.q[((k - 1) * nx + i) * nx + j] = h(i, j);
+            }
+        }
+        for i in 0..nu {
+            for j in 0..nu {
+                qp.r[(k * nu + i) * nu + j] = h(nx + i, nx + j);
+            }
+            for j in 0..nx {
+                qp.s[(k * nu + i) * nx + j] = h(nx + i, j);
+            }
+        }
+    }
+    // A feasible point: random inputs in the box rolled out, p = 0.
+    let mut x = qp.x0.clone();
+    let mut xs = Vec::new();
+    for k in 0..n {
+        let u: Vec<f64> = (0..nu).map(|_| 0.8 * g.sym()).collect();
+        let next: Vec<f64> = (0..nx)
+            .map(|i| {
+                qp.c[k * nx + i]
+                    + (0..nx)
+                        .map(|j| qp.a[(k * nx + i) * nx + j] * x[j])
+                        .sum::<f64>()
+                    + (0..nu)
+                        .map(|j| qp.b[(k * nx + i) * nu + j] * u[j])
+                        .sum::<f64>()
+            })
+            .collect();
+        xs.push(next.clone());
+        x = next;
+    }
+    for k in 0..n {
+        for r in 0..ng {
+            let row = k * ng + r;
+            for i in 0..nx {
+                qp.cg[row * nx + i] = g.sym();
+            }
+            // Each row may lean on one global variable, as an obstacle row
+            // on its slack.
+            if np > 0 && g.next() < 0.7 {
+                qp.eg[row * np + (row % np)] = 1.0;
+            }
+            let val: f64 = (0..nx).map(|i| qp.cg[row * nx + i] * xs[k][i]).sum();
+            match (g.next() * 4.0) as u32 {
+                0 => {} // absent
+                1 => qp.g_lo[row] = val - 0.1 * g.next(),
+                2 => qp.g_hi[row] = val + 0.1 * g.next(),
+                _ => {
+                    qp.g_lo[row] = val - 0.2 * g.next();
+                    qp.g_hi[row] = val + 0.2 * g.next();
+                }
+            }
+        }
+    }
+    for j in 0..np {
+        qp.w[j] = 1.0 + 10.0 * g.next();
+        qp.pv[j] = 5.0 * g.next();
+        qp.p_lo[j] = 0.0;
+    }
+    qp
+}
+
+/// A sparse row: entries (column, value) and its bounds.
+type Row = (Vec<(usize, f64)>, f64, f64);
+
+/// The same problem as a sparse QP over (u_0…u_{N−1}, x_1…x_N, p).
+fn sparse(qp: &OcpQp) -> QpProblem {
+    let OcpDims {
+        horizon: n,
+        nx,
+        nu,
+        ng,
+        np,
+    } = qp.dims;
+    let vars = n * nu + n * nx + np;
+    let (iu, ix, ip) = (
+        |k: usize| k * nu,
+        |k: usize| n * nu + (k - 1) * nx,
+        n * nu + n * nx,
+    );
+    let mut p = vec![0.0; vars * vars];
+    let mut q = vec![0.0; vars];
+    for k in 0..n {
+        for i in 0..nu {
+            for j in 0..nu {
+                p[(iu(k) + i) * vars + iu(k) + j] = qp.r[(k * nu + i) * nu + j];
+            }
+            q[iu(k) + i] = qp.rv[k * nu + i];
+            if k >= 1 {
+                for j in 0..nx {
+                    let v = qp.s[(k * nu + i) * nx + j];
+                    p[(iu(k) + i) * vars + ix(k) + j] = v;
+                    p[(ix(k) + j) * vars + iu(k) + i] = v;
+                }
+            }
+        }
+        for i in 0..nx {
+            for j in 0..nx {
+                p[(ix(k + 1) + i) * vars + ix(k + 1) + j] = qp.q[(k * nx + i) * nx + j];
+            }
+            q[ix(k + 1) + i] = qp.qv[k * nx + i];
+        }
+    }
+    for j in 0..np {
+        p[(ip + j) * vars + ip + j] = qp.w[j];
+        q[ip + j] = qp.pv[j];
+    }
+    let mut rows: Vec<Row> = Vec::new();
+    for k in 0..n {
+        for i in 0..nx {
+            let mut r = vec![(ix(k + 1) + i, 1.0)];
+            let mut rhs = qp.c[k * nx + i];
+            for j in 0..nx {
+                let a = qp.a[(k * nx + i) * nx + j];
+                if k == 0 {
+                    rhs += a * qp.x0[j];
+                } else {
+                    r.push((ix(k) + j, -a));
+                }
+            }
+            for j in 0..nu {
+                r.push((iu(k) + j, -qp.b[(k * nx + i) * nu + j]));
+            }
+            rows.push((r, rhs, rhs));
+        }
+    }
+    for k in 0..n {
+        for g in 0..ng {
+            let row = k * ng + g;
+            let mut r: Vec<(usize, f64)> = (0..nx)
+                .map(|i| (ix(k + 1) + i, qp.cg[row * nx + i]))
+                .collect();
+            r.extend((0..np).map(|j| (ip + j, qp.eg[row * np + j])));
+            rows.push((r, qp.g_lo[row], qp.g_hi[row]));
+        }
+        for i in 0..nu {
+            rows.push((
+                vec![(iu(k) + i, 1.0)],
+                qp.u_lo[k * nu + i],
+                qp.u_hi[k * nu + i],
+            ));
+        }
+    }
+    for j in 0..np {
+        rows.push((vec![(ip + j, 1.0)], qp.p_lo[j], qp.p_hi[j]));
+    }
+    let m = rows.len();
+    let mut a = vec![0.0; m * vars];
+    let (mut l, mut u) = (Vec::new(), Vec::new());
+    for (i, (r, lo, hi)) in rows.iter().enumerate() {
+        for &(c, v) in r {
+            a[i * vars + c] += v;
+        }
+        l.push(*lo);
+        u.push(*hi);
+    }
+    let csc = |d: &[f64], rows: usize, upper: bool| {
+        let (mut colptr, mut rowval, mut nzval) = (vec![0], Vec::new(), Vec::new());
+        for c in 0..vars {
+            for r in 0..rows {
+                let v = d[r * vars + c];
+                if v != 0.0 && (!upper || r <= c) {
+                    rowval.push(r);
+                    nzval.push(v);
+                }
+            }
+            colptr.push(rowval.len());
+        }
+        CscMatrix::new(rows, vars, colptr, rowval, nzval)
+    };
+    QpProblem::new(csc(&p, vars, true), q, csc(&a, m, false), l, u).unwrap()
+}
+
+fn dims(horizon: usize, ng: usize, np: usize) -> OcpDims {
+    OcpDims {
+        horizon,
+        nx: 3,
+        nu: 2,
+        ng,
+        np,
+    }
+}
+
+fn tight() -> QpSettings {
+    QpSettings {
+        eps_abs: 1e-9,
+        eps_rel: 1e-9,
+        max_iter: 100,
+        ..QpSettings::default()
+    }
+}
+
+/// Solves `qp` with the Riccati method and with Clarabel on its sparse
+/// form; returns the two objectives and the largest difference of the
+/// primal solutions.
+fn agree(qp: &OcpQp) -> (f64, f64, f64, u32) {
+    let mut ric = RiccatiQp::new(qp.dims, tight()).unwrap();
+    let sol = ric.solve(qp, None).unwrap().clone();
+    assert_eq!(sol.status, SolveStatus::Solved, "{:?}", qp.dims);
+    let sp = sparse(qp);
+    let mut cl = ClarabelQp::setup(&sp, &tight()).unwrap();
+    let c = cl.solve().unwrap();
+    assert_eq!(c.status, SolveStatus::Solved);
+    let OcpDims {
+        horizon: n, nx, nu, ..
+    } = qp.dims;
+    let ours: Vec<f64> = sol.u.iter().chain(&sol.x).chain(&sol.p).copied().collect();
+    let diff = ours
+        .iter()
+        .zip(&c.x)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert_eq!(ours.len(), n * nu + n * nx + qp.dims.np);
+    (sol.objective, sp.objective(&c.x), diff, sol.iterations)
+}
+
+#[test]
+fn an_unconstrained_lq_is_solved_in_one_step_exactly() {
+    // No bounds at all: one Newton step is the Riccati solution.
+    let mut qp = random(1, dims(12, 0, 0));
+    qp.u_lo.iter_mut().for_each(|v| *v = f64::NEG_INFINITY);
+    qp.u_hi.iter_mut().for_each(|v| *v = f64::INFINITY);
+    let (ours, clarabel, diff, iters) = agree(&qp);
+    assert!(iters <= 2, "{iters} iterations");
+    assert!(diff < 1e-7 && (ours - clarabel).abs() < 1e-7 * (1.0 + clarabel.abs()));
+}
+
+#[test]
+fn riccati_agrees_with_clarabel_on_random_ocp_qps() {
+    for seed in 0..40 {
+        let (n, ng, np) = [(5, 2, 1), (10, 4, 2), (20, 3, 3), (8, 0, 0)][seed as usize % 4];
+        let qp = random(seed, dims(n, ng, np));
+        let (ours, clarabel, diff, iters) = agree(&qp);
+        assert!(
+            (ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()),
+            "seed {seed}: J {ours} against Clarabel's {clarabel}"
+        );
+        assert!(diff < 1e-4, "seed {seed}: solutions differ by {diff}");
+        assert!(iters <= 40, "seed {seed}: {iters} iterations");
+    }
+}
+
+#[test]
+fn riccati_agrees_with_the_dense_active_set_method() {
+    // DenseQp needs a positive definite Hessian over all variables: the
+    // random stage blocks and w > 0 give one.
+    for seed in 100..110 {
+        let qp = random(seed, dims(10, 3, 2));
+        let sp = sparse(&qp);
+        let mut dense = DenseQp::setup(&sp, &tight()).unwrap();
+        let d = dense.solve().unwrap().clone();
+        assert_eq!(d.status, SolveStatus::Solved, "seed {seed}");
+        let mut ric = RiccatiQp::new(qp.dims, tight()).unwrap();
+        let r = ric.solve(&qp, None).unwrap();
+        let jd = sp.objective(&d.x);
+        assert!(
+            (r.objective - jd).abs() <= 1e-6 * (1.0 + jd.abs()),
+            "seed {seed}: {} against {jd}",
+            r.objective
+        );
+    }
+}
+
+#[test]
+fn its_answers_satisfy_the_kkt_conditions() {
+    let qp = random(7, dims(15, 4, 2));
+    let mut ric = RiccatiQp::new(qp.dims, tight()).unwrap();
+    let sol = ric.solve(&qp, None).unwrap().clone();
+    assert_eq!(sol.status, SolveStatus::Solved);
+    let sp = sparse(&qp);
+    let OcpDims {
+        horizon: n,
+        nx,
+        nu,
+        ng,
+        np,
+    } = qp.dims;
+    let z: Vec<f64> = sol.u.iter().chain(&sol.x).chain(&sol.p).copied().collect();
+    // Primal: every row of the sparse form within its bounds.
+    let m = sp.m();
+    let mut az = vec![0.0; m];
+    for c in 0..sp.n() {
+        for k in sp.a.colptr[c]..sp.a.colptr[c + 1] {
+            az[sp.a.rowval[k]] += sp.a.nzval[k] * z[c];
+        }
+    }
+    for r in 0..m {
+        assert!(
+            az[r] >= sp.l[r] - 1e-7 && az[r] <= sp.u[r] + 1e-7,
+            "row {r}"
+        );
+    }
+    // Complementarity: a multiplier only on an active bound, with the sign
+    // of its side.
+    let check = |y: f64, v: f64, lo: f64, hi: f64| {
+        if y > 1e-6 {
+            assert!((v - lo).abs() < 1e-5, "lower multiplier {y} off its bound");
+        }
+        if y < -1e-6 {
+            assert!((v - hi).abs() < 1e-5, "upper multiplier {y} off its bound");
+        }
+    };
+    for k in 0..n {
+        for g in 0..ng {
+            let row = k * ng + g;
+            let v: f64 = (0..nx)
+                .map(|i| qp.cg[row * nx + i] * sol.x[k * nx + i])
+                .sum::<f64>()
+                + (0..np).map(|j| qp.eg[row * np + j] * sol.p[j]).sum::<f64>();
+            check(sol.y_g[row], v, qp.g_lo[row], qp.g_hi[row]);
+        }
+        for i in 0..nu {
+            check(
+                sol.y_u[k * nu + i],
+                sol.u[k * nu + i],
+                qp.u_lo[k * nu + i],
+                qp.u_hi[k * nu + i],
+            );
+        }
+    }
+    for j in 0..np {
+        check(sol.y_p[j], sol.p[j], qp.p_lo[j], qp.p_hi[j]);
+    }
+}
+
+#[test]
+fn limits_return_the_iterate_with_a_status() {
+    let qp = random(3, dims(20, 4, 2));
+    let mut few = RiccatiQp::new(
+        qp.dims,
+        QpSettings {
+            max_iter: 2,
+            ..tight()
+        },
+    )
+    .unwrap();
+    let s = few.solve(&qp, None).unwrap();
+    assert_eq!(s.status, SolveStatus::MaxIterations);
+    assert_eq!(s.iterations, 2);
+    assert!(s.x.iter().all(|v| v.is_finite()));
+    let mut quick = RiccatiQp::new(qp.dims, tight()).unwrap();
+    quick.set_time_limit(Some(std::time::Duration::ZERO));
+    assert_eq!(quick.solve(&qp, None).unwrap().status, SolveStatus::MaxTime);
+    // Wrong dimensions and bad data are errors, not panics.
+    let other = random(3, dims(10, 4, 2));
+    assert!(few.solve(&other, None).is_err());
+    let mut bad = qp.clone();
+    bad.b[4] = f64::NAN;
+    assert!(few.solve(&bad, None).is_err());
+    let mut short = qp.clone();
+    short.x0.pop();
+    assert!(few.solve(&short, None).is_err());
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+    /// Any seed and size: the same optimum as Clarabel.
+    #[test]
+    fn riccati_matches_clarabel(seed in 0u64..1_000_000, n in 1usize..25, ng in 0usize..5, np in 0usize..4) {
+        let qp = random(seed, dims(n, ng, np));
+        let (ours, clarabel, _, _) = agree(&qp);
+        prop_assert!((ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()), "J {} vs {}", ours, clarabel);
+    }
+}
