@@ -48,6 +48,7 @@ mod nonlinear;
 mod obstacles;
 mod qp_buffers;
 mod reference;
+mod stagewise;
 mod tracker;
 
 pub use condensed::{CondensedLinearMpc, RIDGE};
@@ -55,6 +56,7 @@ pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;
 pub use reference::{Reference, Sampling, nearest_branch};
+pub use stagewise::StagewiseLinearMpc;
 pub use tracker::{
     Backend, Form, NlpKind, OSQP_MPC, PANOC_MPC, QP_MPC, QpKind, SQP, SQP_DENSE, SQP_RTI, Tracker,
     UnknownBackend,

@@ -6,7 +6,7 @@
 
 use crate::{
     CondensedLinearMpc, FirstGuess, Formulation, LinearMpc, MpcError, MpcSettings, MpcSolution,
-    NonlinearMpc, Reference,
+    NonlinearMpc, Reference, StagewiseLinearMpc,
 };
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
@@ -112,6 +112,9 @@ pub enum QpKind {
     Osqp,
     /// [`DenseQp`], the dual active-set method for small dense QPs.
     Dense,
+    /// [`sidestep_solvers::RiccatiQp`], the interior point on the stage
+    /// structure (linear in N; the sparse LMPC only).
+    Riccati,
 }
 
 /// An NLP solver and its settings.
@@ -181,6 +184,13 @@ impl Backend {
         qp: QpKind::Dense,
         settings: QP_MPC,
     };
+    /// `riccati`: the LMPC in its stage structure on
+    /// [`sidestep_solvers::RiccatiQp`] (work linear in the horizon).
+    pub const RICCATI: Self = Self::Linear {
+        formulation: Formulation::Sparse,
+        qp: QpKind::Riccati,
+        settings: QP_MPC,
+    };
     /// `sqp`: full SQP on the sparse NLP, QPs on Clarabel (the NMPC default).
     pub const SQP: Self = Self::Nonlinear {
         formulation: Formulation::Sparse,
@@ -227,10 +237,11 @@ impl Backend {
     };
 
     /// The named presets, SPEC §6's names and ours.
-    pub const ALL: [Self; 9] = [
+    pub const ALL: [Self; 10] = [
         Self::CLARABEL,
         Self::OSQP,
         Self::DENSE,
+        Self::RICCATI,
         Self::SQP,
         Self::SQP_RTI,
         Self::SQP_DENSE,
@@ -255,6 +266,8 @@ impl Backend {
                 (S, QpKind::Dense) => "linear-sparse-dense",
                 (C, QpKind::Clarabel) => "linear-condensed-clarabel",
                 (C, QpKind::Osqp) => "linear-condensed-osqp",
+                (S, QpKind::Riccati) => "riccati",
+                (C, QpKind::Riccati) => "linear-condensed-riccati",
             },
             Self::Nonlinear {
                 formulation,
@@ -411,6 +424,14 @@ impl Backend {
                 }
                 #[cfg(not(feature = "osqp"))]
                 (QpKind::Osqp, _) => return Err(unavailable(OSQP_FEATURE)),
+                (QpKind::Riccati, Sparse) => {
+                    linear::<StagewiseLinearMpc>(model, settings, qp_settings, name)?
+                }
+                (QpKind::Riccati, Condensed) => {
+                    return Err(unavailable(
+                        "riccati (the condensed QP has no stage structure: use the sparse formulation)",
+                    ));
+                }
             },
             Self::Nonlinear {
                 formulation,
@@ -470,6 +491,14 @@ impl Backend {
                     NlpKind::Sqp {
                         qp: QpKind::Osqp, ..
                     } => return Err(unavailable(OSQP_FEATURE)),
+                    NlpKind::Sqp {
+                        qp: QpKind::Riccati,
+                        ..
+                    } => {
+                        return Err(unavailable(
+                            "riccati inside the SQP (not built yet: the LMPC only)",
+                        ));
+                    }
                     NlpKind::Panoc(s) => {
                         nonlinear(model, settings, Panoc::new(s)?, formulation, guess, name)?
                     }
@@ -509,6 +538,16 @@ trait LinearForm: Tracker + Sized + 'static {
 }
 
 impl<S: QpSolver + 'static> LinearForm for LinearMpc<S> {
+    fn make(
+        model: Arc<dyn RobotModel>,
+        settings: MpcSettings,
+        qp: QpSettings,
+    ) -> Result<Self, MpcError> {
+        Self::with_qp_settings(model, settings, qp)
+    }
+}
+
+impl LinearForm for StagewiseLinearMpc {
     fn make(
         model: Arc<dyn RobotModel>,
         settings: MpcSettings,
@@ -586,7 +625,7 @@ impl fmt::Display for Backend {
 /// An unknown backend name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown solver {0:?} (expected clarabel, osqp, dense, sqp, sqp-rti, sqp-dense, sqp-rti-dense, panoc or ipopt)"
+    "unknown solver {0:?} (expected clarabel, osqp, dense, riccati, sqp, sqp-rti, sqp-dense, sqp-rti-dense, panoc or ipopt)"
 )]
 pub struct UnknownBackend(pub String);
 
@@ -654,3 +693,26 @@ macro_rules! tracker_impl {
 tracker_impl!(LinearMpc<S: QpSolver>, Form::Linear);
 tracker_impl!(CondensedLinearMpc<S: QpSolver>, Form::Linear);
 tracker_impl!(NonlinearMpc<B: NlpSolver>, Form::Nonlinear);
+
+impl Tracker for StagewiseLinearMpc {
+    fn form(&self) -> Form {
+        Form::Linear
+    }
+    fn backend_name(&self) -> &'static str {
+        "riccati"
+    }
+    fn settings(&self) -> &MpcSettings {
+        StagewiseLinearMpc::settings(self)
+    }
+    fn forget_warm_start(&mut self) {
+        StagewiseLinearMpc::forget_warm_start(self);
+    }
+    fn solve(
+        &mut self,
+        x0: &[f64; 3],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        StagewiseLinearMpc::solve(self, x0, reference, obstacles)
+    }
+}

@@ -165,6 +165,15 @@ fn lmpc_condensed_matches_reference_vectors() {
     });
 }
 
+/// The stage-wise form on the Riccati interior point: a third solver and a
+/// third formulation of the same QP.
+#[test]
+fn lmpc_riccati_matches_reference_vectors() {
+    check_linear_with(|robot, settings| {
+        Box::new(sidestep_mpc::StagewiseLinearMpc::new(robot, settings).unwrap())
+    });
+}
+
 #[cfg(feature = "osqp")]
 #[test]
 fn lmpc_osqp_matches_reference_vectors() {

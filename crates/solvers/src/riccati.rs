@@ -397,7 +397,7 @@ impl RiccatiQp {
     }
 
     /// Solves `qp` from the guess `(u, p)` (the states follow by rollout;
-    /// `None`: zero inputs). An iteration or time limit returns the last
+    /// `None`, or a part of the wrong length: zeros). An iteration or time limit returns the last
     /// iterate with [`SolveStatus::MaxIterations`] or
     /// [`SolveStatus::MaxTime`].
     ///
@@ -451,14 +451,12 @@ impl RiccatiQp {
         let (n, nu, ng, np) = (d.horizon, d.nu, d.ng, d.np);
         // Start: the guess's inputs and globals, the states rolled out.
         match guess {
-            Some((u, p)) if u.len() == n * nu && p.len() == np => {
-                self.u.copy_from_slice(u);
-                self.p.copy_from_slice(p);
-            }
-            _ => {
-                self.u.iter_mut().for_each(|v| *v = 0.0);
-                self.p.iter_mut().for_each(|v| *v = 0.0);
-            }
+            Some((u, _)) if u.len() == n * nu => self.u.copy_from_slice(u),
+            _ => self.u.iter_mut().for_each(|v| *v = 0.0),
+        }
+        match guess {
+            Some((_, p)) if p.len() == np => self.p.copy_from_slice(p),
+            _ => self.p.iter_mut().for_each(|v| *v = 0.0),
         }
         self.rollout(qp);
         // Bounds of every expression, and a centred start of the slacks.
