@@ -107,14 +107,19 @@ fn bad_input_is_exit_2_naming_the_field() {
     let (code, _, err) = run(&["mpc", p.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("line 1 column"), "{err}");
-    let (code, _, err) = run(&[
+    let (code, out, err) = run(&[
         "mpc",
         &vector("mpc_humanoid_non_N5_dt025_00.json"),
         "--solver",
         "ipopt",
     ]);
-    assert_eq!(code, 2);
-    assert!(err.contains("feature"), "{err}");
+    if cfg!(feature = "ipopt") {
+        assert_eq!(code, 0, "{err}");
+        assert!(out.contains("Solved"), "{out}");
+    } else {
+        assert_eq!(code, 2);
+        assert!(err.contains("feature"), "{err}");
+    }
     if !cfg!(feature = "osqp") {
         let (code, _, err) = run(&[
             "mpc",

@@ -29,6 +29,14 @@ pub const OSQP_MPC: QpSettings = QpSettings {
     time_limit: None,
 };
 
+/// IPOPT in the MPC: tolerance 1e-8, 3000 iterations (the reference the
+/// other NMPC backends are measured against).
+pub const IPOPT_MPC: NlpSettings = NlpSettings {
+    tolerance: 1e-8,
+    max_iter: 3000,
+    time_limit: None,
+};
+
 /// QP settings of the other backends (and of each SQP step):
 /// [`QpSettings::default`], tolerances 1e-8.
 pub const QP_MPC: QpSettings = QpSettings {
@@ -230,7 +238,8 @@ impl Backend {
         formulation: Formulation::Condensed,
         solver: NlpKind::Panoc(PANOC_MPC),
     };
-    /// `ipopt`: IPOPT (not built here).
+    /// `ipopt`: IPOPT on the sparse NLP ([`IPOPT_MPC`]; cargo feature
+    /// `ipopt`, the system's libipopt).
     pub const IPOPT: Self = Self::Nonlinear {
         formulation: Formulation::Sparse,
         solver: NlpKind::Ipopt,
@@ -367,7 +376,7 @@ impl Backend {
                 ..
             }
         );
-        !ipopt && (!osqp || cfg!(feature = "osqp"))
+        (!ipopt || cfg!(feature = "ipopt")) && (!osqp || cfg!(feature = "osqp"))
     }
 
     /// A tracker of this backend's form for `model` and `settings`.
@@ -502,9 +511,19 @@ impl Backend {
                     NlpKind::Panoc(s) => {
                         nonlinear(model, settings, Panoc::new(s)?, formulation, guess, name)?
                     }
+                    #[cfg(feature = "ipopt")]
+                    NlpKind::Ipopt => nonlinear(
+                        model,
+                        settings,
+                        sidestep_solvers::Ipopt::new(IPOPT_MPC)?,
+                        formulation,
+                        guess,
+                        name,
+                    )?,
+                    #[cfg(not(feature = "ipopt"))]
                     NlpKind::Ipopt => {
                         return Err(unavailable(
-                            "ipopt (not supported in this build: coinor-libipopt-dev is not used)",
+                            "ipopt (cargo build --features sidestep-cli/ipopt; needs coinor-libipopt-dev)",
                         ));
                     }
                 }

@@ -407,3 +407,72 @@ fn nmpc_condensed_sqp_and_panoc_agree() {
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
 }
+
+/// IPOPT (cargo feature `ipopt`) on the sparse NLP, started from the
+/// reference: the reference implementation's answers, and the count of
+/// vectors on which each NMPC backend reaches IPOPT's J (issue 12's
+/// quality measure), printed.
+#[cfg(feature = "ipopt")]
+#[test]
+fn nmpc_ipopt_matches_reference_vectors_and_ranks_the_backends() {
+    use sidestep_mpc::Backend;
+    let others = [
+        Backend::SQP,
+        Backend::SQP_DENSE,
+        Backend::PANOC,
+        Backend::SQP_RTI_DENSE,
+    ];
+    let mut failures = vec![];
+    let mut reached = [0usize; 4];
+    let mut total = 0;
+    for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
+        let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
+        let mut ipopt = Backend::IPOPT
+            .build(robot.clone(), c.settings.clone())
+            .unwrap();
+        let sol = ipopt
+            .solve(&c.x0, &c.reference, &c.obstacles)
+            .unwrap()
+            .clone();
+        let want = num(&c.expected["objective"]);
+        // At or below the reference's J (a lower one is another, better
+        // local optimum: reported), with the obstacle rows held.
+        if !sol.status.is_success() || sol.objective > want * (1.0 + 1e-4) + 1e-9 {
+            failures.push(format!(
+                "{}: {:?} J {} expected {want}",
+                c.name, sol.status, sol.objective
+            ));
+        }
+        if sol.objective < want * (1.0 - 1e-4) {
+            println!(
+                "{}: IPOPT here finds J {} below the reference's {want}",
+                c.name, sol.objective
+            );
+        }
+        for (k, x) in sol.x.iter().enumerate() {
+            for (j, o) in c.obstacles.iter().enumerate() {
+                let ctr = o.center_at((k + 1) as f64 * c.settings.dt);
+                let r = o.radius() + c.radius;
+                let d2 = (x[0] - ctr.x).powi(2) + (x[1] - ctr.y).powi(2);
+                if d2 < r * r - sol.slack[j] - 1e-6 && d2.sqrt() - r <= c.settings.obstacle_range {
+                    failures.push(format!("{}: step {k} inside obstacle {j}", c.name));
+                }
+            }
+        }
+        total += 1;
+        for (i, b) in others.iter().enumerate() {
+            let mut t = b.build(robot.clone(), c.settings.clone()).unwrap();
+            let s = t.solve(&c.x0, &c.reference, &c.obstacles).unwrap();
+            if s.status.is_success() && s.objective <= sol.objective * (1.0 + 1e-6) + 1e-9 {
+                reached[i] += 1;
+            }
+        }
+    }
+    for (b, r) in others.iter().zip(reached) {
+        println!(
+            "{:<14} reaches IPOPT's J on {r} of {total} vectors",
+            b.name()
+        );
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -14,7 +14,8 @@
 //!   sequential quadratic programming on top of any [`QpSolver`] with a
 //!   Hessian of the Lagrangian kept positive semi-definite, an ℓ1 merit line
 //!   search and a real-time-iteration mode; and [`Panoc`], PANOC with an
-//!   augmented Lagrangian through the `optimization_engine` crate.
+//!   augmented Lagrangian through the `optimization_engine` crate; and
+//!   `Ipopt` (cargo feature `ipopt`, the system's IPOPT).
 //!
 //! Status is data: an iteration or time limit returns `Ok` with the iterate and
 //! its [`SolveStatus`]; `Err` is for bad input, setup failure or a breakdown.
@@ -36,6 +37,8 @@
 
 mod clarabel_qp;
 mod dense_qp;
+#[cfg(feature = "ipopt")]
+mod ipopt;
 #[cfg(feature = "osqp")]
 mod osqp_qp;
 mod panoc;
@@ -45,6 +48,8 @@ mod sqp;
 pub use clarabel::algebra::CscMatrix;
 pub use clarabel_qp::ClarabelQp;
 pub use dense_qp::DenseQp;
+#[cfg(feature = "ipopt")]
+pub use ipopt::Ipopt;
 #[cfg(feature = "osqp")]
 pub use osqp_qp::OsqpQp;
 pub use panoc::Panoc;
