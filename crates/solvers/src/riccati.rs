@@ -293,6 +293,18 @@ pub struct RiccatiQp {
     gcoup: Vec<f64>,
     schur: Vec<f64>,
     used: Vec<bool>,
+    /// The used globals in order, and the non-zeros of E of the rows that
+    /// take part: per row, `enz_start[row]..enz_start[row + 1]` into
+    /// `(enz_j, enz_v)` (E is one entry per row in an MPC).
+    used_list: Vec<usize>,
+    enz_start: Vec<usize>,
+    enz_j: Vec<usize>,
+    enz_v: Vec<f64>,
+    /// Per global its place among the used ones; the Schur right-hand side.
+    pos: Vec<usize>,
+    rhs_q: Vec<f64>,
+    /// The expressions with a finite bound (the others take no part).
+    live: Vec<usize>,
     /// The linear terms of one LQ solve (∇f − Jeᵀν), the column of one
     /// homogeneous solve, zero inputs' terms.
     lx: Vec<f64>,
@@ -300,7 +312,12 @@ pub struct RiccatiQp {
     lp: Vec<f64>,
     colx: Vec<f64>,
     zero_u: Vec<f64>,
-    /// Scratch: vectors, P B (nx × nu), H_ux (nu × nx), P A (nx × nx).
+    /// Per stage Aᵀ and Bᵀ (row-major, so every product below is a dot
+    /// of rows), and the gains' transposes Kᵀ.
+    at: Vec<f64>,
+    bt: Vec<f64>,
+    kt: Vec<f64>,
+    /// Scratch: vectors, (P B)ᵀ (nu × nx), H_ux (nu × nx), (P A)ᵀ (nx × nx).
     t1: Vec<f64>,
     t2: Vec<f64>,
     pb: Vec<f64>,
@@ -363,6 +380,13 @@ impl RiccatiQp {
             gcoup: z(n * nx * np),
             schur: z(np * np),
             used: vec![false; np],
+            used_list: Vec::with_capacity(np),
+            enz_start: vec![0; n * ng + 1],
+            enz_j: Vec::with_capacity(n * ng * np),
+            enz_v: Vec::with_capacity(n * ng * np),
+            pos: vec![0; np],
+            rhs_q: vec![0.0; np],
+            live: Vec::with_capacity(ne),
             lx: z(n * nx),
             lu: z(n * nu),
             lp: z(np),
@@ -370,6 +394,9 @@ impl RiccatiQp {
             zero_u: z(n * nu),
             t1: z(nx.max(nu).max(np)),
             t2: z(nx.max(nu).max(np)),
+            at: z(n * nx * nx),
+            bt: z(n * nu * nx),
+            kt: z(n * nx * nu),
             pb: z(nx * nu),
             hux: z(nu * nx),
             pa: z(nx * nx),
@@ -448,7 +475,7 @@ impl RiccatiQp {
         t0: Instant,
     ) -> (SolveStatus, u32) {
         let d = self.dims;
-        let (n, nu, ng, np) = (d.horizon, d.nu, d.ng, d.np);
+        let (n, nx, nu, ng, np) = (d.horizon, d.nx, d.nu, d.ng, d.np);
         // Start: the guess's inputs and globals, the states rolled out.
         match guess {
             Some((u, _)) if u.len() == n * nu => self.u.copy_from_slice(u),
@@ -459,6 +486,17 @@ impl RiccatiQp {
             _ => self.p.iter_mut().for_each(|v| *v = 0.0),
         }
         self.rollout(qp);
+        for k in 0..n {
+            let (a, b) = (&qp.a[k * nx * nx..], &qp.b[k * nx * nu..]);
+            for i in 0..nx {
+                for j in 0..nx {
+                    self.at[(k * nx + j) * nx + i] = a[i * nx + j];
+                }
+                for j in 0..nu {
+                    self.bt[(k * nu + j) * nx + i] = b[i * nu + j];
+                }
+            }
+        }
         // Bounds of every expression, and a centred start of the slacks.
         for k in 0..n * ng {
             self.lo[k] = qp.g_lo[k];
@@ -474,8 +512,14 @@ impl RiccatiQp {
         }
         self.expressions(qp);
         let mut sides = 0usize;
+        self.live.clear();
+        self.sigma.iter_mut().for_each(|v| *v = 0.0);
+        self.nu.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..self.e.len() {
             let (lo, hi) = (finite(self.lo[i]), finite(self.hi[i]));
+            if lo || hi {
+                self.live.push(i);
+            }
             self.s_lo[i] = if lo {
                 (self.e[i] - self.lo[i]).max(1.0)
             } else {
@@ -490,9 +534,30 @@ impl RiccatiQp {
             self.l_hi[i] = if hi { 1.0 } else { 0.0 };
             sides += usize::from(lo) + usize::from(hi);
         }
-        // The globals that some row uses (the others decouple).
-        for j in 0..np {
-            self.used[j] = (0..n * ng).any(|i| qp.eg[i * np + j] != 0.0 && !self.free_row(i));
+        // E's non-zeros on the rows that take part, and the globals some
+        // row uses (the others decouple).
+        self.enz_j.clear();
+        self.enz_v.clear();
+        self.used.iter_mut().for_each(|u| *u = false);
+        for row in 0..n * ng {
+            self.enz_start[row] = self.enz_j.len();
+            if self.free_row(row) {
+                continue;
+            }
+            for j in 0..np {
+                let v = qp.eg[row * np + j];
+                if v != 0.0 {
+                    self.enz_j.push(j);
+                    self.enz_v.push(v);
+                    self.used[j] = true;
+                }
+            }
+        }
+        self.enz_start[n * ng] = self.enz_j.len();
+        self.used_list.clear();
+        self.used_list.extend((0..np).filter(|&j| self.used[j]));
+        for (a, &j) in self.used_list.iter().enumerate() {
+            self.pos[j] = a;
         }
         let eps = self.settings.eps_abs;
         let mut iters = 0u32;
@@ -502,8 +567,9 @@ impl RiccatiQp {
             let mu = if sides == 0 {
                 0.0
             } else {
-                (0..self.e.len())
-                    .map(|i| self.s_lo[i] * self.l_lo[i] + self.s_hi[i] * self.l_hi[i])
+                self.live
+                    .iter()
+                    .map(|&i| self.s_lo[i] * self.l_lo[i] + self.s_hi[i] * self.l_hi[i])
                     .sum::<f64>()
                     / sides as f64
             };
@@ -524,7 +590,8 @@ impl RiccatiQp {
             // Σ per expression, then the Riccati factorisation of the
             // Hessian with the barrier terms, and the responses to the
             // global variables.
-            for i in 0..self.e.len() {
+            for t in 0..self.live.len() {
+                let i = self.live[t];
                 self.sigma[i] = self.l_lo[i] / self.s_lo[i] + self.l_hi[i] / self.s_hi[i];
             }
             if !self.factor(qp) {
@@ -543,7 +610,8 @@ impl RiccatiQp {
             self.direction(qp, 0.0, false);
             let alpha = self.step_length().min(1.0);
             let mut mu_aff = 0.0;
-            for i in 0..self.e.len() {
+            for t in 0..self.live.len() {
+                let i = self.live[t];
                 mu_aff += (self.s_lo[i] + alpha * self.ds_lo[i])
                     * (self.l_lo[i] + alpha * self.dl_lo[i])
                     + (self.s_hi[i] + alpha * self.ds_hi[i])
@@ -567,7 +635,8 @@ impl RiccatiQp {
             for (v, dv) in self.p.iter_mut().zip(&self.dp) {
                 *v += alpha * dv;
             }
-            for i in 0..self.e.len() {
+            for t in 0..self.live.len() {
+                let i = self.live[t];
                 if finite(self.lo[i]) {
                     self.s_lo[i] = (self.s_lo[i] + alpha * self.ds_lo[i]).max(1e-300);
                     self.l_lo[i] = (self.l_lo[i] + alpha * self.dl_lo[i]).max(1e-300);
@@ -616,14 +685,17 @@ impl RiccatiQp {
             nx,
             nu,
             ng,
-            np,
+            ..
         } = self.dims;
         for k in 0..n {
             let xk = &self.x[k * nx..(k + 1) * nx];
             for i in 0..ng {
                 let row = k * ng + i;
-                self.e[row] = dot(&qp.cg[row * nx..(row + 1) * nx], xk)
-                    + dot(&qp.eg[row * np..(row + 1) * np], &self.p);
+                let mut v = dot(&qp.cg[row * nx..(row + 1) * nx], xk);
+                for t in self.enz_start[row]..self.enz_start[row + 1] {
+                    v += self.enz_v[t] * self.p[self.enz_j[t]];
+                }
+                self.e[row] = v;
             }
         }
         self.e[n * ng..n * ng + n * nu].copy_from_slice(&self.u);
@@ -694,7 +766,8 @@ impl RiccatiQp {
                 primal = primal.max(r.abs());
             }
         }
-        for i in 0..self.e.len() {
+        for t in 0..self.live.len() {
+            let i = self.live[t];
             if finite(self.lo[i]) {
                 primal = primal.max((self.e[i] - self.lo[i] - self.s_lo[i]).abs());
             }
@@ -706,7 +779,8 @@ impl RiccatiQp {
         // the costate π_N = ∂/∂x_N, π_k = ∂/∂x_k + A_kᵀ π_{k+1} the states'
         // rows hold exactly; the inputs' and the globals' are the residual.
         let mut scale = 1.0f64;
-        for i in 0..self.e.len() {
+        for t in 0..self.live.len() {
+            let i = self.live[t];
             self.nu[i] = self.l_lo[i] - self.l_hi[i];
             scale = scale.max(self.nu[i].abs());
         }
@@ -762,8 +836,8 @@ impl RiccatiQp {
             for i in 0..nx {
                 self.lx[k * nx + i] -= v * qp.cg[row * nx + i];
             }
-            for j in 0..np {
-                self.lp[j] -= v * qp.eg[row * np + j];
+            for t in self.enz_start[row]..self.enz_start[row + 1] {
+                self.lp[self.enz_j[t]] -= v * self.enz_v[t];
             }
         }
         for i in 0..n * nu {
@@ -789,24 +863,23 @@ impl RiccatiQp {
         self.pm[pn..pn + nx * nx].copy_from_slice(&qp.q[(n - 1) * nx * nx..n * nx * nx]);
         self.add_ctsc(qp, n - 1, n);
         for k in (0..n).rev() {
-            let a = &qp.a[k * nx * nx..(k + 1) * nx * nx];
-            let b = &qp.b[k * nx * nu..(k + 1) * nx * nu];
+            let at = &self.at[k * nx * nx..(k + 1) * nx * nx];
+            let bt = &self.bt[k * nu * nx..(k + 1) * nu * nx];
             let (head, tail) = self.pm.split_at_mut((k + 1) * nx * nx);
             let p1 = &tail[..nx * nx];
-            // P B (nx × nu).
-            for i in 0..nx {
-                for j in 0..nu {
-                    self.pb[i * nu + j] = (0..nx).map(|r| p1[i * nx + r] * b[r * nu + j]).sum();
+            // (P B)ᵀ: row j is P b_j (P symmetric).
+            for j in 0..nu {
+                let bj = &bt[j * nx..(j + 1) * nx];
+                for i in 0..nx {
+                    self.pb[j * nx + i] = dot(&p1[i * nx..(i + 1) * nx], bj);
                 }
             }
             // H_uu = R + Σ_u + Bᵀ P B, factored.
             let l = &mut self.luu[k * nu * nu..(k + 1) * nu * nu];
             for i in 0..nu {
                 for j in 0..nu {
-                    let mut v = qp.r[(k * nu + i) * nu + j];
-                    v += (0..nx)
-                        .map(|r| b[r * nu + i] * self.pb[r * nu + j])
-                        .sum::<f64>();
+                    let mut v = qp.r[(k * nu + i) * nu + j]
+                        + dot(&bt[i * nx..(i + 1) * nx], &self.pb[j * nx..(j + 1) * nx]);
                     if i == j {
                         v += self.sigma[n * ng + k * nu + i];
                     }
@@ -819,63 +892,63 @@ impl RiccatiQp {
             if k == 0 {
                 break;
             }
-            // H_ux = S + Bᵀ P A (nu × nx); P A (nx × nx).
-            for i in 0..nx {
-                for j in 0..nx {
-                    self.pa[i * nx + j] = (0..nx).map(|r| p1[i * nx + r] * a[r * nx + j]).sum();
+            // (P A)ᵀ: row j is P a_j; H_ux = S + Bᵀ P A (nu × nx).
+            for j in 0..nx {
+                let aj = &at[j * nx..(j + 1) * nx];
+                for i in 0..nx {
+                    self.pa[j * nx + i] = dot(&p1[i * nx..(i + 1) * nx], aj);
                 }
             }
             for i in 0..nu {
+                let pbi = &self.pb[i * nx..(i + 1) * nx];
                 for j in 0..nx {
-                    self.hux[i * nx + j] = qp.s[(k * nu + i) * nx + j]
-                        + (0..nx)
-                            .map(|r| self.pb[r * nu + i] * a[r * nx + j])
-                            .sum::<f64>();
+                    self.hux[i * nx + j] =
+                        qp.s[(k * nu + i) * nx + j] + dot(pbi, &at[j * nx..(j + 1) * nx]);
                 }
             }
             // P_k = Q + Aᵀ P A − H_uxᵀ H_uu⁻¹ H_ux, and K = −H_uu⁻¹ H_ux,
-            // column by column.
+            // column by column (Kᵀ kept too).
             let pk = &mut head[k * nx * nx..];
             for i in 0..nx {
+                let ai = &at[i * nx..(i + 1) * nx];
                 for j in 0..nx {
-                    pk[i * nx + j] = qp.q[((k - 1) * nx + i) * nx + j]
-                        + (0..nx)
-                            .map(|r| a[r * nx + i] * self.pa[r * nx + j])
-                            .sum::<f64>();
+                    pk[i * nx + j] =
+                        qp.q[((k - 1) * nx + i) * nx + j] + dot(ai, &self.pa[j * nx..(j + 1) * nx]);
                 }
             }
-            let kg = &mut self.kg[k * nu * nx..(k + 1) * nu * nx];
+            let luu = &self.luu[k * nu * nu..(k + 1) * nu * nu];
             for j in 0..nx {
                 for i in 0..nu {
                     self.t1[i] = self.hux[i * nx + j];
                 }
-                chol_solve(
-                    &self.luu[k * nu * nu..(k + 1) * nu * nu],
-                    nu,
-                    &mut self.t1[..nu],
-                );
+                chol_solve(luu, nu, &mut self.t1[..nu]);
                 for i in 0..nx {
-                    pk[i * nx + j] -= (0..nu)
-                        .map(|r| self.hux[r * nx + i] * self.t1[r])
-                        .sum::<f64>();
+                    let mut v = 0.0;
+                    for r in 0..nu {
+                        v += self.hux[r * nx + i] * self.t1[r];
+                    }
+                    pk[i * nx + j] -= v;
                 }
                 for i in 0..nu {
-                    kg[i * nx + j] = -self.t1[i];
+                    self.kg[(k * nu + i) * nx + j] = -self.t1[i];
+                    self.kt[(k * nx + j) * nu + i] = -self.t1[i];
                 }
             }
             self.add_ctsc(qp, k - 1, k);
             symmetrize(&mut self.pm[k * nx * nx..(k + 1) * nx * nx], nx);
         }
-        // The coupling G_k = C_kᵀ Σ E_k (x_k at block k − 1).
-        for k in 0..n {
-            for i in 0..nx {
-                for j in 0..np {
-                    let mut v = 0.0;
-                    for g in 0..ng {
-                        let row = k * ng + g;
-                        v += qp.cg[row * nx + i] * self.sigma[row] * qp.eg[row * np + j];
-                    }
-                    self.gcoup[(k * nx + i) * np + j] = v;
+        // The coupling G = Cᵀ Σ E of the states and the used globals, from
+        // E's non-zeros (rows of block k are on the state at block k).
+        self.gcoup.iter_mut().for_each(|v| *v = 0.0);
+        for row in 0..n * ng {
+            let (k, sg) = (row / ng, self.sigma[row]);
+            if sg == 0.0 {
+                continue;
+            }
+            for t in self.enz_start[row]..self.enz_start[row + 1] {
+                let (j, v) = (self.enz_j[t], self.enz_v[t]);
+                for i in 0..nx {
+                    self.gcoup[(k * nx + i) * np + j] += qp.cg[row * nx + i] * sg * v;
                 }
             }
         }
@@ -915,37 +988,40 @@ impl RiccatiQp {
         let OcpDims {
             horizon: n, nx, nu, ..
         } = self.dims;
-        let c = |k: usize, i: usize| off.map_or(0.0, |o| o[k * nx + i]);
         // p_N = g_{x_N}.
         self.pv[n * nx..(n + 1) * nx].copy_from_slice(&gx[(n - 1) * nx..n * nx]);
         for k in (0..n).rev() {
             let p1 = &self.pm[(k + 1) * nx * nx..(k + 2) * nx * nx];
             // v = P c + p.
+            let pnext = &self.pv[(k + 1) * nx..(k + 2) * nx];
             for i in 0..nx {
-                self.t1[i] = self.pv[(k + 1) * nx + i]
-                    + (0..nx).map(|r| p1[i * nx + r] * c(k, r)).sum::<f64>();
+                self.t1[i] = pnext[i]
+                    + off.map_or(0.0, |o| {
+                        dot(&p1[i * nx..(i + 1) * nx], &o[k * nx..(k + 1) * nx])
+                    });
             }
+            let v = &self.t1[..nx];
             // h_u = g_u + Bᵀ v; kff = −H_uu⁻¹ h_u.
             for j in 0..nu {
-                self.t2[j] = gu[k * nu + j]
-                    + (0..nx)
-                        .map(|r| qp.b[(k * nx + r) * nu + j] * self.t1[r])
-                        .sum::<f64>();
+                self.t2[j] =
+                    gu[k * nu + j] + dot(&self.bt[(k * nu + j) * nx..(k * nu + j + 1) * nx], v);
             }
             let h = &mut self.kff[k * nu..(k + 1) * nu];
             h.copy_from_slice(&self.t2[..nu]);
             chol_solve(&self.luu[k * nu * nu..(k + 1) * nu * nu], nu, h);
-            h.iter_mut().for_each(|v| *v = -*v);
+            h.iter_mut().for_each(|x| *x = -*x);
             if k >= 1 {
                 // p_k = g_x + Aᵀ v + Kᵀ h_u.
-                let kg = &self.kg[k * nu * nx..(k + 1) * nu * nx];
                 for i in 0..nx {
-                    let mut v = gx[(k - 1) * nx + i];
-                    v += (0..nx)
-                        .map(|r| qp.a[(k * nx + r) * nx + i] * self.t1[r])
-                        .sum::<f64>();
-                    v += (0..nu).map(|r| kg[r * nx + i] * self.t2[r]).sum::<f64>();
-                    self.pv[k * nx + i] = v;
+                    self.pv[k * nx + i] = gx[(k - 1) * nx + i]
+                        + dot(
+                            &self.at[(k * nx + i) * nx..(k * nx + i + 1) * nx],
+                            &self.t1[..nx],
+                        )
+                        + dot(
+                            &self.kt[(k * nx + i) * nu..(k * nx + i + 1) * nu],
+                            &self.t2[..nu],
+                        );
                 }
             }
         }
@@ -962,7 +1038,7 @@ impl RiccatiQp {
                 ou[k * nu + j] = v;
             }
             for i in 0..nx {
-                let mut v = c(k, i)
+                let mut v = off.map_or(0.0, |o| o[k * nx + i])
                     + dot(
                         &qp.b[(k * nx + i) * nu..(k * nx + i + 1) * nu],
                         &ou[k * nu..(k + 1) * nu],
@@ -989,7 +1065,8 @@ impl RiccatiQp {
             np,
         } = self.dims;
         // ν per expression: (τ/s − Σ r) of the lower side minus the upper's.
-        for i in 0..self.e.len() {
+        for t in 0..self.live.len() {
+            let i = self.live[t];
             let mut v = 0.0;
             if finite(self.lo[i]) {
                 let r = self.e[i] - self.lo[i] - self.s_lo[i];
@@ -1050,35 +1127,61 @@ impl RiccatiQp {
             }
             (self.colx, self.zero_u, self.zx, self.zu) = (colx, zero_u, zx, zu);
         }
-        // The Schur system (H_p + Σ_p + Σ EᵀΣE + Gᵀ Z) dp = −l_p − Gᵀ dx₀.
+        // The Schur system over the used globals,
+        // (W + Σ_p + Σ EᵀΣE + Gᵀ Z) dp = −l_p − Gᵀ dx₀; the unused ones
+        // decouple: dp_j = −l_j / (w_j + Σ_j).
         let ne0 = self.e.len() - np;
-        for a in 0..np {
-            for b in 0..np {
-                let mut v = self.ete(qp, a, b);
-                if a == b {
-                    v += qp.w[a] + self.sigma[ne0 + a];
-                }
-                if self.used[b] {
-                    v += (0..n * nx)
-                        .map(|r| self.gcoup[r * np + a] * self.zx[b * n * nx + r])
-                        .sum::<f64>();
-                }
-                self.schur[a * np + b] = v;
+        let nq = self.used_list.len();
+        for j in 0..np {
+            if !self.used[j] {
+                self.dp[j] = -self.lp[j] / (qp.w[j] + self.sigma[ne0 + j]);
             }
-            self.dp[a] = -self.lp[a]
+        }
+        for a in 0..nq {
+            let ja = self.used_list[a];
+            for b in 0..nq {
+                let jb = self.used_list[b];
+                let mut v: f64 = (0..n * nx)
+                    .map(|r| self.gcoup[r * np + ja] * self.zx[jb * n * nx + r])
+                    .sum();
+                if a == b {
+                    v += qp.w[ja] + self.sigma[ne0 + ja];
+                }
+                self.schur[a * nq + b] = v;
+            }
+            self.rhs_q[a] = -self.lp[ja]
                 - (0..n * nx)
-                    .map(|r| self.gcoup[r * np + a] * dx[r])
+                    .map(|r| self.gcoup[r * np + ja] * dx[r])
                     .sum::<f64>();
         }
-        symmetrize(&mut self.schur, np);
-        if np > 0 {
-            // Positive definite by construction (w > 0); a breakdown leaves
-            // dp as the right-hand side, and the step length guards.
-            if cholesky(&mut self.schur, np) {
-                chol_solve(&self.schur, np, &mut self.dp);
+        // Σ EᵀΣE from the rows' non-zeros.
+        for row in 0..n * ng {
+            let sg = self.sigma[row];
+            if sg == 0.0 {
+                continue;
+            }
+            let (t0, t1) = (self.enz_start[row], self.enz_start[row + 1]);
+            for ta in t0..t1 {
+                for tb in t0..t1 {
+                    let (a, b) = (self.pos[self.enz_j[ta]], self.pos[self.enz_j[tb]]);
+                    self.schur[a * nq + b] += self.enz_v[ta] * sg * self.enz_v[tb];
+                }
             }
         }
-        for j in (0..np).filter(|&j| self.used[j]) {
+        if nq > 0 {
+            let sq = &mut self.schur[..nq * nq];
+            symmetrize(sq, nq);
+            // Positive definite by construction (w > 0); a breakdown
+            // leaves the right-hand side, and the step length guards.
+            if cholesky(sq, nq) {
+                chol_solve(sq, nq, &mut self.rhs_q[..nq]);
+            }
+            for a in 0..nq {
+                self.dp[self.used_list[a]] = self.rhs_q[a];
+            }
+        }
+        for a in 0..nq {
+            let j = self.used_list[a];
             let dpj = self.dp[j];
             for r in 0..n * nx {
                 dx[r] += dpj * self.zx[j * n * nx + r];
@@ -1091,14 +1194,18 @@ impl RiccatiQp {
         for k in 0..n {
             for g in 0..ng {
                 let row = k * ng + g;
-                self.de[row] = dot(&qp.cg[row * nx..(row + 1) * nx], &dx[k * nx..(k + 1) * nx])
-                    + dot(&qp.eg[row * np..(row + 1) * np], &self.dp);
+                let mut v = dot(&qp.cg[row * nx..(row + 1) * nx], &dx[k * nx..(k + 1) * nx]);
+                for t in self.enz_start[row]..self.enz_start[row + 1] {
+                    v += self.enz_v[t] * self.dp[self.enz_j[t]];
+                }
+                self.de[row] = v;
             }
         }
         self.de[n * ng..n * ng + n * nu].copy_from_slice(&du);
         self.de[n * ng + n * nu..].copy_from_slice(&self.dp);
         (self.dx, self.du) = (dx, du);
-        for i in 0..self.e.len() {
+        for t in 0..self.live.len() {
+            let i = self.live[t];
             if finite(self.lo[i]) {
                 let r = self.e[i] - self.lo[i] - self.s_lo[i];
                 let tau = target
@@ -1126,16 +1233,6 @@ impl RiccatiQp {
         }
     }
 
-    /// Σ_k (E_kᵀ Σ E_k)_{ab}.
-    fn ete(&self, qp: &OcpQp, a: usize, b: usize) -> f64 {
-        let OcpDims {
-            horizon: n, ng, np, ..
-        } = self.dims;
-        (0..n * ng)
-            .map(|row| qp.eg[row * np + a] * self.sigma[row] * qp.eg[row * np + b])
-            .sum()
-    }
-
     /// The largest step keeping every slack and multiplier positive (∞
     /// when nothing limits it).
     fn step_length(&self) -> f64 {
@@ -1145,7 +1242,8 @@ impl RiccatiQp {
                 alpha = alpha.min(-v / dv);
             }
         };
-        for i in 0..self.e.len() {
+        for t in 0..self.live.len() {
+            let i = self.live[t];
             if finite(self.lo[i]) {
                 limit(self.s_lo[i], self.ds_lo[i]);
                 limit(self.l_lo[i], self.dl_lo[i]);
