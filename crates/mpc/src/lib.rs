@@ -168,6 +168,10 @@ pub enum FirstGuess {
     /// shifted previous solution (N = 20 bench ticks: J summed 1802 against
     /// 3702).
     Lmpc,
+    /// Two starts, the lower J kept (condensed form): the LMPC's inputs
+    /// and the reference's. The problem has local optima, and the two
+    /// starts often end in different ones; it costs a second solve.
+    LmpcAndReference,
 }
 
 /// Errors of the MPC: bad input named by field, or a solver setup failure.

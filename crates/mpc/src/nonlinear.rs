@@ -31,6 +31,10 @@ pub struct NonlinearMpc<B: NlpSolver> {
     /// Per (step, slot): centre and R², or None when the slot is empty.
     table: Vec<Option<(f64, f64, f64)>>,
     z0: Vec<f64>,
+    /// The second start of [`FirstGuess::LmpcAndReference`] and the first
+    /// solve's answer (inputs and slacks), kept while the second runs.
+    z_alt: Vec<f64>,
+    z_first: Vec<f64>,
     /// The warm start and the obstacles it was made for (valid when
     /// `has_warm`), and this tick's obstacles and first guess of the states:
     /// buffers kept between ticks.
@@ -74,6 +78,8 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             first_guess,
             table: vec![None; layout.n * layout.k],
             z0: vec![0.0; layout.vars()],
+            z_alt: vec![0.0; layout.vars()],
+            z_first: vec![0.0; layout.vars()],
             warm_z: vec![0.0; layout.vars()],
             warm_ids: Vec::new(),
             has_warm: false,
@@ -148,9 +154,28 @@ impl<B: NlpSolver> NonlinearMpc<B> {
                     self.z0[lay.u(k) + i] = u[i].clamp(lo[i], hi[i]);
                 }
             }
+            self.guess.clear();
+            self.guess.extend_from_slice(&reference.x[1..]);
+            if self.first_guess == FirstGuess::LmpcAndReference {
+                // The reference's inputs, with slacks for their rollout.
+                self.z_alt.copy_from_slice(&self.z0);
+                let roll = &mut self.guess;
+                roll.clear();
+                let tail = lay.u(0);
+                rollout(
+                    self.model.as_ref(),
+                    x0,
+                    &self.z_alt[tail..tail + lay.m * lay.n],
+                    self.settings.dt,
+                    roll,
+                );
+                for slot in 0..lay.k {
+                    self.z_alt[lay.d(slot)] = slack_need(&self.table, lay, slot, roll);
+                }
+                roll.clear();
+                roll.extend_from_slice(&reference.x[1..]);
+            }
             let guess = &mut self.guess;
-            guess.clear();
-            guess.extend_from_slice(&reference.x[1..]);
             if self.formulation == Formulation::Condensed {
                 // Single shooting starts from the LMPC's inputs: the
                 // linearised problem picks the side of each obstacle
@@ -173,15 +198,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             }
             // Slacks that make the guess feasible for the discs.
             for slot in 0..lay.k {
-                let need = (1..=lay.n)
-                    .filter_map(|k| {
-                        self.table[(k - 1) * lay.k + slot].map(|(cx, cy, r2)| {
-                            let s = guess[k - 1];
-                            r2 - (s[0] - cx).powi(2) - (s[1] - cy).powi(2)
-                        })
-                    })
-                    .fold(0.0f64, f64::max);
-                self.z0[lay.d(slot)] = need;
+                self.z0[lay.d(slot)] = slack_need(&self.table, lay, slot, guess);
             }
         }
         let problem = Nmpc {
@@ -195,25 +212,46 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         // Inputs and slacks are the tail of z: the condensed form's variables.
         let tail = lay.u(0);
         let condensed = self.formulation == Formulation::Condensed;
+        let both = condensed && self.first_guess == FirstGuess::LmpcAndReference;
+        let single = Condensed {
+            full: &problem,
+            work: &self.condensed,
+        };
         let nlp = if condensed {
             // A new tick: the cached rollout belongs to the last one.
             self.condensed.borrow_mut().w.clear();
-            let single = Condensed {
-                full: &problem,
-                work: &self.condensed,
-            };
             self.backend.solve(&single, &self.z0[tail..])?
         } else {
             self.backend.solve(&problem, &self.z0)?
         };
+        // Two starts: keep the first answer, solve from the reference, and
+        // take the lower J of the successful ones.
+        let mut first: Option<(sidestep_solvers::SolveStatus, u32, usize)> = None;
+        let nlp = if both {
+            let (status, cost, iters, len) = (nlp.status, nlp.cost, nlp.qp_iterations, nlp.z.len());
+            self.z_first[..len].copy_from_slice(&nlp.z);
+            self.condensed.borrow_mut().w.clear();
+            let second = self.backend.solve(&single, &self.z_alt[tail..])?;
+            let better = second.status.is_success()
+                && (!status.is_success() || second.cost < cost - 1e-12 * cost.abs());
+            if !better {
+                first = Some((status, iters, len));
+            }
+            second
+        } else {
+            nlp
+        };
+        let (status, iterations, z): (sidestep_solvers::SolveStatus, u32, &[f64]) = match first {
+            Some((status, iters, len)) => (status, iters + nlp.qp_iterations, &self.z_first[..len]),
+            None => (nlp.status, nlp.qp_iterations, &nlp.z),
+        };
         let offset = if condensed { 0 } else { tail };
         let sol = &mut self.solution;
-        sol.status = nlp.status;
-        sol.iterations = nlp.qp_iterations;
+        sol.status = status;
+        sol.iterations = iterations;
         sol.u.clear();
-        sol.u
-            .extend_from_slice(&nlp.z[offset..offset + lay.m * lay.n]);
-        let slacks = &nlp.z[offset + lay.m * lay.n..];
+        sol.u.extend_from_slice(&z[offset..offset + lay.m * lay.n]);
+        let slacks = &z[offset + lay.m * lay.n..];
         // Roll the inputs out through the model: exact dynamics.
         sol.x.clear();
         rollout(
@@ -250,6 +288,24 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
     }
+}
+
+/// The slack (m²) that makes the states `states` (X_1..N) feasible for
+/// obstacle `slot`.
+fn slack_need(
+    table: &[Option<(f64, f64, f64)>],
+    lay: Layout,
+    slot: usize,
+    states: &[[f64; 3]],
+) -> f64 {
+    (1..=lay.n)
+        .filter_map(|k| {
+            table[(k - 1) * lay.k + slot].map(|(cx, cy, r2)| {
+                let s = states[k - 1];
+                r2 - (s[0] - cx).powi(2) - (s[1] - cy).powi(2)
+            })
+        })
+        .fold(0.0f64, f64::max)
 }
 
 /// The state stored at the front of `s`.

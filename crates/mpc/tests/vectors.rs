@@ -284,6 +284,57 @@ fn nmpc_condensed_sqp_matches_reference_vectors() {
     );
 }
 
+/// Two starts on the condensed SQP (`FirstGuess::LmpcAndReference`): on
+/// the vector where the LMPC's start alone ends in a worse optimum (J 49.8),
+/// the reference's start reaches the reference's J (28.21), and the lower
+/// is kept; on the others it is never worse than the LMPC's start alone.
+#[test]
+fn nmpc_condensed_sqp_with_two_starts_keeps_the_better_optimum() {
+    use sidestep_mpc::{FirstGuess, Formulation, NonlinearMpc};
+    use sidestep_solvers::Sqp;
+    for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
+        let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
+        let mut j = [0.0; 2];
+        for (i, guess) in [FirstGuess::Lmpc, FirstGuess::LmpcAndReference]
+            .into_iter()
+            .enumerate()
+        {
+            let sqp = Sqp::<DenseQp>::new(sidestep_mpc::SQP_DENSE).unwrap();
+            let mut mpc = NonlinearMpc::new(
+                robot.clone(),
+                c.settings.clone(),
+                sqp,
+                Formulation::Condensed,
+                guess,
+            )
+            .unwrap();
+            let sol = mpc.solve(&c.x0, &c.reference, &c.obstacles).unwrap();
+            assert!(sol.status.is_success(), "{}", c.name);
+            j[i] = sol.objective;
+        }
+        assert!(
+            j[1] <= j[0] * (1.0 + 1e-9) + 1e-12,
+            "{}: {} worse than {}",
+            c.name,
+            j[1],
+            j[0]
+        );
+        if c.name == "mpc_humanoid_non_N10_dt025_00.json" {
+            let want = num(&c.expected["objective"]);
+            assert!(
+                j[0] > want * 1.5,
+                "the single start's worse optimum: {}",
+                j[0]
+            );
+            assert!(
+                j[1] <= want * (1.0 + 1e-4),
+                "two starts reach {want}: {}",
+                j[1]
+            );
+        }
+    }
+}
+
 /// Vectors on which SQP and PANOC find different local optima.
 const MULTIPLE_OPTIMA: [&str; 4] = [
     "mpc_humanoid_non_N10_dt025_00.json",
