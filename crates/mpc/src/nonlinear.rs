@@ -8,7 +8,7 @@ use crate::{
     FirstGuess, Formulation, Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs,
     finish_tick,
 };
-use nalgebra::{DMatrix, Matrix6};
+use nalgebra::Matrix6;
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{DenseQp, NlpProblem, NlpSolver, QpSettings};
@@ -526,7 +526,8 @@ impl NlpProblem for Nmpc<'_> {
         let (m, dt) = (lay.m, self.settings.dt);
         let n3 = 3 * lay.n;
         let mut t = 0;
-        let mut block = DMatrix::zeros(3 + m, 3 + m);
+        // A 6 × 6 block (3 + m ≤ 6): nothing allocates.
+        let mut block = Matrix6::<f64>::zeros();
         for k in 0..=lay.n {
             // Local variables: X_k (k ≥ 1) then u_k (k < N).
             let has_x = k >= 1;
@@ -561,14 +562,15 @@ impl NlpProblem for Nmpc<'_> {
                     }
                 }
             }
-            let local: Vec<usize> = (0..3)
-                .filter(|_| has_x)
-                .chain((3..3 + m).filter(|_| has_u))
-                .collect();
-            let sub = block.select_rows(&local).select_columns(&local);
-            let psd = project_psd(sub);
-            for a in 0..local.len() {
-                for b in a..local.len() {
+            // The stage's variables are the contiguous block lo..lo + d.
+            let (lo, d) = match (has_x, has_u) {
+                (true, true) => (0, 3 + m),
+                (true, false) => (0, 3),
+                _ => (3, m),
+            };
+            let psd = project_psd6(&block, lo, d);
+            for a in 0..d {
+                for b in a..d {
                     v[t] = psd[(a, b)];
                     t += 1;
                 }
@@ -623,16 +625,25 @@ fn psd_factor6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
     f
 }
 
-/// The nearest positive semi-definite matrix (eigenvalues clipped at a small
-/// floor); an already PSD block is returned unchanged.
-fn project_psd(h: DMatrix<f64>) -> DMatrix<f64> {
+/// The nearest positive semi-definite matrix to the symmetric `d × d`
+/// block of `h` at `(lo, lo)` (eigenvalues clipped at a small floor; an
+/// already PSD block is returned unchanged), in the top-left of a 6 × 6
+/// matrix, without allocating: the block is embedded with the identity as
+/// padding, whose eigenvalue 1 is above the floor and kept.
+fn project_psd6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
     let floor = 1e-9;
-    let eig = h.clone().symmetric_eigen();
+    let mut a = Matrix6::<f64>::identity();
+    for i in 0..d {
+        for j in 0..d {
+            a[(i, j)] = h[(lo + i, lo + j)];
+        }
+    }
+    let eig = a.symmetric_eigen();
     if eig.eigenvalues.iter().all(|&l| l >= floor) {
-        return h;
+        return a;
     }
     let clipped = eig.eigenvalues.map(|l| l.max(floor));
-    &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose()
+    eig.eigenvectors * Matrix6::from_diagonal(&clipped) * eig.eigenvectors.transpose()
 }
 
 /// Buffers of the condensed form, kept between ticks: the rollout `z` of the

@@ -146,3 +146,46 @@ fn scene() -> ([Obstacle; 2], Path) {
     );
     (obstacles, path)
 }
+
+/// The sparse forms on Clarabel: our side allocates nothing; Clarabel's
+/// `solve` itself allocates once per QP (inside the crate), so a warm LMPC
+/// or SQP-RTI tick (one QP) counts exactly one. The full SQP (one per QP)
+/// and PANOC (optimization_engine's ALM allocates inside its loop) are
+/// printed (`-- --nocapture`).
+#[test]
+fn sparse_forms_allocate_only_inside_clarabel() {
+    use sidestep_mpc::Backend;
+    let robot = Arc::new(Humanoid::new());
+    let settings = MpcSettings::defaults_for(robot.as_ref());
+    let (obstacles, path) = scene();
+    for backend in [
+        Backend::CLARABEL,
+        Backend::SQP_RTI,
+        Backend::SQP,
+        Backend::PANOC,
+    ] {
+        let mut mpc = backend.build(robot.clone(), settings.clone()).unwrap();
+        let mut reference = Reference::default();
+        let mut x = [0.0, 0.0, 0.0];
+        let mut counted = Vec::new();
+        for tick in 0..20 {
+            reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
+            let before = allocs();
+            let sol = mpc.solve(&x, &reference, &obstacles).unwrap();
+            let allocated = allocs() - before;
+            let u = [sol.u[0], sol.u[1], sol.u[2]];
+            if tick >= 10 {
+                counted.push(allocated);
+            }
+            x = Humanoid::new().step(&x, &u, 0.05);
+        }
+        println!("{}: allocations per warm tick {counted:?}", backend.name());
+        if matches!(backend, Backend::CLARABEL | Backend::SQP_RTI) {
+            assert!(
+                counted.iter().all(|&c| c == 1),
+                "{}: {counted:?}",
+                backend.name()
+            );
+        }
+    }
+}
