@@ -198,6 +198,32 @@ extern "C" fn eval_g(
     1
 }
 
+/// Writes `pattern` (row, column; swapped when `swap`) into IPOPT's index
+/// arrays of `nele` entries.
+///
+/// # Safety
+/// `rows` and `cols` point to `nele` writable entries.
+unsafe fn write_pattern(
+    pattern: &[(usize, usize)],
+    rows: *mut Index,
+    cols: *mut Index,
+    nele: usize,
+    swap: bool,
+) {
+    // SAFETY: the caller's contract.
+    let (r, k) = unsafe {
+        (
+            std::slice::from_raw_parts_mut(rows, nele),
+            std::slice::from_raw_parts_mut(cols, nele),
+        )
+    };
+    for (i, &(row, col)) in pattern.iter().enumerate().take(nele) {
+        let (a, b) = if swap { (col, row) } else { (row, col) };
+        r[i] = Index::try_from(a).unwrap_or(0);
+        k[i] = Index::try_from(b).unwrap_or(0);
+    }
+}
+
 extern "C" fn eval_jac_g(
     n: Index,
     x: *mut Number,
@@ -215,14 +241,7 @@ extern "C" fn eval_jac_g(
     unsafe {
         let c = &mut *data.cast::<Context<'_>>();
         if values.is_null() {
-            let (r, k) = (
-                std::slice::from_raw_parts_mut(rows, nele),
-                std::slice::from_raw_parts_mut(cols, nele),
-            );
-            for (i, &(row, col)) in c.jac.iter().enumerate() {
-                r[i] = Index::try_from(row).unwrap_or(0);
-                k[i] = Index::try_from(col).unwrap_or(0);
-            }
+            write_pattern(&c.jac, rows, cols, nele, false);
         } else {
             let (c, z) = parts(data, n, x);
             c.problem
@@ -251,15 +270,8 @@ extern "C" fn eval_h(
     unsafe {
         let c = &mut *data.cast::<Context<'_>>();
         if values.is_null() {
-            let (r, k) = (
-                std::slice::from_raw_parts_mut(rows, nele),
-                std::slice::from_raw_parts_mut(cols, nele),
-            );
             // IPOPT wants the lower triangle; ours is the upper: swap.
-            for (i, &(row, col)) in c.hess.iter().enumerate() {
-                r[i] = Index::try_from(col).unwrap_or(0);
-                k[i] = Index::try_from(row).unwrap_or(0);
-            }
+            write_pattern(&c.hess, rows, cols, nele, true);
             return 1;
         }
         // Ours is the Hessian of f + yᵀc; IPOPT's of σ f + λᵀc: scale.

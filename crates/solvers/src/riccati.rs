@@ -35,6 +35,14 @@ pub struct OcpDims {
     pub np: usize,
 }
 
+impl OcpDims {
+    /// `(horizon, nx, nu, ng, np)`.
+    #[must_use]
+    pub fn sizes(self) -> (usize, usize, usize, usize, usize) {
+        (self.horizon, self.nx, self.nu, self.ng, self.np)
+    }
+}
+
 /// An optimal-control QP (see the module docs). Matrices are row-major,
 /// one block per stage after another: `a[k·nx·nx …]` is `A_k`.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,13 +94,7 @@ impl OcpQp {
     /// A problem of `dims` with zero data, no bounds and unit `w`.
     #[must_use]
     pub fn new(dims: OcpDims) -> Self {
-        let OcpDims {
-            horizon: n,
-            nx,
-            nu,
-            ng,
-            np,
-        } = dims;
+        let (n, nx, nu, ng, np) = dims.sizes();
         Self {
             dims,
             x0: vec![0.0; nx],
@@ -122,13 +124,7 @@ impl OcpQp {
     /// # Errors
     /// [`SolverError::Dimension`] or [`SolverError::BadValue`] naming the field.
     pub fn check(&self) -> Result<(), SolverError> {
-        let OcpDims {
-            horizon: n,
-            nx,
-            nu,
-            ng,
-            np,
-        } = self.dims;
+        let (n, nx, nu, ng, np) = self.dims.sizes();
         let fields: [(&'static str, &[f64], usize); 19] = [
             ("x0", &self.x0, nx),
             ("a", &self.a, n * nx * nx),
@@ -333,13 +329,7 @@ impl RiccatiQp {
     /// [`SolverError::Setting`] for invalid settings.
     pub fn new(dims: OcpDims, settings: QpSettings) -> Result<Self, SolverError> {
         settings.validate()?;
-        let OcpDims {
-            horizon: n,
-            nx,
-            nu,
-            ng,
-            np,
-        } = dims;
+        let (n, nx, nu, ng, np) = dims.sizes();
         let ne = n * ng + n * nu + np;
         let z = |len: usize| vec![0.0; len];
         Ok(Self {
@@ -817,13 +807,7 @@ impl RiccatiQp {
 
     /// (lx, lu, lp) = ∇f − Jeᵀ ν.
     fn lagrangian_gradient(&mut self, qp: &OcpQp) {
-        let OcpDims {
-            horizon: n,
-            nx,
-            nu,
-            ng,
-            np,
-        } = self.dims;
+        let (n, nx, nu, ng, np) = self.dims.sizes();
         self.lx.copy_from_slice(&self.gx);
         self.lu.copy_from_slice(&self.gu);
         self.lp.copy_from_slice(&self.gp);
@@ -851,13 +835,7 @@ impl RiccatiQp {
     /// Riccati factorisation with the barrier Hessian, and the coupling
     /// of the states to the global variables; false on a breakdown.
     fn factor(&mut self, qp: &OcpQp) -> bool {
-        let OcpDims {
-            horizon: n,
-            nx,
-            nu,
-            ng,
-            np,
-        } = self.dims;
+        let (n, nx, nu, ng, np) = self.dims.sizes();
         // P_N = Q_N + C_Nᵀ Σ C_N (x_N at block N − 1).
         let pn = n * nx * nx;
         self.pm[pn..pn + nx * nx].copy_from_slice(&qp.q[(n - 1) * nx * nx..n * nx * nx]);
@@ -1057,13 +1035,7 @@ impl RiccatiQp {
     /// The Newton direction for complementarity target `target` (σμ), with
     /// the second-order term of the last predictor when `corrector`.
     fn direction(&mut self, qp: &OcpQp, target: f64, corrector: bool) {
-        let OcpDims {
-            horizon: n,
-            nx,
-            nu,
-            ng,
-            np,
-        } = self.dims;
+        let (n, nx, nu, ng, np) = self.dims.sizes();
         // ν per expression: (τ/s − Σ r) of the lower side minus the upper's.
         for t in 0..self.live.len() {
             let i = self.live[t];

@@ -29,13 +29,7 @@ impl Rng {
 /// costs with cross terms, input boxes, rows on the states sharing the
 /// global variables (slack-like: p ≥ 0 with a weight), some rows absent.
 fn random(seed: u64, dims: OcpDims) -> OcpQp {
-    let OcpDims {
-        horizon: n,
-        nx,
-        nu,
-        ng,
-        np,
-    } = dims;
+    let (n, nx, nu, ng, np) = dims.sizes();
     let mut g = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
     let mut qp = OcpQp::new(dims);
     for v in &mut qp.x0 {
@@ -158,13 +152,7 @@ type Row = (Vec<(usize, f64)>, f64, f64);
 
 /// The same problem as a sparse QP over (u_0…u_{N−1}, x_1…x_N, p).
 fn sparse(qp: &OcpQp) -> QpProblem {
-    let OcpDims {
-        horizon: n,
-        nx,
-        nu,
-        ng,
-        np,
-    } = qp.dims;
+    let (n, nx, nu, ng, np) = qp.dims.sizes();
     let vars = n * nu + n * nx + np;
     let (iu, ix, ip) = (
         |k: usize| k * nu,
@@ -361,13 +349,7 @@ fn its_answers_satisfy_the_kkt_conditions() {
     let sol = ric.solve(&qp, None).unwrap().clone();
     assert_eq!(sol.status, SolveStatus::Solved);
     let sp = sparse(&qp);
-    let OcpDims {
-        horizon: n,
-        nx,
-        nu,
-        ng,
-        np,
-    } = qp.dims;
+    let (n, nx, nu, ng, np) = qp.dims.sizes();
     let z: Vec<f64> = sol.u.iter().chain(&sol.x).chain(&sol.p).copied().collect();
     // Primal: every row of the sparse form within its bounds.
     let m = sp.m();
