@@ -149,9 +149,8 @@ fn scene() -> ([Obstacle; 2], Path) {
 
 /// The sparse forms on Clarabel: our side allocates nothing; Clarabel's
 /// `solve` itself allocates once per QP (inside the crate), so a warm LMPC
-/// or SQP-RTI tick (one QP) counts exactly one. The full SQP (one per QP)
-/// and PANOC (optimization_engine's ALM allocates inside its loop) are
-/// printed (`-- --nocapture`).
+/// or SQP-RTI tick (one QP) counts exactly one, the full SQP one per QP.
+/// Counts printed with `-- --nocapture`.
 #[test]
 fn sparse_forms_allocate_only_inside_clarabel() {
     use sidestep_mpc::Backend;

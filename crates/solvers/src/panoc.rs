@@ -3,20 +3,41 @@
 //! variable bounds by projection.
 
 use crate::{NlpProblem, NlpSettings, NlpSolution, NlpSolver, SolveStatus, SolverError};
-use optimization_engine::alm::{
-    AlmCache, AlmFactory, AlmOptimizer, AlmProblem, NO_JACOBIAN_MAPPING, NO_MAPPING,
-};
-use optimization_engine::constraints::Rectangle;
+use optimization_engine::alm::{AlmCache, AlmOptimizer, AlmProblem, NO_MAPPING};
+use optimization_engine::constraints::{Constraint, Rectangle};
 use optimization_engine::core::ExitStatus;
 use optimization_engine::panoc::PANOCCache;
 use std::cell::RefCell;
 use std::time::Instant;
 
-/// PANOC + ALM (optimization_engine) behind [`NlpSolver`].
+/// PANOC + ALM (optimization_engine) behind [`NlpSolver`]. The ALM's
+/// ψ(u; ξ) and ∇ψ are written here on kept buffers (the crate's
+/// `AlmFactory` allocates on every call, thousands of times a solve), with
+/// the same formulas; with the kept cache a warm solve allocates nothing.
 pub struct Panoc {
     settings: NlpSettings,
     cache: Option<(usize, usize, AlmCache)>,
+    buffers: Buffers,
     solution: NlpSolution,
+}
+
+/// Per-solve vectors kept between solves.
+#[derive(Default)]
+struct Buffers {
+    zl: Vec<f64>,
+    zu: Vec<f64>,
+    cl: Vec<f64>,
+    cu: Vec<f64>,
+    y_lo: Vec<f64>,
+    y_hi: Vec<f64>,
+    pattern: Vec<(usize, usize)>,
+    c: Vec<f64>,
+    z: Vec<f64>,
+    /// ψ's scratch: t = F1(u) + y/c, its projection, Jᵀ·t, the Jacobian.
+    t: RefCell<Vec<f64>>,
+    s: RefCell<Vec<f64>>,
+    jt: RefCell<Vec<f64>>,
+    jac: RefCell<Vec<f64>>,
 }
 
 impl Panoc {
@@ -30,9 +51,16 @@ impl Panoc {
         Ok(Self {
             settings,
             cache: None,
+            buffers: Buffers::default(),
             solution: NlpSolution::unsolved(),
         })
     }
+}
+
+/// `v` resized to `len` (allocates only when it grows).
+fn sized(v: &mut Vec<f64>, len: usize) -> &mut Vec<f64> {
+    v.resize(len, 0.0);
+    v
 }
 
 impl NlpSolver for Panoc {
@@ -52,24 +80,22 @@ impl NlpSolver for Panoc {
             return Err(SolverError::Structure("cache missing".into()));
         };
         cache.reset();
-        let (mut zl, mut zu) = (vec![0.0; n], vec![0.0; n]);
-        problem.variable_bounds(&mut zl, &mut zu);
-        let (mut cl, mut cu) = (vec![0.0; m], vec![0.0; m]);
-        problem.constraint_bounds(&mut cl, &mut cu);
-        let pattern = problem.jacobian_pattern();
-        let jac = RefCell::new(vec![0.0; pattern.len()]);
-        let f = |z: &[f64], cost: &mut f64| {
-            *cost = problem.cost(z);
-            Ok(())
-        };
-        let df = |z: &[f64], g: &mut [f64]| {
-            problem.gradient(z, g);
-            Ok(())
-        };
-        let f1 = |z: &[f64], c: &mut [f64]| {
-            problem.constraints(z, c);
-            Ok(())
-        };
+        let b = &mut self.buffers;
+        problem.variable_bounds(sized(&mut b.zl, n), sized(&mut b.zu, n));
+        problem.constraint_bounds(sized(&mut b.cl, m), sized(&mut b.cu, m));
+        if b.pattern.len() != problem.jacobian_len() {
+            b.pattern = problem.jacobian_pattern();
+        }
+        let nnz = b.pattern.len();
+        sized(&mut b.jac.borrow_mut(), nnz);
+        sized(&mut b.t.borrow_mut(), m);
+        sized(&mut b.s.borrow_mut(), m);
+        sized(&mut b.jt.borrow_mut(), n);
+        sized(&mut b.y_lo, m).iter_mut().for_each(|v| *v = -1e12);
+        sized(&mut b.y_hi, m).iter_mut().for_each(|v| *v = 1e12);
+        let (zl, zu, cl, cu) = (&b.zl, &b.zu, &b.cl, &b.cu);
+        let (pattern, jac) = (&b.pattern, &b.jac);
+        let (tb, sb, jtb) = (&b.t, &b.s, &b.jt);
         let jt = |z: &[f64], d: &[f64], res: &mut [f64]| {
             let mut v = jac.borrow_mut();
             problem.jacobian_values(z, &mut v);
@@ -77,29 +103,51 @@ impl NlpSolver for Panoc {
             for (&(r, c), &val) in pattern.iter().zip(v.iter()) {
                 res[c] += val * d[r];
             }
+        };
+        let f1 = |z: &[f64], c: &mut [f64]| {
+            problem.constraints(z, c);
             Ok(())
         };
-        let set_c = Rectangle::new(Some(&cl), Some(&cu));
-        let y_box = vec![1e12; m];
-        let y_neg = vec![-1e12; m];
-        let set_y = Rectangle::new(Some(&y_neg), Some(&y_box));
-        let bounds = Rectangle::new(Some(&zl), Some(&zu));
-        let factory = AlmFactory::new(
-            f,
-            df,
-            Some(f1),
-            Some(jt),
-            NO_MAPPING,
-            NO_JACOBIAN_MAPPING,
-            Some(set_c),
-            0,
-        );
+        let set_c = Rectangle::new(Some(cl), Some(cu));
+        let set_y = Rectangle::new(Some(&b.y_lo), Some(&b.y_hi));
+        let bounds = Rectangle::new(Some(zl), Some(zu));
+        // ψ(u; ξ) = f(u) + c/2 · dist²_C(F1(u) + y / max(1, c)), ξ = (c, y),
+        // as optimization_engine's AlmFactory::psi.
+        let psi = |u: &[f64], xi: &[f64], cost: &mut f64| {
+            *cost = problem.cost(u);
+            let (c, y) = (xi[0], &xi[1..]);
+            let (mut t, mut s) = (tb.borrow_mut(), sb.borrow_mut());
+            problem.constraints(u, &mut t);
+            let scale = if c > 1.0 { c } else { 1.0 };
+            t.iter_mut().zip(y).for_each(|(ti, yi)| *ti += *yi / scale);
+            s.copy_from_slice(&t);
+            set_c.project(&mut s)?;
+            let dist: f64 = t.iter().zip(s.iter()).map(|(a, b)| (a - b) * (a - b)).sum();
+            *cost += 0.5 * c * dist;
+            Ok(())
+        };
+        // ∇ψ = ∇f + c · JF1ᵀ (t − Π_C(t)), t = F1(u) + y / c (AlmFactory::d_psi).
+        let d_psi = |u: &[f64], xi: &[f64], grad: &mut [f64]| {
+            problem.gradient(u, grad);
+            let (c, y) = (xi[0], &xi[1..]);
+            let (mut t, mut s, mut jtv) = (tb.borrow_mut(), sb.borrow_mut(), jtb.borrow_mut());
+            problem.constraints(u, &mut t);
+            t.iter_mut().zip(y).for_each(|(ti, yi)| *ti += *yi / c);
+            s.copy_from_slice(&t);
+            set_c.project(&mut s)?;
+            t.iter_mut().zip(s.iter()).for_each(|(ti, si)| *ti -= *si);
+            jt(u, &t, &mut jtv);
+            grad.iter_mut()
+                .zip(jtv.iter())
+                .for_each(|(g, j)| *g += c * *j);
+            Ok(())
+        };
         let alm = AlmProblem::new(
             bounds,
             Some(set_c),
             Some(set_y),
-            |u: &[f64], xi: &[f64], cost: &mut f64| factory.psi(u, xi, cost),
-            |u: &[f64], xi: &[f64], grad: &mut [f64]| factory.d_psi(u, xi, grad),
+            psi,
+            d_psi,
             Some(f1),
             NO_MAPPING,
             m,
@@ -115,12 +163,10 @@ impl NlpSolver for Panoc {
         if let Some(limit) = self.settings.time_limit {
             optimizer = optimizer.with_max_duration(limit);
         }
-        let mut z: Vec<f64> = z0
-            .iter()
-            .enumerate()
-            .map(|(i, &v)| v.clamp(zl[i], zu[i]))
-            .collect();
-        let result = optimizer.solve(&mut z);
+        let z = &mut b.z;
+        z.clear();
+        z.extend(z0.iter().enumerate().map(|(i, &v)| v.clamp(zl[i], zu[i])));
+        let result = optimizer.solve(z);
         let s = &mut self.solution;
         match result {
             Ok(status) => {
@@ -136,13 +182,14 @@ impl NlpSolver for Panoc {
                 s.status = SolveStatus::NumericalError;
             }
         }
-        let mut c = vec![0.0; m];
-        problem.constraints(&z, &mut c);
+        let c = sized(&mut b.c, m);
+        problem.constraints(z, c);
         s.violation = (0..m)
             .map(|i| (cl[i] - c[i]).max(0.0) + (c[i] - cu[i]).max(0.0))
             .sum();
-        s.cost = problem.cost(&z);
-        s.z = z;
+        s.cost = problem.cost(z);
+        s.z.clear();
+        s.z.extend_from_slice(z);
         s.solve_time = t0.elapsed();
         Ok(&self.solution)
     }
