@@ -56,7 +56,7 @@ pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;
 pub use reference::{Reference, Sampling, nearest_branch};
-pub use stagewise::StagewiseLinearMpc;
+pub use stagewise::{StagewiseLinearMpc, StagewiseNonlinearMpc};
 pub use tracker::{
     Backend, Form, IPOPT_MPC, NlpKind, OSQP_MPC, PANOC_MPC, QP_MPC, QpKind, SQP, SQP_DENSE,
     SQP_RTI, Tracker, UnknownBackend,

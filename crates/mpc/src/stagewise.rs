@@ -222,3 +222,270 @@ impl StagewiseLinearMpc {
         Ok(&self.solution)
     }
 }
+
+/// NMPC (SPEC §5, `|p_k − c_j(k)|² + δ_j ≥ R_j²`, δ in m²) by Gauss–Newton
+/// SQP on [`RiccatiQp`]: each iteration rolls the inputs out through the
+/// model, linearises the dynamics and the obstacle rows there, and solves
+/// the stage-structured QP (the same cost as the NLP, the rows' curvature
+/// left out of the Hessian); real-time mode takes one such step per tick
+/// from the shifted previous inputs, full mode iterates until the inputs
+/// move less than the tolerance. The returned states are the rollout of the
+/// returned inputs (exact dynamics), each slack the least that makes them
+/// feasible, and `J` is evaluated there — a feasible point of the NLP.
+pub struct StagewiseNonlinearMpc {
+    model: Arc<dyn RobotModel>,
+    settings: MpcSettings,
+    mode: sidestep_solvers::SqpMode,
+    nlp: sidestep_solvers::NlpSettings,
+    qp: OcpQp,
+    solver: RiccatiQp,
+    inputs: TickInputs,
+    active: Vec<f64>,
+    /// The iterate's inputs and its rollout; the last tick's inputs.
+    u: Vec<f64>,
+    x: Vec<[f64; 3]>,
+    warm_u: Vec<f64>,
+    warm: bool,
+    /// Per (step, slot): centre and R², or None for an empty slot.
+    table: Vec<Option<(f64, f64, f64)>>,
+    /// The least feasible slack per slot.
+    need: Vec<f64>,
+    solution: MpcSolution,
+}
+
+impl StagewiseNonlinearMpc {
+    /// The structure for `model` and `settings`; `sqp` gives the mode, the
+    /// tolerance on the input step, the iteration and time limits, and the
+    /// QP settings.
+    ///
+    /// # Errors
+    /// Invalid settings.
+    pub fn new(
+        model: Arc<dyn RobotModel>,
+        settings: MpcSettings,
+        sqp: sidestep_solvers::SqpSettings,
+    ) -> Result<Self, MpcError> {
+        sqp.validate()?;
+        let lin = StagewiseLinearMpc::with_qp_settings(model.clone(), settings.clone(), sqp.qp)?;
+        let (n, m, k) = (settings.horizon, model.input_dim(), settings.max_obstacles);
+        Ok(Self {
+            model,
+            mode: sqp.mode,
+            nlp: sqp.nlp,
+            qp: lin.qp,
+            solver: lin.solver,
+            inputs: TickInputs::default(),
+            active: Vec::new(),
+            u: vec![0.0; n * m],
+            x: Vec::with_capacity(n),
+            warm_u: vec![0.0; n * m],
+            warm: false,
+            table: vec![None; n * k],
+            need: vec![0.0; k],
+            solution: MpcSolution::empty(),
+            settings,
+        })
+    }
+
+    /// The settings.
+    #[must_use]
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// Drops the warm start: the next solve starts from the reference.
+    pub fn forget_warm_start(&mut self) {
+        self.warm = false;
+    }
+
+    /// Solves one tick (as [`crate::NonlinearMpc::solve`]).
+    ///
+    /// # Errors
+    /// Wrong dimensions or non-finite input; solver statuses are data.
+    pub fn solve(
+        &mut self,
+        x0: &[f64; 3],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        let t0 = Instant::now();
+        let (n, m, k, dt) = (
+            self.settings.horizon,
+            self.model.input_dim(),
+            self.settings.max_obstacles,
+            self.settings.dt,
+        );
+        let radius = self.model.radius();
+        self.inputs
+            .begin(&self.settings, m, radius, x0, reference, obstacles)?;
+        let inputs = std::mem::take(&mut self.inputs);
+        let (reference, selected) = (&inputs.reference, &inputs.selected);
+        for s in 1..=n {
+            for slot in 0..k {
+                self.table[(s - 1) * k + slot] =
+                    Disc::of_slot(obstacles, selected, slot, radius, s, dt)
+                        .map(|d| (d.center.x, d.center.y, d.radius * d.radius));
+            }
+        }
+        // The first iterate: the last tick's inputs shifted, or the
+        // reference's, within the bounds.
+        let (lo, hi) = (self.settings.bounds.min(), self.settings.bounds.max());
+        if self.warm {
+            self.u.copy_from_slice(&self.warm_u);
+        } else {
+            self.u.copy_from_slice(&reference.u);
+        }
+        for (i, v) in self.u.iter_mut().enumerate() {
+            *v = v.clamp(lo[i % m], hi[i % m]);
+        }
+        let max_iter = match self.mode {
+            sidestep_solvers::SqpMode::RealTime => 1,
+            sidestep_solvers::SqpMode::Full => self.nlp.max_iter,
+        };
+        let mut status = sidestep_solvers::SolveStatus::MaxIterations;
+        let mut iterations = 0u32;
+        for _ in 0..max_iter {
+            if let Some(limit) = self.nlp.time_limit {
+                if t0.elapsed() >= limit {
+                    status = sidestep_solvers::SolveStatus::MaxTime;
+                    break;
+                }
+            }
+            if let Some(limit) = self.nlp.time_limit {
+                self.solver
+                    .set_time_limit(Some(limit.saturating_sub(t0.elapsed())));
+            }
+            self.linearise(x0, reference);
+            let guess = (&self.u[..], &[][..]);
+            let qp = match self.solver.solve(&self.qp, Some(guess)) {
+                Ok(s) => s,
+                Err(e) => {
+                    self.inputs = inputs;
+                    return Err(MpcError::Solver(e));
+                }
+            };
+            iterations += qp.iterations;
+            if !qp.status.is_success() {
+                status = qp.status;
+                break;
+            }
+            let step =
+                qp.u.iter()
+                    .zip(&self.u)
+                    .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            self.u.copy_from_slice(&qp.u);
+            if self.mode == sidestep_solvers::SqpMode::RealTime || step <= self.nlp.tolerance {
+                status = sidestep_solvers::SolveStatus::Solved;
+                break;
+            }
+        }
+        // The answer: the rollout of the inputs, the least feasible slacks.
+        let sol = &mut self.solution;
+        sol.status = status;
+        sol.iterations = iterations;
+        sol.u.clear();
+        sol.u.extend_from_slice(&self.u);
+        sol.x.clear();
+        rollout_into(self.model.as_ref(), x0, &self.u, dt, &mut sol.x);
+        for slot in 0..k {
+            self.need[slot] = (1..=n)
+                .filter_map(|s| {
+                    self.table[(s - 1) * k + slot].map(|(cx, cy, r2)| {
+                        let p = sol.x[s - 1];
+                        r2 - (p[0] - cx).powi(2) - (p[1] - cy).powi(2)
+                    })
+                })
+                .fold(0.0f64, f64::max);
+        }
+        let need = &self.need;
+        finish_tick(
+            &self.settings,
+            reference,
+            selected,
+            obstacles.len(),
+            |slot| need[slot],
+            &mut self.active,
+            sol,
+        );
+        // The next tick starts from these inputs, shifted a step.
+        let warm = self.settings.warm_start;
+        self.warm = sol.status.is_success() && warm != WarmStart::Off;
+        if self.warm {
+            self.warm_u.copy_from_slice(&self.u);
+            if warm == WarmStart::Shift && n > 1 {
+                self.warm_u.copy_within(m.., 0);
+            }
+        }
+        self.inputs = inputs;
+        sol.solve_time = t0.elapsed();
+        Ok(&self.solution)
+    }
+
+    /// The QP at the rollout of the iterate's inputs: dynamics linearised
+    /// there, the rows `2(p̄ − c)·p + δ ≥ R² − |p̄ − c|² + 2(p̄ − c)·p̄`.
+    fn linearise(&mut self, x0: &[f64; 3], reference: &Reference) {
+        let (n, m, k, dt) = (
+            self.settings.horizon,
+            self.model.input_dim(),
+            self.settings.max_obstacles,
+            self.settings.dt,
+        );
+        self.x.clear();
+        rollout_into(self.model.as_ref(), x0, &self.u, dt, &mut self.x);
+        let qp = &mut self.qp;
+        qp.x0.copy_from_slice(x0);
+        for s in 0..n {
+            let xs = if s == 0 { *x0 } else { self.x[s - 1] };
+            let us = &self.u[s * m..(s + 1) * m];
+            let (a, b) = self.model.jacobians(&xs, us, dt);
+            let f = self.x[s];
+            for i in 0..3 {
+                let mut c = f[i];
+                for j in 0..3 {
+                    qp.a[(s * 3 + i) * 3 + j] = a[(i, j)];
+                    c -= a[(i, j)] * xs[j];
+                }
+                for j in 0..m {
+                    qp.b[(s * 3 + i) * m + j] = b[(i, j)];
+                    c -= b[(i, j)] * us[j];
+                }
+                qp.c[s * 3 + i] = c;
+                qp.qv[s * 3 + i] = -2.0 * self.settings.q[i] * reference.x[s + 1][i];
+            }
+            let p = self.x[s];
+            for slot in 0..k {
+                let row = s * k + slot;
+                match self.table[s * k + slot] {
+                    Some((cx, cy, r2)) => {
+                        let (gx, gy) = (2.0 * (p[0] - cx), 2.0 * (p[1] - cy));
+                        qp.cg[row * 3] = gx;
+                        qp.cg[row * 3 + 1] = gy;
+                        qp.g_lo[row] =
+                            r2 - (p[0] - cx).powi(2) - (p[1] - cy).powi(2) + gx * p[0] + gy * p[1];
+                    }
+                    None => {
+                        qp.cg[row * 3] = 0.0;
+                        qp.cg[row * 3 + 1] = 0.0;
+                        qp.g_lo[row] = f64::NEG_INFINITY;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Appends the states `X_1..N` reached from `x0` under the inputs `u`.
+fn rollout_into(
+    model: &dyn RobotModel,
+    x0: &[f64; 3],
+    u: &[f64],
+    dt: f64,
+    out: &mut Vec<[f64; 3]>,
+) {
+    let m = model.input_dim();
+    let mut state = *x0;
+    for uk in u.chunks_exact(m) {
+        state = model.step(&state, uk, dt);
+        out.push(state);
+    }
+}

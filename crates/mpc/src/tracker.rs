@@ -6,7 +6,7 @@
 
 use crate::{
     CondensedLinearMpc, FirstGuess, Formulation, LinearMpc, MpcError, MpcSettings, MpcSolution,
-    NonlinearMpc, Reference, StagewiseLinearMpc,
+    NonlinearMpc, Reference, StagewiseLinearMpc, StagewiseNonlinearMpc,
 };
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
@@ -233,6 +233,24 @@ impl Backend {
             settings: SQP_RTI,
         },
     };
+    /// `sqp-riccati`: Gauss–Newton SQP on the stage structure, each QP on
+    /// [`sidestep_solvers::RiccatiQp`] (work linear in the horizon).
+    pub const SQP_RICCATI: Self = Self::Nonlinear {
+        formulation: Formulation::Sparse,
+        solver: NlpKind::Sqp {
+            qp: QpKind::Riccati,
+            settings: SQP,
+        },
+    };
+    /// `sqp-rti-riccati`: one Gauss–Newton step per tick on the stage
+    /// structure (the real-time iteration of `sqp-riccati`).
+    pub const SQP_RTI_RICCATI: Self = Self::Nonlinear {
+        formulation: Formulation::Sparse,
+        solver: NlpKind::Sqp {
+            qp: QpKind::Riccati,
+            settings: SQP_RTI,
+        },
+    };
     /// `panoc`: PANOC on the condensed NLP ([`PANOC_MPC`]).
     pub const PANOC: Self = Self::Nonlinear {
         formulation: Formulation::Condensed,
@@ -246,7 +264,7 @@ impl Backend {
     };
 
     /// The named presets, SPEC §6's names and ours.
-    pub const ALL: [Self; 10] = [
+    pub const ALL: [Self; 12] = [
         Self::CLARABEL,
         Self::OSQP,
         Self::DENSE,
@@ -255,6 +273,8 @@ impl Backend {
         Self::SQP_RTI,
         Self::SQP_DENSE,
         Self::SQP_RTI_DENSE,
+        Self::SQP_RICCATI,
+        Self::SQP_RTI_RICCATI,
         Self::PANOC,
         Self::IPOPT,
     ];
@@ -296,6 +316,13 @@ impl Backend {
                         settings,
                     },
                 ) => rti(settings, "sqp-rti-dense", "sqp-dense"),
+                (
+                    S,
+                    NlpKind::Sqp {
+                        qp: QpKind::Riccati,
+                        settings,
+                    },
+                ) => rti(settings, "sqp-rti-riccati", "sqp-riccati"),
                 (S, NlpKind::Sqp { .. }) => "nonlinear-sparse-sqp",
                 (C, NlpKind::Sqp { .. }) => "nonlinear-condensed-sqp",
                 (C, NlpKind::Panoc(_)) => "panoc",
@@ -502,11 +529,17 @@ impl Backend {
                     } => return Err(unavailable(OSQP_FEATURE)),
                     NlpKind::Sqp {
                         qp: QpKind::Riccati,
-                        ..
+                        settings: s,
                     } => {
-                        return Err(unavailable(
-                            "riccati inside the SQP (not built yet: the LMPC only)",
-                        ));
+                        if formulation == Condensed {
+                            return Err(unavailable(
+                                "riccati (the condensed NLP has no stage structure: use the sparse formulation)",
+                            ));
+                        }
+                        Box::new(Named {
+                            name,
+                            inner: StagewiseNonlinearMpc::new(model, settings, s)?,
+                        })
                     }
                     NlpKind::Panoc(s) => {
                         nonlinear(model, settings, Panoc::new(s)?, formulation, guess, name)?
@@ -644,7 +677,7 @@ impl fmt::Display for Backend {
 /// An unknown backend name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown solver {0:?} (expected clarabel, osqp, dense, riccati, sqp, sqp-rti, sqp-dense, sqp-rti-dense, panoc or ipopt)"
+    "unknown solver {0:?} (expected clarabel, osqp, dense, riccati, sqp, sqp-rti, sqp-dense, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc or ipopt)"
 )]
 pub struct UnknownBackend(pub String);
 
@@ -712,6 +745,29 @@ macro_rules! tracker_impl {
 tracker_impl!(LinearMpc<S: QpSolver>, Form::Linear);
 tracker_impl!(CondensedLinearMpc<S: QpSolver>, Form::Linear);
 tracker_impl!(NonlinearMpc<B: NlpSolver>, Form::Nonlinear);
+
+impl Tracker for StagewiseNonlinearMpc {
+    fn form(&self) -> Form {
+        Form::Nonlinear
+    }
+    fn backend_name(&self) -> &'static str {
+        "sqp-riccati"
+    }
+    fn settings(&self) -> &MpcSettings {
+        StagewiseNonlinearMpc::settings(self)
+    }
+    fn forget_warm_start(&mut self) {
+        StagewiseNonlinearMpc::forget_warm_start(self);
+    }
+    fn solve(
+        &mut self,
+        x0: &[f64; 3],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<&MpcSolution, MpcError> {
+        StagewiseNonlinearMpc::solve(self, x0, reference, obstacles)
+    }
+}
 
 impl Tracker for StagewiseLinearMpc {
     fn form(&self) -> Form {

@@ -104,47 +104,41 @@ fn warm_condensed_nmpc_ticks_do_not_allocate() {
     }
 }
 
-/// The stage-wise LMPC on the Riccati interior point (`riccati`) allocates
-/// nothing in a warm tick: the solver's workspace is sized at construction.
+/// The stage-wise forms on the Riccati interior point (`riccati`, and the
+/// Gauss–Newton NMPC `sqp-rti-riccati`, `sqp-riccati`) allocate nothing in
+/// a warm tick: the solver's workspace is sized at construction.
 #[test]
-fn warm_riccati_lmpc_ticks_do_not_allocate() {
+fn warm_riccati_ticks_do_not_allocate() {
     use sidestep_mpc::Backend;
     let robot = Arc::new(Humanoid::new());
     let settings = MpcSettings::defaults_for(robot.as_ref());
     let (obstacles, path) = scene();
-    let mut mpc = Backend::RICCATI.build(robot, settings.clone()).unwrap();
-    let mut reference = Reference::default();
-    let mut x = [0.0, 0.0, 0.0];
-    for tick in 0..40 {
-        reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
-        let before = allocs();
-        let sol = mpc.solve(&x, &reference, &obstacles).unwrap();
-        let allocated = allocs() - before;
-        assert!(sol.status.is_success(), "{:?}", sol.status);
-        let u = [sol.u[0], sol.u[1], sol.u[2]];
-        if tick >= 10 {
-            assert_eq!(
-                allocated, 0,
-                "riccati: a warm tick allocated {allocated} times"
-            );
+    for backend in [
+        Backend::RICCATI,
+        Backend::SQP_RTI_RICCATI,
+        Backend::SQP_RICCATI,
+    ] {
+        let mut mpc = backend.build(robot.clone(), settings.clone()).unwrap();
+        let mut reference = Reference::default();
+        let mut x = [0.0, 0.0, 0.0];
+        for tick in 0..40 {
+            reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
+            let before = allocs();
+            let sol = mpc.solve(&x, &reference, &obstacles).unwrap();
+            let allocated = allocs() - before;
+            assert!(sol.status.is_success(), "{:?}", sol.status);
+            let u = [sol.u[0], sol.u[1], sol.u[2]];
+            if tick >= 10 {
+                assert_eq!(
+                    allocated,
+                    0,
+                    "{}: a warm tick allocated {allocated} times",
+                    backend.name()
+                );
+            }
+            x = Humanoid::new().step(&x, &u, 0.05);
         }
-        x = Humanoid::new().step(&x, &u, 0.05);
     }
-}
-
-/// Two obstacles on an 8 m path: the ticks both tests run along.
-fn scene() -> ([Obstacle; 2], Path) {
-    let obstacles = [
-        Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap(),
-        Obstacle::new(Point2::new(4.0, -0.15), 0.3).unwrap(),
-    ];
-    let path = Path::from_points(
-        [Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)],
-        0.0,
-        None,
-        0.0,
-    );
-    (obstacles, path)
 }
 
 /// The sparse forms on Clarabel: our side allocates nothing; Clarabel's
@@ -187,4 +181,19 @@ fn sparse_forms_allocate_only_inside_clarabel() {
             );
         }
     }
+}
+
+/// Two obstacles on an 8 m path: the ticks both tests run along.
+fn scene() -> ([Obstacle; 2], Path) {
+    let obstacles = [
+        Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap(),
+        Obstacle::new(Point2::new(4.0, -0.15), 0.3).unwrap(),
+    ];
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(8.0, 0.3)],
+        0.0,
+        None,
+        0.0,
+    );
+    (obstacles, path)
 }

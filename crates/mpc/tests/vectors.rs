@@ -470,11 +470,12 @@ fn nmpc_ipopt_matches_reference_vectors_and_ranks_the_backends() {
     let others = [
         Backend::SQP,
         Backend::SQP_DENSE,
+        Backend::SQP_RICCATI,
         Backend::PANOC,
         Backend::SQP_RTI_DENSE,
     ];
     let mut failures = vec![];
-    let mut reached = [0usize; 4];
+    let mut reached = [0usize; 5];
     let mut total = 0;
     for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
         let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
@@ -524,6 +525,48 @@ fn nmpc_ipopt_matches_reference_vectors_and_ranks_the_backends() {
             "{:<14} reaches IPOPT's J on {r} of {total} vectors",
             b.name()
         );
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// Gauss–Newton SQP on the stage structure (`sqp-riccati`): solved on every
+/// vector, at or below the reference J on all but two, where it stops in
+/// another local optimum (a local method without globalisation; its states
+/// are the rollout and its slacks the least feasible, so every answer is a
+/// feasible point of the NLP).
+#[test]
+fn nmpc_sqp_riccati_on_the_reference_vectors() {
+    use sidestep_mpc::Backend;
+    const OTHER_OPTIMA: [&str; 2] = [
+        "mpc_humanoid_non_N20_dt025_01.json",
+        "mpc_unicycle_non_N20_dt025_00.json",
+    ];
+    let mut failures = vec![];
+    for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
+        let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
+        let mut t = Backend::SQP_RICCATI
+            .build(robot, c.settings.clone())
+            .unwrap();
+        let sol = t.solve(&c.x0, &c.reference, &c.obstacles).unwrap();
+        let want = num(&c.expected["objective"]);
+        let other = OTHER_OPTIMA.contains(&c.name.as_str());
+        if !sol.status.is_success() || (!other && sol.objective > want * (1.0 + 1e-4) + 1e-9) {
+            failures.push(format!(
+                "{}: {:?} J {} reference {want}",
+                c.name, sol.status, sol.objective
+            ));
+        }
+        // Feasible: every obstacle row holds with the reported slack.
+        for (k, x) in sol.x.iter().enumerate() {
+            for (j, o) in c.obstacles.iter().enumerate() {
+                let ctr = o.center_at((k + 1) as f64 * c.settings.dt);
+                let r = o.radius() + c.radius;
+                let d2 = (x[0] - ctr.x).powi(2) + (x[1] - ctr.y).powi(2);
+                if d2.sqrt() - r <= c.settings.obstacle_range && d2 + sol.slack[j] < r * r - 1e-9 {
+                    failures.push(format!("{}: step {k} inside obstacle {j}", c.name));
+                }
+            }
+        }
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
