@@ -97,7 +97,7 @@ enum Command {
         /// Tracker form: lmpc or nmpc.
         #[arg(long, default_value = "lmpc")]
         tracker: String,
-        /// Backend: dense (default), clarabel, osqp (LMPC); sqp (default), sqp-rti, sqp-dense, sqp-rti-dense, panoc (NMPC).
+        /// Backend: dense (default), clarabel, osqp, riccati (LMPC); sqp (default), sqp-rti, sqp-dense, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc, ipopt (NMPC).
         #[arg(long)]
         solver: Option<String>,
         /// Opponents per match (the first two are interceptors).
@@ -132,7 +132,7 @@ enum Command {
         /// Print one JSON object instead of the summary.
         #[arg(long)]
         json: bool,
-        /// Backend, overriding the file's `solver`: dense, clarabel, osqp, sqp, sqp-rti, sqp-dense, sqp-rti-dense, panoc, ipopt.
+        /// Backend, overriding the file's `solver`: dense, clarabel, osqp, riccati, sqp, sqp-rti, sqp-dense, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc, ipopt.
         #[arg(long)]
         solver: Option<String>,
         /// Draw the reference, the prediction and the obstacles to this SVG file.

@@ -7,7 +7,8 @@ import numpy.typing as npt
 
 PlannerName = Literal["vg", "avg", "davg"]
 BackendName = Literal[
-    "dense", "clarabel", "osqp", "riccati", "sqp", "sqp-rti", "sqp-dense", "sqp-rti-dense", "panoc", "ipopt"
+    "dense", "clarabel", "osqp", "riccati", "sqp", "sqp-rti", "sqp-dense", "sqp-rti-dense",
+    "sqp-riccati", "sqp-rti-riccati", "panoc", "ipopt"
 ]
 ObstacleRows = Union[Sequence[Sequence[float]], npt.ArrayLike]
 """Rows (x, y, radius) or (x, y, radius, vx, vy); radius not inflated (m, m/s)."""
