@@ -142,22 +142,17 @@ impl StagewiseLinearMpc {
         for s in 0..n {
             // X_{s+1} = A X_s + B u_s + f(r_s) − A X_r,s − B u_r,s.
             let (xr, ur) = (&reference.x[s], reference.u_at(s));
-            let (a, b) = self.model.jacobians(xr, ur, dt);
             let f = self.model.step(xr, ur, dt);
-            for i in 0..3 {
-                let mut c = f[i];
-                for j in 0..3 {
-                    qp.a[(s * 3 + i) * 3 + j] = a[(i, j)];
-                    c -= a[(i, j)] * xr[j];
-                }
-                for j in 0..m {
-                    qp.b[(s * 3 + i) * m + j] = b[(i, j)];
-                    c -= b[(i, j)] * ur[j];
-                }
-                qp.c[s * 3 + i] = c;
-                // −2 Q X_r for X_{s+1} (block s).
-                qp.qv[s * 3 + i] = -2.0 * self.settings.q[i] * reference.x[s + 1][i];
-            }
+            stage(
+                qp,
+                self.model.as_ref(),
+                &self.settings,
+                reference,
+                s,
+                xr,
+                ur,
+                &f,
+            );
             // Obstacle rows on X_{s+1}: n·p + δ ≥ bound, or free.
             for slot in 0..k {
                 let row = s * k + slot;
@@ -437,21 +432,16 @@ impl StagewiseNonlinearMpc {
         for s in 0..n {
             let xs = if s == 0 { *x0 } else { self.x[s - 1] };
             let us = &self.u[s * m..(s + 1) * m];
-            let (a, b) = self.model.jacobians(&xs, us, dt);
-            let f = self.x[s];
-            for i in 0..3 {
-                let mut c = f[i];
-                for j in 0..3 {
-                    qp.a[(s * 3 + i) * 3 + j] = a[(i, j)];
-                    c -= a[(i, j)] * xs[j];
-                }
-                for j in 0..m {
-                    qp.b[(s * 3 + i) * m + j] = b[(i, j)];
-                    c -= b[(i, j)] * us[j];
-                }
-                qp.c[s * 3 + i] = c;
-                qp.qv[s * 3 + i] = -2.0 * self.settings.q[i] * reference.x[s + 1][i];
-            }
+            stage(
+                qp,
+                self.model.as_ref(),
+                &self.settings,
+                reference,
+                s,
+                &xs,
+                us,
+                &self.x[s],
+            );
             let p = self.x[s];
             for slot in 0..k {
                 let row = s * k + slot;
@@ -471,6 +461,37 @@ impl StagewiseNonlinearMpc {
                 }
             }
         }
+    }
+}
+
+/// Stage `s` of the QP linearised at `(xs, us)` with `f = f_d(xs, us)`:
+/// `X_{s+1} = A X_s + B u_s + f − A xs − B us`, and the state cost's linear
+/// term −2 Q X_r for `X_{s+1}`.
+#[allow(clippy::too_many_arguments)]
+fn stage(
+    qp: &mut OcpQp,
+    model: &dyn RobotModel,
+    settings: &MpcSettings,
+    reference: &Reference,
+    s: usize,
+    xs: &[f64; 3],
+    us: &[f64],
+    f: &[f64; 3],
+) {
+    let m = us.len();
+    let (a, b) = model.jacobians(xs, us, settings.dt);
+    for i in 0..3 {
+        let mut c = f[i];
+        for j in 0..3 {
+            qp.a[(s * 3 + i) * 3 + j] = a[(i, j)];
+            c -= a[(i, j)] * xs[j];
+        }
+        for j in 0..m {
+            qp.b[(s * 3 + i) * m + j] = b[(i, j)];
+            c -= b[(i, j)] * us[j];
+        }
+        qp.c[s * 3 + i] = c;
+        qp.qv[s * 3 + i] = -2.0 * settings.q[i] * reference.x[s + 1][i];
     }
 }
 
