@@ -746,48 +746,33 @@ tracker_impl!(LinearMpc<S: QpSolver>, Form::Linear);
 tracker_impl!(CondensedLinearMpc<S: QpSolver>, Form::Linear);
 tracker_impl!(NonlinearMpc<B: NlpSolver>, Form::Nonlinear);
 
-impl Tracker for StagewiseNonlinearMpc {
-    fn form(&self) -> Form {
-        Form::Nonlinear
-    }
-    fn backend_name(&self) -> &'static str {
-        "sqp-riccati"
-    }
-    fn settings(&self) -> &MpcSettings {
-        StagewiseNonlinearMpc::settings(self)
-    }
-    fn forget_warm_start(&mut self) {
-        StagewiseNonlinearMpc::forget_warm_start(self);
-    }
-    fn solve(
-        &mut self,
-        x0: &[f64; 3],
-        reference: &Reference,
-        obstacles: &[Obstacle],
-    ) -> Result<&MpcSolution, MpcError> {
-        StagewiseNonlinearMpc::solve(self, x0, reference, obstacles)
-    }
+/// `Tracker` for a stage-wise form (one backend each).
+macro_rules! stagewise_tracker {
+    ($ty:ident, $form:expr, $name:expr) => {
+        impl Tracker for $ty {
+            fn form(&self) -> Form {
+                $form
+            }
+            fn backend_name(&self) -> &'static str {
+                $name
+            }
+            fn settings(&self) -> &MpcSettings {
+                $ty::settings(self)
+            }
+            fn forget_warm_start(&mut self) {
+                $ty::forget_warm_start(self);
+            }
+            fn solve(
+                &mut self,
+                x0: &[f64; 3],
+                reference: &Reference,
+                obstacles: &[Obstacle],
+            ) -> Result<&MpcSolution, MpcError> {
+                $ty::solve(self, x0, reference, obstacles)
+            }
+        }
+    };
 }
 
-impl Tracker for StagewiseLinearMpc {
-    fn form(&self) -> Form {
-        Form::Linear
-    }
-    fn backend_name(&self) -> &'static str {
-        "riccati"
-    }
-    fn settings(&self) -> &MpcSettings {
-        StagewiseLinearMpc::settings(self)
-    }
-    fn forget_warm_start(&mut self) {
-        StagewiseLinearMpc::forget_warm_start(self);
-    }
-    fn solve(
-        &mut self,
-        x0: &[f64; 3],
-        reference: &Reference,
-        obstacles: &[Obstacle],
-    ) -> Result<&MpcSolution, MpcError> {
-        StagewiseLinearMpc::solve(self, x0, reference, obstacles)
-    }
-}
+stagewise_tracker!(StagewiseLinearMpc, Form::Linear, "riccati");
+stagewise_tracker!(StagewiseNonlinearMpc, Form::Nonlinear, "sqp-riccati");
