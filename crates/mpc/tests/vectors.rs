@@ -166,11 +166,17 @@ fn lmpc_condensed_matches_reference_vectors() {
 }
 
 /// The stage-wise form on the Riccati interior point: a third solver and a
-/// third formulation of the same QP.
+/// third formulation of the same QP, built directly and as the `riccati`
+/// preset.
 #[test]
 fn lmpc_riccati_matches_reference_vectors() {
     check_linear_with(|robot, settings| {
         Box::new(sidestep_mpc::StagewiseLinearMpc::new(robot, settings).unwrap())
+    });
+    check_linear_with(|robot, settings| {
+        sidestep_mpc::Backend::RICCATI
+            .build(robot, settings)
+            .unwrap()
     });
 }
 
