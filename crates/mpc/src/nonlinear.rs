@@ -3,7 +3,7 @@
 use crate::WarmStart;
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::condensed;
-use crate::obstacles::Disc;
+use crate::obstacles::{fill_disc_table, slack_need};
 use crate::{
     FirstGuess, Formulation, Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs,
     finish_tick,
@@ -130,13 +130,15 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             .begin(&self.settings, lay.m, radius, x0, reference, obstacles)?;
         let inputs = std::mem::take(&mut self.inputs);
         let (reference, selected) = (&inputs.reference, &inputs.selected);
-        for k in 1..=lay.n {
-            for slot in 0..lay.k {
-                self.table[(k - 1) * lay.k + slot] =
-                    Disc::of_slot(obstacles, selected, slot, radius, k, self.settings.dt)
-                        .map(|d| (d.center.x, d.center.y, d.radius * d.radius));
-            }
-        }
+        fill_disc_table(
+            &mut self.table,
+            obstacles,
+            selected,
+            lay.n,
+            lay.k,
+            radius,
+            self.settings.dt,
+        );
         // First guess.
         self.ids.clear();
         self.ids.extend(selected.iter().map(|e| e.1));
@@ -170,7 +172,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
                     roll,
                 );
                 for slot in 0..lay.k {
-                    self.z_alt[lay.d(slot)] = slack_need(&self.table, lay, slot, roll);
+                    self.z_alt[lay.d(slot)] = slack_need(&self.table, lay.k, slot, roll);
                 }
                 roll.clear();
                 roll.extend_from_slice(&reference.x[1..]);
@@ -198,7 +200,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
             }
             // Slacks that make the guess feasible for the discs.
             for slot in 0..lay.k {
-                self.z0[lay.d(slot)] = slack_need(&self.table, lay, slot, guess);
+                self.z0[lay.d(slot)] = slack_need(&self.table, lay.k, slot, guess);
             }
         }
         let problem = Nmpc {
@@ -288,24 +290,6 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
     }
-}
-
-/// The slack (m²) that makes the states `states` (X_1..N) feasible for
-/// obstacle `slot`.
-fn slack_need(
-    table: &[Option<(f64, f64, f64)>],
-    lay: Layout,
-    slot: usize,
-    states: &[[f64; 3]],
-) -> f64 {
-    (1..=lay.n)
-        .filter_map(|k| {
-            table[(k - 1) * lay.k + slot].map(|(cx, cy, r2)| {
-                let s = states[k - 1];
-                r2 - (s[0] - cx).powi(2) - (s[1] - cy).powi(2)
-            })
-        })
-        .fold(0.0f64, f64::max)
 }
 
 /// The state stored at the front of `s`.

@@ -102,3 +102,42 @@ pub(crate) fn select(
     }
     out.sort_by_key(|e| e.1);
 }
+
+/// Per (step k = 1..N, slot): the slot's disc at step k as (centre x,
+/// centre y, R²), or `None` for an empty slot — the NMPC forms' rows
+/// `|p_k − c|² + δ ≥ R²`. `table` holds `n · slots` entries.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fill_disc_table(
+    table: &mut [Option<(f64, f64, f64)>],
+    obstacles: &[Obstacle],
+    selected: &[(f64, usize)],
+    n: usize,
+    slots: usize,
+    radius: f64,
+    dt: f64,
+) {
+    for k in 1..=n {
+        for slot in 0..slots {
+            table[(k - 1) * slots + slot] = Disc::of_slot(obstacles, selected, slot, radius, k, dt)
+                .map(|d| (d.center.x, d.center.y, d.radius * d.radius));
+        }
+    }
+}
+
+/// The slack (m²) that makes the states `states` (X_1..N) feasible for
+/// slot `slot` of a [`fill_disc_table`] table.
+pub(crate) fn slack_need(
+    table: &[Option<(f64, f64, f64)>],
+    slots: usize,
+    slot: usize,
+    states: &[[f64; 3]],
+) -> f64 {
+    states
+        .iter()
+        .enumerate()
+        .filter_map(|(i, s)| {
+            table[i * slots + slot]
+                .map(|(cx, cy, r2)| r2 - (s[0] - cx).powi(2) - (s[1] - cy).powi(2))
+        })
+        .fold(0.0f64, f64::max)
+}

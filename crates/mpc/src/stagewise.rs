@@ -1,7 +1,7 @@
 //! LMPC on the Riccati interior point: the QP of SPEC §5 kept in its stage
 //! structure ([`OcpQp`]), solved in time linear in the horizon.
 
-use crate::obstacles::Disc;
+use crate::obstacles::{Disc, fill_disc_table, slack_need};
 use crate::{MpcError, MpcSettings, MpcSolution, Reference, TickInputs, WarmStart, finish_tick};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
@@ -315,13 +315,7 @@ impl StagewiseNonlinearMpc {
             .begin(&self.settings, m, radius, x0, reference, obstacles)?;
         let inputs = std::mem::take(&mut self.inputs);
         let (reference, selected) = (&inputs.reference, &inputs.selected);
-        for s in 1..=n {
-            for slot in 0..k {
-                self.table[(s - 1) * k + slot] =
-                    Disc::of_slot(obstacles, selected, slot, radius, s, dt)
-                        .map(|d| (d.center.x, d.center.y, d.radius * d.radius));
-            }
-        }
+        fill_disc_table(&mut self.table, obstacles, selected, n, k, radius, dt);
         // The first iterate: the last tick's inputs shifted, or the
         // reference's, within the bounds.
         let (lo, hi) = (self.settings.bounds.min(), self.settings.bounds.max());
@@ -383,14 +377,7 @@ impl StagewiseNonlinearMpc {
         sol.x.clear();
         rollout_into(self.model.as_ref(), x0, &self.u, dt, &mut sol.x);
         for slot in 0..k {
-            self.need[slot] = (1..=n)
-                .filter_map(|s| {
-                    self.table[(s - 1) * k + slot].map(|(cx, cy, r2)| {
-                        let p = sol.x[s - 1];
-                        r2 - (p[0] - cx).powi(2) - (p[1] - cy).powi(2)
-                    })
-                })
-                .fold(0.0f64, f64::max);
+            self.need[slot] = slack_need(&self.table, k, slot, &sol.x);
         }
         let need = &self.need;
         finish_tick(
