@@ -12,7 +12,7 @@
 
 use criterion::{Criterion, criterion_group};
 use sidestep_geometry::{Obstacle, Path, RegularPolygon};
-use sidestep_graph::scenes::{Layout, scene};
+use sidestep_graph::scenes::{Layout, area, corner_zones, scene};
 use sidestep_graph::{Planner, PlannerKind, PlannerSettings, Query, Shape, reference};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
@@ -211,6 +211,76 @@ fn report() {
         );
     }
     ablation();
+    zones_report();
+}
+
+/// What the field and zones (SPEC §2.5) cost DAVG: per cell, the same
+/// scenes without a field, within [`area`], and within it with the
+/// four [`corner_zones`] (one node each, out of the way) or the
+/// same moved 1 m in (four nodes each, sometimes in the way: a different
+/// problem, whose paths are longer). Median and p99 of single calls, the
+/// variants taking turns on every scene; and the sum of path costs.
+fn zones_report() {
+    println!("\nfield and zones: DAVG p50 / p99 (µs) and sum of costs");
+    println!(
+        "{:<10} {:>4} {:>5} | {:>24} | {:>24} | {:>24} | {:>24}",
+        "layout", "obs", "sides", "none", "field", "field + corner zones", "field + zones 1 m in"
+    );
+    for (layout, n, sides) in [
+        (Layout::Paper, 8, 10),
+        (Layout::Random, 32, 10),
+        (Layout::Random, 64, 16),
+    ] {
+        let sc = scenes(layout, n);
+        let area = area();
+        let zones = [None, None, Some(0.0), Some(1.0)];
+        let mut planners: Vec<_> = zones
+            .iter()
+            .map(|inset| {
+                let mut p = planner(PlannerKind::Davg, sides);
+                if let Some(inset) = inset {
+                    p.set_zones(&corner_zones(*inset));
+                }
+                p
+            })
+            .collect();
+        let mut path = Path::default();
+        let mut times = vec![Vec::new(); planners.len()];
+        let mut costs = vec![0.0; planners.len()];
+        for round in 0..40 {
+            for (o, q) in &sc {
+                for (v, p) in planners.iter_mut().enumerate() {
+                    let q = if v == 0 {
+                        *q
+                    } else {
+                        q.within(area).unwrap_or(*q)
+                    };
+                    let t0 = Instant::now();
+                    let ok = black_box(p.plan_into(o, &q, &mut path)).is_ok();
+                    if round > 0 {
+                        times[v].push(t0.elapsed());
+                    } else if ok {
+                        costs[v] += path.cost;
+                    }
+                }
+            }
+        }
+        let cols: Vec<String> = times
+            .iter_mut()
+            .zip(&costs)
+            .map(|(t, c)| {
+                t.sort_unstable();
+                let us = |d: Duration| d.as_secs_f64() * 1e6;
+                let (p50, p99) = (us(t[t.len() / 2]), us(t[t.len() * 99 / 100]));
+                format!("{p50:6.1} / {p99:6.1} ({c:8.2})")
+            })
+            .collect();
+        println!(
+            "{:<10} {n:>4} {sides:>5} | {}",
+            format!("{layout:?}").to_lowercase(),
+            cols.join(" | ")
+        );
+    }
 }
 
 /// The shape ablation: per number of sides (and exact), DAVG's median and

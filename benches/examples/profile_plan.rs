@@ -1,7 +1,9 @@
 //! Runs one planner cell in a loop, for profilers: `profile_plan N SIDES
 //! [field] [zones] [disc]` (`field`: within the default field's playable
 //! area, SPEC §2.5; `zones`: the two penalty areas, x beyond ±5.4, |y| ≤ 2,
-//! as no-go zones; `corners`: four small zones in the corners of F;
+//! as no-go zones; `corners`: four zones over the corners of F, one node
+//! each (`scenes::corner_zones`); `islands`: the same moved 1 m in, four
+//! nodes each;
 //! `disc`: exact discs, SPEC §2.6, `SIDES` ignored).
 //! Prints the total cost (a checksum: a change that keeps the answers keeps
 //! it) and the median / p99 of the single calls in microseconds.
@@ -25,11 +27,7 @@ fn main() {
     } else {
         Shape::Polygon
     };
-    let area = sidestep_geometry::Rect::new(
-        sidestep_geometry::Point2::new(-6.7, -4.2),
-        sidestep_geometry::Point2::new(6.7, 4.2),
-    )
-    .expect("area");
+    let area = sidestep_graph::scenes::area();
     let sc: Vec<_> = (0..32)
         .map(|s| {
             scene(
@@ -68,21 +66,13 @@ fn main() {
         };
         p.set_zones(&[area(5.4, 7.0), area(-7.0, -5.4)]);
     }
-    if std::env::args().any(|a| a == "corners") {
-        // Four small zones in the corners of F: present, rarely in the way.
-        let corner = |sx: f64, sy: f64| {
-            let v = [(6.2, 3.7), (6.7, 3.7), (6.7, 4.2), (6.2, 4.2)];
-            sidestep_geometry::Zone::new(
-                &v.map(|(x, y)| sidestep_geometry::Point2::new(sx * x, sy * y)),
-            )
-            .expect("zone")
-        };
-        p.set_zones(&[
-            corner(1.0, 1.0),
-            corner(-1.0, 1.0),
-            corner(1.0, -1.0),
-            corner(-1.0, -1.0),
-        ]);
+    let corners = std::env::args().any(|a| a == "corners");
+    if corners || std::env::args().any(|a| a == "islands") {
+        p.set_zones(&sidestep_graph::scenes::corner_zones(if corners {
+            0.0
+        } else {
+            1.0
+        }));
     }
     let mut path = Path::default();
     let mut total = 0.0;

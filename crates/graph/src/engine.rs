@@ -39,9 +39,13 @@ struct Entry {
     g: f64,
     edge: u32,
     parent: u32,
-    /// NONE for an edge entry; otherwise the bundle slot to open next.
+    /// NONE for an edge entry, [`ZONES`] for a node's zone block;
+    /// otherwise the bundle slot to open next.
     slot: u32,
 }
+
+/// The `slot` of a queued zone block (see `Engine::z_range`).
+const ZONES: u32 = NONE - 1;
 
 impl PartialEq for Entry {
     fn eq(&self, other: &Self) -> bool {
@@ -84,6 +88,17 @@ enum Vis {
 /// non-negative inside it, and its two bounding unit rays.
 type Wedge = ((Vector2<f64>, Vector2<f64>), [Vector2<f64>; 2]);
 
+/// A node where the tangency rule applies, a polygon vertex or a zone
+/// vertex: its neighbours on its polygon or zone, a point inside that
+/// polygon or zone, and the polygon (NONE for a zone).
+#[derive(Clone, Copy)]
+struct Corner {
+    prev: Point2<f64>,
+    next: Point2<f64>,
+    inside: Point2<f64>,
+    poly: u32,
+}
+
 /// The tautness rule at a state's head: the head's position, the unit
 /// incoming direction and the side (±1) its polygon lies on.
 type Taut = (Point2<f64>, nalgebra::Vector2<f64>, f64);
@@ -123,6 +138,11 @@ pub(crate) struct Engine {
     /// tangency rule applies (NONE for a merged or escape vertex, or when
     /// the start lies outside F).
     zone_nb: Vec<(u32, u32)>,
+    /// The zone vertex nodes that are candidates (canonical, free, not the
+    /// goal's escape).
+    zone_free: Vec<u32>,
+    /// Per zone vertex node: the mean of its zone's vertices (inside).
+    zone_mid: Vec<Point2<f64>>,
     /// Node positions, indexed by node id.
     pos: Vec<Point2<f64>>,
     /// Canonical node of each node id (itself unless merged), NONE if covered.
@@ -141,6 +161,13 @@ pub(crate) struct Engine {
     start_outside: bool,
     /// Direct candidate edges per node: a range into the flat arrays below.
     range: Vec<(u32, u32)>,
+    /// Per node: its candidate edges to zone vertices (a range into the
+    /// flat arrays) and a lower bound on `|j − v| + |v − G|` over them. They
+    /// are pushed only when a queued zone block (slot [`ZONES`]) with that
+    /// bound is popped: zones far from the way are never touched (−22 %
+    /// instructions with four corner zones at 64 × 16).
+    z_range: Vec<(u32, u32)>,
+    z_lb: Vec<f64>,
     /// Per node and wedge (`2 j + w`, see [`Engine::sides_of`]): first
     /// bundle slot and number of bundles, NONE until built.
     block: Vec<(u32, u32)>,
@@ -383,9 +410,17 @@ impl Engine {
         // a convex corner only with both legs tangent there), unless merged
         // or an escape (set after the escapes below).
         self.zone_nb.clear();
+        self.zone_mid.clear();
         let mut first = self.zbase;
         for z in &self.zones {
             let k = z.vertices().len();
+            let mid = z
+                .vertices()
+                .iter()
+                .fold(Vector2::zeros(), |m, v| m + v.coords)
+                / k as f64;
+            self.zone_mid
+                .extend(std::iter::repeat_n(Point2::from(mid), k));
             for i in 0..k {
                 let v = first + i;
                 let free = self.canon[v] == v as u32 && self.members[v] == 1 && !self.start_outside;
@@ -413,6 +448,12 @@ impl Engine {
                 self.zone_nb[e as usize - self.zbase] = (NONE, NONE);
             }
         }
+        self.zone_free.clear();
+        let escape_goal = self.escape_goal;
+        self.zone_free.extend(
+            (self.zbase as u32..self.canon.len() as u32)
+                .filter(|&t| self.canon[t as usize] == t && t != escape_goal),
+        );
         Ok(nodes)
     }
 
@@ -599,6 +640,42 @@ impl Engine {
         (i != NONE).then_some((i as usize, k as usize))
     }
 
+    /// The tangency rule's corner at node `id`, if the rule applies there.
+    #[inline]
+    fn corner(&self, id: u32) -> Option<Corner> {
+        if let Some((oi, k)) = self.tangent_owner(id) {
+            let n = self.sides;
+            return Some(Corner {
+                prev: self.vertex_pos(oi, (k + n - 1) % n),
+                next: self.vertex_pos(oi, (k + 1) % n),
+                inside: self.polys[oi].center(),
+                poly: oi as u32,
+            });
+        }
+        self.zone_corner(id)
+    }
+
+    /// [`Engine::corner`] at a zone vertex.
+    fn zone_corner(&self, id: u32) -> Option<Corner> {
+        let z = (id as usize).checked_sub(self.zbase)?;
+        let &(prev, next) = self.zone_nb.get(z)?;
+        (prev != NONE).then(|| Corner {
+            prev: self.pos[prev as usize],
+            next: self.pos[next as usize],
+            inside: self.zone_mid[z],
+            poly: NONE,
+        })
+    }
+
+    /// [`Corner::inside`] of [`Engine::corner`], without the rest.
+    fn corner_inside(&self, id: u32) -> Option<Point2<f64>> {
+        if let Some((oi, _)) = self.tangent_owner(id) {
+            return Some(self.polys[oi].center());
+        }
+        let z = (id as usize).checked_sub(self.zbase)?;
+        (self.zone_nb.get(z)?.0 != NONE).then(|| self.zone_mid[z])
+    }
+
     fn vertex_pos(&self, i: usize, k: usize) -> Point2<f64> {
         self.pos[2 + i * self.sides + k]
     }
@@ -635,17 +712,37 @@ impl Engine {
                 self.push_direct(j, t, oi as u32);
             }
         }
-        // Zone vertices: direct candidates from every node (the start
-        // outside F already has every node); only those tangent at both
-        // ends are kept (see `zone_tangent`).
-        if !(j == START && self.start_outside) {
-            for t in self.zbase as u32..self.canon.len() as u32 {
-                if self.canon[t as usize] == t && t != self.escape_goal {
-                    self.push_direct(j, t, NONE);
-                }
+        let mid = self.e_src.len() as u32;
+        self.range[j as usize] = (begin, mid);
+        if (j == START && self.start_outside) || self.zone_free.is_empty() {
+            return;
+        }
+        // Zone vertices: candidates from every node (the start outside F
+        // already has every node), kept when tangent at both ends (see
+        // `push_direct`, here with the corner at j looked up once), in a
+        // block of their own queued by a lower bound.
+        let pj = self.pos[j as usize];
+        let corner = self.corner(j);
+        let j_poly = self.tangent_owner(j).map_or(NONE, |(oi, _)| oi as u32);
+        for q in 0..self.zone_free.len() {
+            let t = self.zone_free[q];
+            let pt = self.pos[t as usize];
+            if t != j
+                && self.zone_tangent(t, pj)
+                && corner.is_none_or(|c| sidestep_geometry::tangent_at(pt, pj, c.prev, c.next))
+            {
+                self.push_edge_skipping(j, t, Vis::Unknown, (j_poly, NONE));
             }
         }
-        self.range[j as usize] = (begin, self.e_src.len() as u32);
+        let end = self.e_src.len() as u32;
+        let goal = self.pos[GOAL as usize];
+        let lb = (mid..end)
+            .map(|e| {
+                self.e_len[e as usize] + (goal - self.pos[self.e_dst[e as usize] as usize]).norm()
+            })
+            .fold(f64::INFINITY, f64::min);
+        self.z_range[j as usize] = (mid, end);
+        self.z_lb[j as usize] = lb;
     }
 
     /// The unit normals of the lines `j → a` and `j → b` (the neighbours of
@@ -654,11 +751,9 @@ impl Engine {
     /// and the wedge's two bounding unit rays. Wedge 0 holds the direction
     /// `j − a` (the edge `a → j` continued), wedge 1 its mirror image
     /// through `j`.
-    fn wedge(&self, j: u32, (oi, k): (usize, usize), w: usize) -> Wedge {
-        let n = self.sides;
+    fn wedge(&self, j: u32, c: Corner, w: usize) -> Wedge {
         let pj = self.pos[j as usize];
-        let a = self.vertex_pos(oi, (k + n - 1) % n);
-        let b = self.vertex_pos(oi, (k + 1) % n);
+        let (a, b) = (c.prev, c.next);
         let na = (a - pj).normalize();
         let nb = (b - pj).normalize();
         // Towards b for line j→a and away from a for line j→b: both
@@ -689,15 +784,23 @@ impl Engine {
     /// (pulling it tight shortens it and sweeps the same angle). Returns the
     /// range of wedges: `0..1` for nodes free of the rule.
     fn sides_of(&self, j: u32, taut: Option<Taut>) -> std::ops::Range<usize> {
-        let Some((oi, k)) = self.tangent_owner(j) else {
-            return 0..1;
+        // The corner's previous vertex and inside (a polygon's looked up
+        // without the rest: this runs for every state).
+        let (a, inside) = match self.tangent_owner(j) {
+            Some((oi, k)) => (
+                self.vertex_pos(oi, (k + self.sides - 1) % self.sides),
+                self.polys[oi].center(),
+            ),
+            None => match self.zone_corner(j) {
+                Some(c) => (c.prev, c.inside),
+                None => return 0..1,
+            },
         };
         let Some((pj, _, side)) = taut else {
             return 0..2;
         };
         // The side of the polygon seen along j − a: that of wedge 0.
-        let a = self.vertex_pos(oi, (k + self.sides - 1) % self.sides);
-        let w0 = (pj - a).perp(&(self.polys[oi].center() - pj)).signum();
+        let w0 = (pj - a).perp(&(inside - pj)).signum();
         let w = usize::from(w0 != side);
         w..w + 1
     }
@@ -710,20 +813,19 @@ impl Engine {
         if self.block[2 * j as usize + w].0 != NONE {
             return;
         }
-        let n = self.sides;
-        let owner = self.tangent_owner(j);
+        let corner = self.corner(j);
         let pj = self.pos[j as usize];
         let goal = self.pos[GOAL as usize];
         let hj = (goal - pj).norm();
         let start = self.b_order.len();
-        // Angular slack of the exact tangency test at j (EPS over the side).
-        let pad = owner.map_or(0.0, |(oi, _)| {
-            1e-7 + 16.0 * EPS
-                / (2.0 * self.polys[oi].circumradius() * (std::f64::consts::PI / n as f64).sin())
-                    .max(EPS)
+        // Angular slack of the exact tangency test at j (EPS over the
+        // shorter side).
+        let pad = corner.map_or(0.0, |c| {
+            let side = (c.prev - pj).norm().min((c.next - pj).norm());
+            1e-7 + 16.0 * EPS / side.max(EPS)
         });
-        let (wedge, rays) = owner.map(|o| self.wedge(j, o, w)).unzip();
-        let own = owner.map_or(NONE, |(oi, _)| oi as u32);
+        let (wedge, rays) = corner.map(|c| self.wedge(j, c, w)).unzip();
+        let own = corner.map_or(NONE, |c| c.poly);
         // The circumcircle against the wedge, for all live polygons at once
         // (branch-free, so it vectorises): 0 outside, 1 wholly inside, 2 in
         // between (the finer test decides).
@@ -1103,6 +1205,12 @@ impl Engine {
         let count = self.pos.len();
         self.range.clear();
         self.range.resize(count, (NONE, NONE));
+        self.z_range.clear();
+        self.z_lb.clear();
+        if !self.zone_free.is_empty() {
+            self.z_range.resize(count, (0, 0));
+            self.z_lb.resize(count, f64::INFINITY);
+        }
         self.block.clear();
         self.block.resize(2 * count, (NONE, 0));
         self.b_order.clear();
@@ -1144,6 +1252,18 @@ impl Engine {
             ..
         }) = self.pop()
         {
+            if slot == ZONES {
+                // A zone block: push its edges.
+                let (j, head) = if parent == NONE {
+                    (START, theta_s)
+                } else {
+                    (self.e_dst[parent as usize], self.e_head[parent as usize])
+                };
+                let taut = self.taut_side(parent);
+                let (b, e) = self.z_range[j as usize];
+                self.push_range(b, e, parent, g, head, taut);
+                continue;
+            }
             if slot != NONE {
                 // A bundle: open it, push its edges, queue the next bundle.
                 let j = if parent == NONE {
@@ -1269,6 +1389,17 @@ impl Engine {
         let (b, e) = self.range[j as usize];
         let taut = self.taut_side(parent);
         self.push_range(b, e, parent, g, head, taut);
+        let (zb, ze) = self.z_range.get(j as usize).copied().unwrap_or((0, 0));
+        if zb < ze {
+            let f = g + self.z_lb[j as usize] + self.turn_bound(j, head);
+            self.queue(Entry {
+                f,
+                g,
+                edge: NONE,
+                parent,
+                slot: ZONES,
+            });
+        }
         for w in self.sides_of(j, taut) {
             self.bundles(j, w);
             let (block, count) = self.block[2 * j as usize + w];
@@ -1349,14 +1480,14 @@ impl Engine {
         }
         let p = parent as usize;
         let (u, j) = (self.e_src[p], self.e_dst[p]);
-        let (oi, _) = self.tangent_owner(j)?;
+        let inside = self.corner_inside(j)?;
         let (pu, pj) = (self.pos[u as usize], self.pos[j as usize]);
         let len = self.e_len[p];
         if len <= EPS {
             return None;
         }
         let d = (pj - pu) / len;
-        let x = d.perp(&(self.polys[oi].center() - pj));
+        let x = d.perp(&(inside - pj));
         (x.abs() > EPS).then(|| (pj, d, x.signum()))
     }
 

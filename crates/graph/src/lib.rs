@@ -82,9 +82,10 @@
 //! runs) and this lazy search about 7.5 µs median, so the hand-rolled search
 //! (flat edge arrays and a binary heap) is the one the planners use.
 //!
-//! Zones add their vertices as nodes free of the tangency rule with direct
-//! candidate edges from every node (zones are few); visibility tests them
-//! after the polygons. Exact discs use a second engine (module `disc`):
+//! Zones add their vertices as nodes under the same tangency and tautness
+//! rules as polygon vertices, with candidate edges from every node (zones
+//! are few) queued as one block per node under a lower bound. Visibility
+//! tests zones after the polygons. Exact discs use a second engine (module `disc`):
 //! A* over *legs* — common tangents of two circles, tangents from a point
 //! to a circle, segments between points — whose far end fixes the sense of
 //! travel, with the arc along a circle to the next leg's departure point

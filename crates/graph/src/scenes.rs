@@ -12,7 +12,7 @@
 //! ```
 
 use crate::Query;
-use sidestep_geometry::{Obstacle, Point2, Pose};
+use sidestep_geometry::{Obstacle, Point2, Pose, Rect, Zone};
 
 /// SplitMix64: a tiny, well-mixed, seedable generator.
 #[derive(Debug, Clone)]
@@ -88,4 +88,25 @@ pub fn scene(layout: Layout, n: usize, seed: u64) -> (Vec<Obstacle>, Query) {
         area: None,
     };
     (obstacles, query)
+}
+
+/// The playable area the benches give a scene (SPEC §2.5): the field
+/// `[-6.7, 6.7] × [-4.2, 4.2]`, which holds every start and goal.
+#[must_use]
+pub fn area() -> Rect {
+    Rect::new(Point2::new(-6.7, -4.2), Point2::new(6.7, 4.2)).expect("a valid rectangle")
+}
+
+/// Four no-go zones over the corners of [`area`]: 1 m squares reaching
+/// 0.5 m into it and 0.5 m past its border, as zones drawn on a field's
+/// lines reach past the playable area (the field shrunk by the robot's
+/// radius and margin), so one vertex of each is a node. `inset` moves them
+/// in along both axes: at `inset = 1` all four vertices of each are nodes.
+#[must_use]
+pub fn corner_zones(inset: f64) -> [Zone; 4] {
+    [(1.0, 1.0), (-1.0, 1.0), (1.0, -1.0), (-1.0, -1.0)].map(|(sx, sy)| {
+        let v = [(6.2, 3.7), (7.2, 3.7), (7.2, 4.7), (6.2, 4.7)]
+            .map(|(x, y)| Point2::new(sx * (x - inset), sy * (y - inset)));
+        Zone::new(&v).expect("a square is a valid zone")
+    })
 }

@@ -714,3 +714,53 @@ fn polygon_excess_shrinks_like_one_over_n_squared() {
     assert!((0.2..0.3).contains(&r32), "32 sides: {r32}");
     assert!((0.05..0.075).contains(&r64), "64 sides: {r64}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(std::env::var("ZONE_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(64)))]
+
+    /// Zones on the playable area's border (boxes reaching from inside F to
+    /// beyond it or exactly to the border line, where a path may run along
+    /// a zone's edge on the border, one possibly over a corner): the lazy
+    /// planners equal the brute-force full graph.
+    #[test]
+    fn zones_on_the_border_change_nothing(
+        (obs, q, sides) in arb_case(),
+        boxes in prop::collection::vec((-6.0..6.0f64, 0.2..1.2f64, 0.2..1.0f64, any::<bool>(), any::<bool>()), 1..4),
+        corner in any::<bool>(),
+        w in prop_oneof![Just(0.0), Just(0.3)],
+    ) {
+        let half = 4.0;
+        let area = sidestep_geometry::Rect::new(Point2::new(-6.7, -half), Point2::new(6.7, half)).unwrap();
+        prop_assume!(q.start.position.y.abs() < half && q.goal.y.abs() < half);
+        let fenced = q.within(area).unwrap();
+        let mut zones: Vec<sidestep_geometry::Zone> = boxes
+            .iter()
+            .map(|&(x, wide, deep, top, exact)| {
+                // From `deep` inside F to the border (exact) or beyond it.
+                let (inner, outer) = (half - deep, if exact { half } else { half + 0.3 });
+                let (y0, y1) = if top { (inner, outer) } else { (-outer, -inner) };
+                let v = [(x, y0), (x + wide, y0), (x + wide, y1), (x, y1)];
+                sidestep_geometry::Zone::new(&v.map(|(x, y)| Point2::new(x, y))).unwrap()
+            })
+            .collect();
+        if corner {
+            let [first, ..] = sidestep_graph::scenes::corner_zones(0.0);
+            zones.push(first);
+        }
+        let covered = |p: Point2<f64>| zones.iter().any(|z| z.covers(p));
+        prop_assume!(!covered(q.start.position) && !covered(q.goal));
+        let s = settings(sides, w);
+        let ps = polys(&obs, &s);
+        for kind in [PlannerKind::Vg, PlannerKind::Avg] {
+            let weight = if kind == PlannerKind::Vg { 0.0 } else { w };
+            let mut planner = kind.build(settings(sides, weight)).unwrap();
+            planner.set_zones(&zones);
+            let lazy = planner.plan(&obs, &fenced);
+            let full = reference::plan_with_zones(&ps, &zones, &fenced, weight).map(|r| r.0);
+            prop_assert_eq!(lazy.is_ok(), full.is_ok(), "{} {:?} {:?}", kind, lazy, full);
+            if let (Ok(a), Ok(b)) = (&lazy, &full) {
+                prop_assert!((a.cost - b.cost).abs() < 1e-9, "{} lazy {} full {}", kind, a.cost, b.cost);
+            }
+        }
+    }
+}
