@@ -299,8 +299,12 @@ pub struct RiccatiQp {
     /// Per global its place among the used ones; the Schur right-hand side.
     pos: Vec<usize>,
     rhs_q: Vec<f64>,
-    /// The expressions with a finite bound (the others take no part).
+    /// The expressions with a finite bound (the others take no part), and
+    /// those with a finite lower and a finite upper bound: the loops over
+    /// one side run without a branch.
     live: Vec<usize>,
+    side_lo: Vec<usize>,
+    side_hi: Vec<usize>,
     /// The linear terms of one LQ solve (∇f − Jeᵀν), the column of one
     /// homogeneous solve, zero inputs' terms.
     lx: Vec<f64>,
@@ -377,6 +381,8 @@ impl RiccatiQp {
             pos: vec![0; np],
             rhs_q: vec![0.0; np],
             live: Vec::with_capacity(ne),
+            side_lo: Vec::with_capacity(ne),
+            side_hi: Vec::with_capacity(ne),
             lx: z(n * nx),
             lu: z(n * nu),
             lp: z(np),
@@ -503,12 +509,20 @@ impl RiccatiQp {
         self.expressions(qp);
         let mut sides = 0usize;
         self.live.clear();
+        self.side_lo.clear();
+        self.side_hi.clear();
         self.sigma.iter_mut().for_each(|v| *v = 0.0);
         self.nu.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..self.e.len() {
             let (lo, hi) = (finite(self.lo[i]), finite(self.hi[i]));
             if lo || hi {
                 self.live.push(i);
+            }
+            if lo {
+                self.side_lo.push(i);
+            }
+            if hi {
+                self.side_hi.push(i);
             }
             self.s_lo[i] = if lo {
                 (self.e[i] - self.lo[i]).max(1.0)
@@ -625,15 +639,23 @@ impl RiccatiQp {
             for (v, dv) in self.p.iter_mut().zip(&self.dp) {
                 *v += alpha * dv;
             }
-            for t in 0..self.live.len() {
-                let i = self.live[t];
-                if finite(self.lo[i]) {
-                    self.s_lo[i] = (self.s_lo[i] + alpha * self.ds_lo[i]).max(1e-300);
-                    self.l_lo[i] = (self.l_lo[i] + alpha * self.dl_lo[i]).max(1e-300);
-                }
-                if finite(self.hi[i]) {
-                    self.s_hi[i] = (self.s_hi[i] + alpha * self.ds_hi[i]).max(1e-300);
-                    self.l_hi[i] = (self.l_hi[i] + alpha * self.dl_hi[i]).max(1e-300);
+            let Self {
+                s_lo,
+                s_hi,
+                l_lo,
+                l_hi,
+                ds_lo,
+                ds_hi,
+                dl_lo,
+                dl_hi,
+                side_lo,
+                side_hi,
+                ..
+            } = self;
+            for (side, s, l, ds, dl) in [(side_lo, s_lo, l_lo, ds_lo, dl_lo), (side_hi, s_hi, l_hi, ds_hi, dl_hi)] {
+                for &i in side.iter() {
+                    s[i] = (s[i] + alpha * ds[i]).max(1e-300);
+                    l[i] = (l[i] + alpha * dl[i]).max(1e-300);
                 }
             }
         }
@@ -835,11 +857,23 @@ impl RiccatiQp {
     /// Riccati factorisation with the barrier Hessian, and the coupling
     /// of the states to the global variables; false on a breakdown.
     fn factor(&mut self, qp: &OcpQp) -> bool {
-        let (n, nx, nu, ng, np) = self.dims.sizes();
+        match (self.dims.nx, self.dims.nu) {
+            (3, 2) => self.factor_sized(qp, 3, 2),
+            (3, 3) => self.factor_sized(qp, 3, 3),
+            (nx, nu) => self.factor_sized(qp, nx, nu),
+        }
+    }
+
+    /// [`RiccatiQp::factor`] with the stage sizes as arguments: inlined
+    /// into a dispatch on this problem's sizes (nx = 3, nu = 2 or 3), the
+    /// constants unroll the small loops and drop their bounds checks.
+    #[inline(always)]
+    fn factor_sized(&mut self, qp: &OcpQp, nx: usize, nu: usize) -> bool {
+        let (n, _, _, ng, np) = self.dims.sizes();
         // P_N = Q_N + C_Nᵀ Σ C_N (x_N at block N − 1).
         let pn = n * nx * nx;
         self.pm[pn..pn + nx * nx].copy_from_slice(&qp.q[(n - 1) * nx * nx..n * nx * nx]);
-        self.add_ctsc(qp, n - 1, n);
+        self.add_ctsc(qp, n - 1, n, nx);
         for k in (0..n).rev() {
             let at = &self.at[k * nx * nx..(k + 1) * nx * nx];
             let bt = &self.bt[k * nu * nx..(k + 1) * nu * nx];
@@ -912,7 +946,7 @@ impl RiccatiQp {
                     self.kt[(k * nx + j) * nu + i] = -self.t1[i];
                 }
             }
-            self.add_ctsc(qp, k - 1, k);
+            self.add_ctsc(qp, k - 1, k, nx);
             symmetrize(&mut self.pm[k * nx * nx..(k + 1) * nx * nx], nx);
         }
         // The coupling G = Cᵀ Σ E of the states and the used globals, from
@@ -934,8 +968,9 @@ impl RiccatiQp {
     }
 
     /// Adds C_bᵀ Σ C_b (rows of block `block`) to P_{stage}.
-    fn add_ctsc(&mut self, qp: &OcpQp, block: usize, stage: usize) {
-        let OcpDims { nx, ng, .. } = self.dims;
+    #[inline(always)]
+    fn add_ctsc(&mut self, qp: &OcpQp, block: usize, stage: usize, nx: usize) {
+        let ng = self.dims.ng;
         let p = &mut self.pm[stage * nx * nx..(stage + 1) * nx * nx];
         for g in 0..ng {
             let row = block * ng + g;
@@ -963,9 +998,26 @@ impl RiccatiQp {
         ox: &mut [f64],
         ou: &mut [f64],
     ) {
-        let OcpDims {
-            horizon: n, nx, nu, ..
-        } = self.dims;
+        match (self.dims.nx, self.dims.nu) {
+            (3, 2) => self.lq_solve_sized(qp, (gx, gu, off), ox, ou, 3, 2),
+            (3, 3) => self.lq_solve_sized(qp, (gx, gu, off), ox, ou, 3, 3),
+            (nx, nu) => self.lq_solve_sized(qp, (gx, gu, off), ox, ou, nx, nu),
+        }
+    }
+
+    /// [`RiccatiQp::lq_solve`] with the stage sizes as arguments (see
+    /// [`RiccatiQp::factor_sized`]).
+    #[inline(always)]
+    fn lq_solve_sized(
+        &mut self,
+        qp: &OcpQp,
+        (gx, gu, off): (&[f64], &[f64], Option<&[f64]>),
+        ox: &mut [f64],
+        ou: &mut [f64],
+        nx: usize,
+        nu: usize,
+    ) {
+        let n = self.dims.horizon;
         // p_N = g_{x_N}.
         self.pv[n * nx..(n + 1) * nx].copy_from_slice(&gx[(n - 1) * nx..n * nx]);
         for k in (0..n).rev() {
@@ -1037,30 +1089,39 @@ impl RiccatiQp {
     fn direction(&mut self, qp: &OcpQp, target: f64, corrector: bool) {
         let (n, nx, nu, ng, np) = self.dims.sizes();
         // ν per expression: (τ/s − Σ r) of the lower side minus the upper's.
-        for t in 0..self.live.len() {
-            let i = self.live[t];
-            let mut v = 0.0;
-            if finite(self.lo[i]) {
-                let r = self.e[i] - self.lo[i] - self.s_lo[i];
-                let tau = target
-                    - if corrector {
-                        self.ds_lo[i] * self.dl_lo[i]
-                    } else {
-                        0.0
-                    };
-                v += (tau - self.l_lo[i] * r) / self.s_lo[i];
+        {
+            let Self {
+                e,
+                lo,
+                hi,
+                s_lo,
+                s_hi,
+                l_lo,
+                l_hi,
+                ds_lo,
+                ds_hi,
+                dl_lo,
+                dl_hi,
+                nu,
+                live,
+                side_lo,
+                side_hi,
+                ..
+            } = self;
+            let second = if corrector { 1.0 } else { 0.0 };
+            for &i in live.iter() {
+                nu[i] = 0.0;
             }
-            if finite(self.hi[i]) {
-                let r = self.hi[i] - self.e[i] - self.s_hi[i];
-                let tau = target
-                    - if corrector {
-                        self.ds_hi[i] * self.dl_hi[i]
-                    } else {
-                        0.0
-                    };
-                v -= (tau - self.l_hi[i] * r) / self.s_hi[i];
+            for &i in side_lo.iter() {
+                let r = e[i] - lo[i] - s_lo[i];
+                let tau = target - second * (ds_lo[i] * dl_lo[i]);
+                nu[i] += (tau - l_lo[i] * r) / s_lo[i];
             }
-            self.nu[i] = v;
+            for &i in side_hi.iter() {
+                let r = hi[i] - e[i] - s_hi[i];
+                let tau = target - second * (ds_hi[i] * dl_hi[i]);
+                nu[i] -= (tau - l_hi[i] * r) / s_hi[i];
+            }
         }
         // The LQ problem's linear terms ∇f − Jeᵀν; the base solve with the
         // dynamics residuals as offsets.
@@ -1176,32 +1237,37 @@ impl RiccatiQp {
         self.de[n * ng..n * ng + n * nu].copy_from_slice(&du);
         self.de[n * ng + n * nu..].copy_from_slice(&self.dp);
         (self.dx, self.du) = (dx, du);
-        for t in 0..self.live.len() {
-            let i = self.live[t];
-            if finite(self.lo[i]) {
-                let r = self.e[i] - self.lo[i] - self.s_lo[i];
-                let tau = target
-                    - if corrector {
-                        self.ds_lo[i] * self.dl_lo[i]
-                    } else {
-                        0.0
-                    };
-                let ds = self.de[i] + r;
-                self.dl_lo[i] = (tau - self.l_lo[i] * ds) / self.s_lo[i] - self.l_lo[i];
-                self.ds_lo[i] = ds;
-            }
-            if finite(self.hi[i]) {
-                let r = self.hi[i] - self.e[i] - self.s_hi[i];
-                let tau = target
-                    - if corrector {
-                        self.ds_hi[i] * self.dl_hi[i]
-                    } else {
-                        0.0
-                    };
-                let ds = -self.de[i] + r;
-                self.dl_hi[i] = (tau - self.l_hi[i] * ds) / self.s_hi[i] - self.l_hi[i];
-                self.ds_hi[i] = ds;
-            }
+        let Self {
+            e,
+            lo,
+            hi,
+            s_lo,
+            s_hi,
+            l_lo,
+            l_hi,
+            ds_lo,
+            ds_hi,
+            dl_lo,
+            dl_hi,
+            de,
+            side_lo,
+            side_hi,
+            ..
+        } = self;
+        let second = if corrector { 1.0 } else { 0.0 };
+        for &i in side_lo.iter() {
+            let r = e[i] - lo[i] - s_lo[i];
+            let tau = target - second * (ds_lo[i] * dl_lo[i]);
+            let ds = de[i] + r;
+            dl_lo[i] = (tau - l_lo[i] * ds) / s_lo[i] - l_lo[i];
+            ds_lo[i] = ds;
+        }
+        for &i in side_hi.iter() {
+            let r = hi[i] - e[i] - s_hi[i];
+            let tau = target - second * (ds_hi[i] * dl_hi[i]);
+            let ds = -de[i] + r;
+            dl_hi[i] = (tau - l_hi[i] * ds) / s_hi[i] - l_hi[i];
+            ds_hi[i] = ds;
         }
     }
 
@@ -1214,16 +1280,13 @@ impl RiccatiQp {
                 alpha = alpha.min(-v / dv);
             }
         };
-        for t in 0..self.live.len() {
-            let i = self.live[t];
-            if finite(self.lo[i]) {
-                limit(self.s_lo[i], self.ds_lo[i]);
-                limit(self.l_lo[i], self.dl_lo[i]);
-            }
-            if finite(self.hi[i]) {
-                limit(self.s_hi[i], self.ds_hi[i]);
-                limit(self.l_hi[i], self.dl_hi[i]);
-            }
+        for &i in &self.side_lo {
+            limit(self.s_lo[i], self.ds_lo[i]);
+            limit(self.l_lo[i], self.dl_lo[i]);
+        }
+        for &i in &self.side_hi {
+            limit(self.s_hi[i], self.ds_hi[i]);
+            limit(self.l_hi[i], self.dl_hi[i]);
         }
         alpha
     }
@@ -1233,16 +1296,19 @@ fn finite(b: f64) -> bool {
     b.abs() < crate::INFINITY_BOUND
 }
 
+#[inline(always)]
 fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// xᵀ M x for the n × n row-major block at the start of `m` (n = x.len()).
+#[inline(always)]
 fn quad(m: &[f64], x: &[f64]) -> f64 {
     let n = x.len();
     (0..n).map(|i| x[i] * dot(&m[i * n..(i + 1) * n], x)).sum()
 }
 
+#[inline(always)]
 fn symmetrize(m: &mut [f64], n: usize) {
     for i in 0..n {
         for j in i + 1..n {
@@ -1255,6 +1321,7 @@ fn symmetrize(m: &mut [f64], n: usize) {
 
 /// In-place Cholesky of the n × n row-major `m` (lower factor, upper part
 /// left as it was); false when not positive definite.
+#[inline(always)]
 fn cholesky(m: &mut [f64], n: usize) -> bool {
     for j in 0..n {
         let mut d = m[j * n + j];
@@ -1278,6 +1345,7 @@ fn cholesky(m: &mut [f64], n: usize) -> bool {
 }
 
 /// Solves L Lᵀ x = b in place with the factor of [`cholesky`].
+#[inline(always)]
 fn chol_solve(l: &[f64], n: usize, b: &mut [f64]) {
     for i in 0..n {
         let mut v = b[i];
