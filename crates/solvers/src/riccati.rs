@@ -305,6 +305,12 @@ pub struct RiccatiQp {
     live: Vec<usize>,
     side_lo: Vec<usize>,
     side_hi: Vec<usize>,
+    /// The rows that take part, ascending, with their stage, and per stage
+    /// `k` its rows at `rows[stage_rows[k]..stage_rows[k + 1]]` (an MPC
+    /// reserves obstacle slots it does not fill: those rows cost nothing).
+    rows: Vec<usize>,
+    row_k: Vec<usize>,
+    stage_rows: Vec<usize>,
     /// The linear terms of one LQ solve (∇f − Jeᵀν), the column of one
     /// homogeneous solve, zero inputs' terms.
     lx: Vec<f64>,
@@ -383,6 +389,9 @@ impl RiccatiQp {
             live: Vec::with_capacity(ne),
             side_lo: Vec::with_capacity(ne),
             side_hi: Vec::with_capacity(ne),
+            rows: Vec::with_capacity(n * ng),
+            row_k: Vec::with_capacity(n * ng),
+            stage_rows: vec![0; n + 1],
             lx: z(n * nx),
             lu: z(n * nu),
             lp: z(np),
@@ -506,6 +515,39 @@ impl RiccatiQp {
             self.lo[n * ng + n * nu + j] = qp.p_lo[j];
             self.hi[n * ng + n * nu + j] = qp.p_hi[j];
         }
+        // E's non-zeros on the rows that take part, and the globals some
+        // row uses (the others decouple).
+        self.enz_j.clear();
+        self.enz_v.clear();
+        self.used.iter_mut().for_each(|u| *u = false);
+        self.rows.clear();
+        self.row_k.clear();
+        for row in 0..n * ng {
+            self.enz_start[row] = self.enz_j.len();
+            if row % ng == 0 {
+                self.stage_rows[row / ng] = self.rows.len();
+            }
+            if self.free_row(row) {
+                continue;
+            }
+            self.rows.push(row);
+            self.row_k.push(row / ng);
+            for j in 0..np {
+                let v = qp.eg[row * np + j];
+                if v != 0.0 {
+                    self.enz_j.push(j);
+                    self.enz_v.push(v);
+                    self.used[j] = true;
+                }
+            }
+        }
+        self.enz_start[n * ng] = self.enz_j.len();
+        self.stage_rows[n] = self.rows.len();
+        self.used_list.clear();
+        self.used_list.extend((0..np).filter(|&j| self.used[j]));
+        for (a, &j) in self.used_list.iter().enumerate() {
+            self.pos[j] = a;
+        }
         self.expressions(qp);
         let mut sides = 0usize;
         self.live.clear();
@@ -537,31 +579,6 @@ impl RiccatiQp {
             self.l_lo[i] = if lo { 1.0 } else { 0.0 };
             self.l_hi[i] = if hi { 1.0 } else { 0.0 };
             sides += usize::from(lo) + usize::from(hi);
-        }
-        // E's non-zeros on the rows that take part, and the globals some
-        // row uses (the others decouple).
-        self.enz_j.clear();
-        self.enz_v.clear();
-        self.used.iter_mut().for_each(|u| *u = false);
-        for row in 0..n * ng {
-            self.enz_start[row] = self.enz_j.len();
-            if self.free_row(row) {
-                continue;
-            }
-            for j in 0..np {
-                let v = qp.eg[row * np + j];
-                if v != 0.0 {
-                    self.enz_j.push(j);
-                    self.enz_v.push(v);
-                    self.used[j] = true;
-                }
-            }
-        }
-        self.enz_start[n * ng] = self.enz_j.len();
-        self.used_list.clear();
-        self.used_list.extend((0..np).filter(|&j| self.used[j]));
-        for (a, &j) in self.used_list.iter().enumerate() {
-            self.pos[j] = a;
         }
         let eps = self.settings.eps_abs;
         let mut iters = 0u32;
@@ -652,7 +669,10 @@ impl RiccatiQp {
                 side_hi,
                 ..
             } = self;
-            for (side, s, l, ds, dl) in [(side_lo, s_lo, l_lo, ds_lo, dl_lo), (side_hi, s_hi, l_hi, ds_hi, dl_hi)] {
+            for (side, s, l, ds, dl) in [
+                (side_lo, s_lo, l_lo, ds_lo, dl_lo),
+                (side_hi, s_hi, l_hi, ds_hi, dl_hi),
+            ] {
                 for &i in side.iter() {
                     s[i] = (s[i] + alpha * ds[i]).max(1e-300);
                     l[i] = (l[i] + alpha * dl[i]).max(1e-300);
@@ -699,16 +719,13 @@ impl RiccatiQp {
             ng,
             ..
         } = self.dims;
-        for k in 0..n {
+        for (&row, &k) in self.rows.iter().zip(&self.row_k) {
             let xk = &self.x[k * nx..(k + 1) * nx];
-            for i in 0..ng {
-                let row = k * ng + i;
-                let mut v = dot(&qp.cg[row * nx..(row + 1) * nx], xk);
-                for t in self.enz_start[row]..self.enz_start[row + 1] {
-                    v += self.enz_v[t] * self.p[self.enz_j[t]];
-                }
-                self.e[row] = v;
+            let mut v = dot(&qp.cg[row * nx..(row + 1) * nx], xk);
+            for t in self.enz_start[row]..self.enz_start[row + 1] {
+                v += self.enz_v[t] * self.p[self.enz_j[t]];
             }
+            self.e[row] = v;
         }
         self.e[n * ng..n * ng + n * nu].copy_from_slice(&self.u);
         self.e[n * ng + n * nu..].copy_from_slice(&self.p);
@@ -833,12 +850,11 @@ impl RiccatiQp {
         self.lx.copy_from_slice(&self.gx);
         self.lu.copy_from_slice(&self.gu);
         self.lp.copy_from_slice(&self.gp);
-        for row in 0..n * ng {
+        for (&row, &k) in self.rows.iter().zip(&self.row_k) {
             let v = self.nu[row];
             if v == 0.0 {
                 continue;
             }
-            let k = row / ng;
             for i in 0..nx {
                 self.lx[k * nx + i] -= v * qp.cg[row * nx + i];
             }
@@ -952,8 +968,8 @@ impl RiccatiQp {
         // The coupling G = Cᵀ Σ E of the states and the used globals, from
         // E's non-zeros (rows of block k are on the state at block k).
         self.gcoup.iter_mut().for_each(|v| *v = 0.0);
-        for row in 0..n * ng {
-            let (k, sg) = (row / ng, self.sigma[row]);
+        for (&row, &k) in self.rows.iter().zip(&self.row_k) {
+            let sg = self.sigma[row];
             if sg == 0.0 {
                 continue;
             }
@@ -970,10 +986,8 @@ impl RiccatiQp {
     /// Adds C_bᵀ Σ C_b (rows of block `block`) to P_{stage}.
     #[inline(always)]
     fn add_ctsc(&mut self, qp: &OcpQp, block: usize, stage: usize, nx: usize) {
-        let ng = self.dims.ng;
         let p = &mut self.pm[stage * nx * nx..(stage + 1) * nx * nx];
-        for g in 0..ng {
-            let row = block * ng + g;
+        for &row in &self.rows[self.stage_rows[block]..self.stage_rows[block + 1]] {
             let sg = self.sigma[row];
             if sg == 0.0 {
                 continue;
@@ -1188,7 +1202,7 @@ impl RiccatiQp {
                     .sum::<f64>();
         }
         // Σ EᵀΣE from the rows' non-zeros.
-        for row in 0..n * ng {
+        for &row in &self.rows {
             let sg = self.sigma[row];
             if sg == 0.0 {
                 continue;
@@ -1224,15 +1238,12 @@ impl RiccatiQp {
             }
         }
         // de = Je (dx, du, dp); then ds and dλ per side.
-        for k in 0..n {
-            for g in 0..ng {
-                let row = k * ng + g;
-                let mut v = dot(&qp.cg[row * nx..(row + 1) * nx], &dx[k * nx..(k + 1) * nx]);
-                for t in self.enz_start[row]..self.enz_start[row + 1] {
-                    v += self.enz_v[t] * self.dp[self.enz_j[t]];
-                }
-                self.de[row] = v;
+        for (&row, &k) in self.rows.iter().zip(&self.row_k) {
+            let mut v = dot(&qp.cg[row * nx..(row + 1) * nx], &dx[k * nx..(k + 1) * nx]);
+            for t in self.enz_start[row]..self.enz_start[row + 1] {
+                v += self.enz_v[t] * self.dp[self.enz_j[t]];
             }
+            self.de[row] = v;
         }
         self.de[n * ng..n * ng + n * nu].copy_from_slice(&du);
         self.de[n * ng + n * nu..].copy_from_slice(&self.dp);
