@@ -217,6 +217,15 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
             Shape::Polygon => format!("(h) {}-gons", ours.planner_settings.sides),
         };
         runs.push((label, other));
+        if ours.outrun.is_some() {
+            runs.push((
+                "(i) no outrunning".into(),
+                Stack {
+                    outrun: None,
+                    ..ours.clone()
+                },
+            ));
+        }
     }
     if let Some(path) = a.mcap {
         let first = match &scenario {

@@ -98,6 +98,7 @@ fn sim_prints_a_table_and_json_records() {
         "(e) no obstacle memory",
         "(f) no slack feedback",
         "(g) no field",
+        "(i) no outrunning",
     ] {
         assert!(out.contains(label), "{out}");
     }

@@ -135,6 +135,9 @@ pub struct Stack {
     pub memory_growth: f64,
     /// Slack feedback from the MPC to the planner; `None` turns it off.
     pub squeeze: Option<Squeeze>,
+    /// Outrun fast opponents; `None` keeps the reference at
+    /// [`Stack::v_nom`].
+    pub outrun: Option<Outrun>,
     /// Plan within the playable area (SPEC §2.5: the field shrunk by the
     /// robot's radius) and round the scenario's no-go zones; `false` plans
     /// unbounded and ignores the zones (ablation).
@@ -157,6 +160,36 @@ pub struct Squeeze {
     pub hold: f64,
 }
 
+/// Outrunning: the reference speed is `factor` times the fastest
+/// remembered opponent's speed when that is more than [`Stack::v_nom`],
+/// up to `max_speed`. An opponent that heads for a point ahead of the
+/// robot (an interceptor makes for the point halfway to the goal, which
+/// moves at half the robot's speed) can stay in its way for good when it is
+/// faster than that point; only speed breaks such a shadow.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outrun {
+    /// The robot's speed over the fastest opponent's.
+    pub factor: f64,
+    /// The highest reference speed (m/s).
+    pub max_speed: f64,
+}
+
+impl Default for Outrun {
+    /// 2.8 times the fastest opponent, up to 1.9 m/s (the humanoid walks
+    /// up to 2 m/s forward). Chosen on seeds 1, 1000 and 2000 (500 fast
+    /// matches each: 11.4 / 13.6 / 14.0 % collide, against 87.6–89.4 %
+    /// without) and checked on 50000–51999 (13.2 % against 88.1 %,
+    /// success 100 % against 16.2 %); a factor up to 2.85 leaves every
+    /// match whose opponents stay below 0.35 m/s — the default and
+    /// eight-opponent families — exactly as it was (docs/DESIGN.md).
+    fn default() -> Self {
+        Self {
+            factor: 2.8,
+            max_speed: 1.9,
+        }
+    }
+}
+
 impl Default for Squeeze {
     /// 5 cm of LMPC slack, 0.4 m extra, held 1 s (chosen on seeds 1–500,
     /// 1000–1499, 2000–2499 and checked on 5000–5499, 6000–6499,
@@ -173,8 +206,8 @@ impl Default for Squeeze {
 impl Default for Stack {
     /// DAVG (10 sides, turn weight 0.3) + condensed LMPC on the dense
     /// solver (the LMPC default backend), paper defaults,
-    /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s, and
-    /// the default [`Squeeze`] feedback.
+    /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s, the
+    /// default [`Squeeze`] feedback and the default [`Outrun`].
     fn default() -> Self {
         let robot = Humanoid::new();
         Self {
@@ -195,6 +228,7 @@ impl Default for Stack {
             memory: 3.0,
             memory_growth: 0.1,
             squeeze: Some(Squeeze::default()),
+            outrun: Some(Outrun::default()),
             field: true,
         }
     }

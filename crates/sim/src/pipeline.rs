@@ -354,7 +354,18 @@ impl<'a> Pipeline<'a> {
     /// Reference: SPEC §3 along the plan from the estimated heading.
     fn make_reference(&mut self, theta: f64) {
         let s = self.stack;
-        let sampling = s.mpc.sampling(s.v_nom, self.model.input_dim());
+        let v = match s.outrun {
+            Some(o) => {
+                let fastest = self
+                    .seen
+                    .iter()
+                    .map(|o| o.velocity().norm())
+                    .fold(0.0, f64::max);
+                s.v_nom.max((o.factor * fastest).min(o.max_speed))
+            }
+            None => s.v_nom,
+        };
+        let sampling = s.mpc.sampling(v, self.model.input_dim());
         self.reference
             .fill_along_path(&self.path, None, theta, &sampling, 0.0);
     }

@@ -564,3 +564,80 @@ fn match_families_draw_what_they_say() {
         }
     }
 }
+
+/// Outrunning: an interceptor at 0.6 m/s makes for the point halfway
+/// between the robot and the ball, which moves at half the robot's 1 m/s,
+/// so it stays in the robot's way and, within 1.2 m of the ball, touches
+/// it. Without outrunning every episode collides; at 2.8 times the
+/// interceptor's speed (1.68 m/s) the robot gets past on every seed.
+#[test]
+fn outrunning_breaks_an_interceptors_shadow() {
+    use sidestep_sim::Outrun;
+    let scenario = Scenario::crossing(vec![Opponent::new(
+        1.0,
+        3.0,
+        0.3,
+        Behaviour::Interceptor { max_speed: 0.6 },
+    )]);
+    let run = |outrun: Option<Outrun>, seed: u64| {
+        let stack = Stack {
+            outrun,
+            ..Stack::default()
+        };
+        run_episode(&scenario, &stack, &Perception::default(), seed, &mut ()).unwrap()
+    };
+    let fast = Outrun {
+        factor: 2.8,
+        max_speed: 1.9,
+    };
+    for seed in 1..=4 {
+        let slow = run(None, seed);
+        assert!(slow.collisions > 0, "seed {seed}: {slow:?}");
+        let quick = run(Some(fast), seed);
+        assert!(
+            quick.reached && quick.collisions == 0,
+            "seed {seed}: {quick:?}"
+        );
+        assert!(
+            quick.time < 0.8 * slow.time.max(11.0),
+            "seed {seed}: {} s",
+            quick.time
+        );
+    }
+}
+
+/// Outrunning leaves a match whose opponents are all slower than
+/// `v_nom / factor` exactly as it was: the default family's interceptors
+/// (at most 0.35 m/s) and walkers (0.3 m/s) against 1 m / 2.8.
+#[test]
+fn outrunning_leaves_slow_matches_unchanged() {
+    use sidestep_sim::Outrun;
+    let with = Stack {
+        outrun: Some(Outrun {
+            factor: 2.8,
+            max_speed: 1.9,
+        }),
+        ..Stack::default()
+    };
+    let without = Stack {
+        outrun: None,
+        ..Stack::default()
+    };
+    for seed in [3, 77, 1234] {
+        let m = sidestep_sim::random_match(seed, 6);
+        let a = run_episode(&m, &with, &Perception::default(), seed, &mut ()).unwrap();
+        let b = run_episode(&m, &without, &Perception::default(), seed, &mut ()).unwrap();
+        let key = |r: &sidestep_sim::EpisodeReport| {
+            (
+                r.reached,
+                r.time,
+                r.path_length,
+                r.min_clearance,
+                r.collisions,
+                r.flips,
+                r.final_state.clone(),
+            )
+        };
+        assert_eq!(key(&a), key(&b), "seed {seed}");
+    }
+}
