@@ -635,7 +635,7 @@ fn outrunning_leaves_slow_matches_unchanged() {
                 r.min_clearance,
                 r.collisions,
                 r.flips,
-                r.final_state.clone(),
+                r.final_state,
             )
         };
         assert_eq!(key(&a), key(&b), "seed {seed}");
