@@ -244,6 +244,8 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
             Behaviour::Interceptor { .. } => "interceptor",
             Behaviour::RandomWalk { .. } => "random walker",
             Behaviour::Flasher { .. } => "flasher",
+            Behaviour::Stopper { .. } => "stopper",
+            Behaviour::Ambush { .. } => "ambush",
         };
         entries.push((
             format!("opponent {}: {kind}", j + 1),

@@ -106,6 +106,14 @@ enum Command {
         /// Fast interceptors: 0.5–0.8 m/s instead of 0.2–0.35.
         #[arg(long)]
         fast: bool,
+        /// The third opponent steps into the robot's way and stands
+        /// (0.3–0.5 m/s, 1.5–2.5 m ahead on its plan).
+        #[arg(long)]
+        stopper: bool,
+        /// The fourth opponent appears 1.5–2.5 m ahead on the robot's plan
+        /// after 2–7 s.
+        #[arg(long)]
+        ambush: bool,
         /// Print the per-episode records as JSON.
         #[arg(long)]
         json: bool,
@@ -216,6 +224,8 @@ fn main() -> ExitCode {
             solver,
             opponents,
             fast,
+            stopper,
+            ambush,
             json,
             compare,
             scenario,
@@ -225,6 +235,8 @@ fn main() -> ExitCode {
             mcap: mcap.as_deref(),
             histogram,
             fast,
+            stopper,
+            ambush,
             episodes,
             seed,
             planner: planner.as_deref(),

@@ -21,11 +21,25 @@ pub struct SimArgs<'a> {
     pub solver: Option<&'a str>,
     pub opponents: usize,
     pub fast: bool,
+    pub stopper: bool,
+    pub ambush: bool,
     pub json: bool,
     pub compare: bool,
     pub scenario: Option<&'a std::path::Path>,
     pub mcap: Option<&'a std::path::Path>,
     pub histogram: bool,
+}
+
+impl SimArgs<'_> {
+    /// The match family the flags ask for.
+    fn family(&self) -> MatchFamily {
+        let family = MatchFamily::new(self.opponents);
+        MatchFamily {
+            stopper: self.stopper,
+            ambush: self.ambush,
+            ..if self.fast { family.fast() } else { family }
+        }
+    }
 }
 
 fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
@@ -79,8 +93,7 @@ fn run_one(
     let reports = match scenario {
         Some(s) => monte_carlo_on(s, stack, &perception, a.episodes, a.seed, &tick),
         None => {
-            let family = MatchFamily::new(a.opponents);
-            let family = if a.fast { family.fast() } else { family };
+            let family = a.family();
             monte_carlo_in(stack, &perception, a.episodes, a.seed, &family, &tick)
         }
     }
@@ -230,11 +243,7 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
     if let Some(path) = a.mcap {
         let first = match &scenario {
             Some(s) => s.clone(),
-            None => {
-                let family = MatchFamily::new(a.opponents);
-                let family = if a.fast { family.fast() } else { family };
-                sidestep::sim::random_match_in(a.seed, &family)
-            }
+            None => sidestep::sim::random_match_in(a.seed, &a.family()),
         };
         crate::write_mcap(path, &first, &runs[0].1, &Perception::default(), a.seed)?;
         eprintln!("wrote {} (seed {}, {})", path.display(), a.seed, runs[0].0);
@@ -267,11 +276,13 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
             s.opponents.len()
         ),
         _ => println!(
-            "{} episodes from seed {}, {} opponents (two {}interceptors), σ = 5 cm, FOV 120°",
+            "{} episodes from seed {}, {} opponents (two {}interceptors{}{}), σ = 5 cm, FOV 120°",
             a.episodes,
             a.seed,
             a.opponents,
-            if a.fast { "fast " } else { "" }
+            if a.fast { "fast " } else { "" },
+            if a.stopper { ", a stopper" } else { "" },
+            if a.ambush { ", an ambush" } else { "" }
         ),
     }
     header(a.compare);

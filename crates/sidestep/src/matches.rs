@@ -48,6 +48,10 @@ struct OpponentSpec {
     period: Option<f64>,
     #[serde(default)]
     duty: Option<f64>,
+    #[serde(default)]
+    ahead: Option<f64>,
+    #[serde(default)]
+    delay: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -114,11 +118,19 @@ fn opponent(i: usize, o: &OpponentSpec) -> Result<Opponent, InputError> {
                 duty,
             }
         }
+        "stopper" => Behaviour::Stopper {
+            speed: positive(&at("speed"), need("speed", o.speed)?, true)?,
+            ahead: positive(&at("ahead"), need("ahead", o.ahead)?, true)?,
+        },
+        "ambush" => Behaviour::Ambush {
+            delay: positive(&at("delay"), need("delay", o.delay)?, true)?,
+            ahead: positive(&at("ahead"), need("ahead", o.ahead)?, true)?,
+        },
         other => {
             return Err(InputError::at(
                 &at("behaviour"),
                 format!(
-                    "unknown behaviour {other:?} (expected static, constant_velocity, interceptor, random_walk or flasher)"
+                    "unknown behaviour {other:?} (expected static, constant_velocity, interceptor, random_walk, flasher, stopper or ambush)"
                 ),
             ));
         }
@@ -207,6 +219,12 @@ pub fn to_json(s: &Scenario) -> Value {
                 ),
                 Behaviour::Flasher { period, duty } => {
                     ("flasher", json!({ "period": period, "duty": duty }))
+                }
+                Behaviour::Stopper { speed, ahead } => {
+                    ("stopper", json!({ "speed": speed, "ahead": ahead }))
+                }
+                Behaviour::Ambush { delay, ahead } => {
+                    ("ambush", json!({ "delay": delay, "ahead": ahead }))
                 }
             };
             v["behaviour"] = json!(name);

@@ -190,6 +190,14 @@ fn match_files_round_trip_and_name_their_fields() {
             // Every behaviour at least once.
             s.opponents[0].behaviour = sidestep::sim::Behaviour::ConstantVelocity;
             s.opponents[0].velocity = sidestep::geometry::Vector2::new(0.2, -0.1);
+            s.opponents[1].behaviour = sidestep::sim::Behaviour::Stopper {
+                speed: 0.4,
+                ahead: 1.5 + 0.05 * seed as f64,
+            };
+            s.opponents[3].behaviour = sidestep::sim::Behaviour::Ambush {
+                delay: 3.25,
+                ahead: 2.0,
+            };
             if seed % 2 == 0 {
                 let z = sidestep::geometry::Zone::new(&[
                     sidestep::geometry::Point2::new(5.4, -2.0),
@@ -210,6 +218,8 @@ fn match_files_round_trip_and_name_their_fields() {
     let cases = [
         (opp(r#""behaviour": "interceptor""#), "opponents[0].max_speed"),
         (opp(r#""behaviour": "dancer""#), "opponents[0].behaviour"),
+        (opp(r#""behaviour": "stopper", "speed": 0.4"#), "opponents[0].ahead"),
+        (opp(r#""behaviour": "ambush", "delay": -1, "ahead": 2"#), "opponents[0].delay"),
         (opp(r#""behaviour": "flasher", "period": 4, "duty": 0"#), "opponents[0].duty"),
         (opp(r#""behaviour": "flasher", "period": 0, "duty": 0.5"#), "opponents[0].period"),
         (opp(r#""behaviour": "static", "spin": 1"#), "opponents[0].spin"),

@@ -14,6 +14,12 @@ pub struct MatchFamily {
     pub opponents: usize,
     /// The interceptors' top speed is drawn from this range (m/s).
     pub interceptor_speed: (f64, f64),
+    /// The third opponent is a [`Behaviour::Stopper`] (0.3–0.5 m/s, making
+    /// for 1.5–2.5 m ahead on the robot's plan) instead of a flasher.
+    pub stopper: bool,
+    /// The fourth opponent is a [`Behaviour::Ambush`] (appearing 1.5–2.5 m
+    /// ahead on the robot's plan after 2–7 s) instead of a static one.
+    pub ambush: bool,
 }
 
 impl MatchFamily {
@@ -24,6 +30,8 @@ impl MatchFamily {
         Self {
             opponents,
             interceptor_speed: (0.2, 0.35),
+            stopper: false,
+            ambush: false,
         }
     }
 
@@ -71,6 +79,16 @@ pub fn random_match_in(seed: u64, family: &MatchFamily) -> Scenario {
                 }
                 _ => {
                     let (x, y) = (rng.uniform(-3.0, 3.0), rng.uniform(-2.5, 2.5));
+                    if family.stopper && i == 2 {
+                        let speed = rng.uniform(0.3, 0.5);
+                        let ahead = rng.uniform(1.5, 2.5);
+                        return Opponent::new(x, y, r, Behaviour::Stopper { speed, ahead });
+                    }
+                    if family.ambush && i == 3 {
+                        let delay = rng.uniform(2.0, 7.0);
+                        let ahead = rng.uniform(1.5, 2.5);
+                        return Opponent::new(x, y, r, Behaviour::Ambush { delay, ahead });
+                    }
                     let b = match i % 3 {
                         0 => Behaviour::Static,
                         1 => Behaviour::RandomWalk {

@@ -459,8 +459,10 @@ impl<'a> Pipeline<'a> {
         for (id, o) in self.opponents.iter_mut().enumerate() {
             o.step(
                 tick,
+                t + tick,
                 p,
                 self.scenario.goal,
+                &self.path,
                 &self.scenario.field,
                 &mut self.rng,
             );

@@ -1,6 +1,6 @@
 //! The world: opponents and their behaviours, perception, a seeded RNG.
 
-use sidestep_geometry::{Obstacle, Point2, Vector2};
+use sidestep_geometry::{Obstacle, Path, Point2, Vector2};
 use std::f64::consts::PI;
 
 /// The field rectangle (m).
@@ -51,6 +51,24 @@ pub enum Behaviour {
         /// Fraction of the cycle it is present, in (0, 1].
         duty: f64,
     },
+    /// Heads at up to `speed` (m/s) for the point `ahead` metres along the
+    /// robot's current plan and, once within 0.1 m of it, stops there for
+    /// good: an opponent that steps into the robot's way and stands.
+    Stopper {
+        /// Speed cap (m/s).
+        speed: f64,
+        /// How far along the plan it makes for (m).
+        ahead: f64,
+    },
+    /// Absent until `delay` seconds, then appears `ahead` metres along the
+    /// robot's current plan and stands there: a flasher that switches on in
+    /// the robot's way (its position at time 0 is never used).
+    Ambush {
+        /// When it appears (s).
+        delay: f64,
+        /// How far along the plan it appears (m).
+        ahead: f64,
+    },
 }
 
 /// An opponent: a disc with a behaviour.
@@ -66,6 +84,8 @@ pub struct Opponent {
     pub behaviour: Behaviour,
     /// Flasher phase (s), drawn at the start of an episode.
     pub phase: f64,
+    /// A stopper has stopped, an ambush has appeared.
+    pub settled: bool,
 }
 
 impl Opponent {
@@ -84,6 +104,7 @@ impl Opponent {
             velocity: Vector2::zeros(),
             behaviour,
             phase: 0.0,
+            settled: false,
         }
     }
 
@@ -92,23 +113,58 @@ impl Opponent {
     pub fn present(&self, t: f64) -> bool {
         match self.behaviour {
             Behaviour::Flasher { period, duty } => ((t + self.phase) / period).fract() < duty,
+            Behaviour::Ambush { delay, .. } => self.settled && t >= delay - 1e-9,
             _ => true,
         }
     }
 
-    /// Advances by `dt` given the robot's position and goal.
+    /// Advances by `dt` to time `t` given the robot's position, goal and
+    /// current plan.
+    #[allow(clippy::too_many_arguments)]
     pub fn step(
         &mut self,
         dt: f64,
+        t: f64,
         robot: Point2<f64>,
         goal: Point2<f64>,
+        plan: &Path,
         field: &Field,
         rng: &mut Rng,
     ) {
+        // `point_at` clamps to the plan; an empty plan stands for the robot.
+        let along = |ahead: f64| {
+            if plan.points.is_empty() {
+                robot
+            } else {
+                plan.point_at(ahead)
+            }
+        };
         match self.behaviour {
             Behaviour::Static | Behaviour::Flasher { .. } => {
                 self.velocity = Vector2::zeros();
                 return;
+            }
+            Behaviour::Ambush { delay, ahead } => {
+                self.velocity = Vector2::zeros();
+                if !self.settled && t >= delay - 1e-9 {
+                    self.position = along(ahead);
+                    self.settled = true;
+                }
+                return;
+            }
+            Behaviour::Stopper { speed, ahead } => {
+                if self.settled {
+                    self.velocity = Vector2::zeros();
+                    return;
+                }
+                let d = along(ahead) - self.position;
+                let dist = d.norm();
+                if dist < 0.1 {
+                    self.settled = true;
+                    self.velocity = Vector2::zeros();
+                    return;
+                }
+                self.velocity = d / dist * speed.min(dist / dt);
             }
             Behaviour::ConstantVelocity => {}
             Behaviour::Interceptor { max_speed } => {
@@ -238,5 +294,97 @@ impl Rng {
         let u1 = self.uniform(f64::MIN_POSITIVE, 1.0);
         let u2 = self.uniform(0.0, 1.0);
         (-2.0 * u1.ln()).sqrt() * (2.0 * PI * u2).cos()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The plan along the x axis from the origin, 10 m long.
+    fn plan() -> Path {
+        let mut p = Path::default();
+        p.set_points(
+            [Point2::new(0.0, 0.0), Point2::new(10.0, 0.0)],
+            0.0,
+            None,
+            0.0,
+        );
+        p
+    }
+
+    #[test]
+    fn a_stopper_walks_into_the_way_and_stands() {
+        let (field, mut rng, plan) = (Field::default(), Rng::new(1), plan());
+        let mut o = Opponent::new(
+            2.0,
+            3.0,
+            0.3,
+            Behaviour::Stopper {
+                speed: 0.5,
+                ahead: 2.0,
+            },
+        );
+        let robot = Point2::new(0.0, 0.0);
+        // 3 m from (2, 0) at 0.5 m/s: 5.8 s to come within 0.1 m.
+        let mut t = 0.0;
+        while !o.settled && t < 20.0 {
+            t += 0.02;
+            o.step(
+                0.02,
+                t,
+                robot,
+                Point2::new(10.0, 0.0),
+                &plan,
+                &field,
+                &mut rng,
+            );
+        }
+        assert!((t - 5.8).abs() < 0.05, "settled at {t} s");
+        assert!((o.position - Point2::new(2.0, 0.0)).norm() < 0.1 + 1e-9);
+        let at = o.position;
+        for _ in 0..100 {
+            t += 0.02;
+            o.step(
+                0.02,
+                t,
+                robot,
+                Point2::new(10.0, 0.0),
+                &plan,
+                &field,
+                &mut rng,
+            );
+        }
+        assert_eq!((o.position, o.velocity), (at, Vector2::zeros()));
+    }
+
+    #[test]
+    fn an_ambush_appears_on_the_plan_at_its_time() {
+        let (field, mut rng, plan) = (Field::default(), Rng::new(1), plan());
+        let mut o = Opponent::new(
+            -6.0,
+            -4.0,
+            0.3,
+            Behaviour::Ambush {
+                delay: 1.0,
+                ahead: 2.5,
+            },
+        );
+        let mut t = 0.0;
+        while t < 0.99 {
+            assert!(!o.present(t), "present at {t}");
+            t += 0.02;
+            o.step(
+                0.02,
+                t,
+                Point2::origin(),
+                Point2::new(10.0, 0.0),
+                &plan,
+                &field,
+                &mut rng,
+            );
+        }
+        assert!(o.present(t) && o.settled, "absent at {t}");
+        assert_eq!(o.position, Point2::new(2.5, 0.0));
     }
 }
