@@ -239,6 +239,15 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
                 },
             ));
         }
+        if ours.track_gain < 1.0 {
+            runs.push((
+                "(j) no track filter".into(),
+                Stack {
+                    track_gain: 1.0,
+                    ..ours.clone()
+                },
+            ));
+        }
     }
     if let Some(path) = a.mcap {
         let first = match &scenario {

@@ -99,6 +99,7 @@ fn sim_prints_a_table_and_json_records() {
         "(f) no slack feedback",
         "(g) no field",
         "(i) no outrunning",
+        "(j) no track filter",
     ] {
         assert!(out.contains(label), "{out}");
     }

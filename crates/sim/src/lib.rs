@@ -133,6 +133,12 @@ pub struct Stack {
     /// Radius growth (m/s) of a remembered, unseen opponent: its position
     /// grows uncertain.
     pub memory_growth: f64,
+    /// Weight of a new sighting against the track's prediction from the
+    /// last tick's (1: the last sighting alone; smaller averages the
+    /// perception noise of an opponent seen tick after tick). 0.3 by
+    /// default, chosen on seeds 1, 1000, 2000 among 1 / 0.5 / 0.3 / 0.2 /
+    /// 0.1 and checked on 50000–51999 (docs/DESIGN.md).
+    pub track_gain: f64,
     /// Slack feedback from the MPC to the planner; `None` turns it off.
     pub squeeze: Option<Squeeze>,
     /// Outrun fast opponents; `None` keeps the reference at
@@ -206,8 +212,9 @@ impl Default for Squeeze {
 impl Default for Stack {
     /// DAVG (10 sides, turn weight 0.3) + condensed LMPC on the dense
     /// solver (the LMPC default backend), paper defaults,
-    /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s, the
-    /// default [`Squeeze`] feedback and the default [`Outrun`].
+    /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s, tracks
+    /// filtered with gain 0.3, the default [`Squeeze`] feedback and the
+    /// default [`Outrun`].
     fn default() -> Self {
         let robot = Humanoid::new();
         Self {
@@ -227,6 +234,7 @@ impl Default for Stack {
             margin: 0.1,
             memory: 3.0,
             memory_growth: 0.1,
+            track_gain: 0.3,
             squeeze: Some(Squeeze::default()),
             outrun: Some(Outrun::default()),
             field: true,

@@ -26,6 +26,21 @@ fn grow(o: &Obstacle, by: f64) -> Obstacle {
         .unwrap_or(*o)
 }
 
+/// The track's position after a sighting `z` at time `t`: a track seen
+/// last tick (within 1.5 ticks) blends it into its prediction with weight
+/// `gain` (a constant-gain filter: on a still opponent the error's variance
+/// falls to `gain / (2 − gain)` of the sighting's); a new or stale track
+/// starts from the sighting.
+fn blend(track: Option<Sighting>, t: f64, z: Point2<f64>, gain: f64, tick: f64) -> Point2<f64> {
+    match track {
+        Some((t0, p0, v0)) if t - t0 <= 1.5 * tick => {
+            let predicted = p0 + v0 * (t - t0);
+            predicted + (z - predicted) * gain.clamp(0.0, 1.0)
+        }
+        _ => z,
+    }
+}
+
 /// One episode's closed loop: the stack's planner and tracker, the robot
 /// model that moves the true state, the world, and every buffer the stages
 /// reuse from tick to tick.
@@ -233,7 +248,9 @@ impl<'a> Pipeline<'a> {
             let noise = Vector2::new(rng.gaussian(), rng.gaussian()) * p.obstacle_sigma;
             let dropped = rng.uniform(0.0, 1.0) < p.dropout;
             if o.present(t) && !dropped && p.in_view(x, o.position) {
-                *track = Some((t, o.position + noise, o.velocity));
+                let z = o.position + noise;
+                let at = blend(*track, t, z, self.stack.track_gain, self.scenario.tick);
+                *track = Some((t, at, o.velocity));
             }
         }
         estimate
@@ -493,5 +510,51 @@ impl<'a> Pipeline<'a> {
             }
             self.in_contact[id] = now;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::Rng;
+
+    /// On a still opponent sighted every tick with noise σ, the filter's
+    /// error has the standard deviation `σ √(g / (2 − g))` (0.420 σ at
+    /// g = 0.3), and gain 1 keeps the last sighting.
+    #[test]
+    fn the_track_filter_averages_the_noise_as_its_closed_form_says() {
+        let (mut rng, sigma, tick) = (Rng::new(5), 0.05, 0.02);
+        let truth = Point2::new(1.0, -2.0);
+        for gain in [0.3, 0.5] {
+            let mut track: Option<Sighting> = None;
+            let (mut sq, mut n) = (0.0, 0);
+            for k in 0..40_000 {
+                let t = k as f64 * tick;
+                let z = truth + Vector2::new(rng.gaussian(), rng.gaussian()) * sigma;
+                let p = blend(track, t, z, gain, tick);
+                track = Some((t, p, Vector2::zeros()));
+                if k >= 100 {
+                    sq += (p - truth).norm_squared() / 2.0;
+                    n += 1;
+                }
+            }
+            let rms = (sq / f64::from(n)).sqrt();
+            let want = sigma * (gain / (2.0 - gain)).sqrt();
+            assert!(
+                (rms / want - 1.0).abs() < 0.03,
+                "gain {gain}: {rms} against {want}"
+            );
+        }
+        let z = Point2::new(3.0, 4.0);
+        let last = Some((0.0, truth, Vector2::zeros()));
+        assert_eq!(blend(last, tick, z, 1.0, tick), z);
+        // A stale track (two ticks and more) restarts from the sighting.
+        assert_eq!(blend(last, 2.0 * tick, z, 0.3, tick), z);
+        // A moving one predicts before it blends: exact sightings stay exact.
+        let v = Vector2::new(0.5, 0.0);
+        let moving = Some((0.0, truth, v));
+        assert!(
+            (blend(moving, tick, truth + v * tick, 0.3, tick) - (truth + v * tick)).norm() < 1e-15
+        );
     }
 }

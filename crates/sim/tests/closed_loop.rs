@@ -341,11 +341,17 @@ fn slack_feedback_stops_threading_closing_gaps() {
             .map(|&s| episodes_with_a_collision(stack, s..s + 1))
             .sum::<u32>()
     };
+    // The seeds were found with unfiltered tracks (the filter alone saves
+    // two of them), so both stacks keep those.
+    let base = Stack {
+        track_gain: 1.0,
+        ..Stack::default()
+    };
     let without = hits(&Stack {
         squeeze: None,
-        ..Stack::default()
+        ..base.clone()
     });
-    let with = hits(&Stack::default());
+    let with = hits(&base);
     println!("episodes with a collision: {with} with slack feedback, {without} without");
     // On this machine 0 and 5; one episode of slack either way for other
     // platforms' libm.
