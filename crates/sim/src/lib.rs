@@ -59,6 +59,9 @@ pub enum SimError {
     /// A scenario field is out of range.
     #[error("scenario.{0}")]
     Scenario(&'static str),
+    /// A stack field is out of range.
+    #[error("stack.{0}")]
+    Stack(&'static str),
 }
 
 /// An episode's world: start, goal (the ball), opponents, timing.

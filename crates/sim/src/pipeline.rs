@@ -109,6 +109,17 @@ impl<'a> Pipeline<'a> {
         if !(scenario.tick > 0.0 && scenario.tick.is_finite()) {
             return Err(SimError::Scenario("tick must be > 0"));
         }
+        if !(0.0..=1.0).contains(&stack.track_gain) {
+            return Err(SimError::Stack("track_gain must be in [0, 1]"));
+        }
+        if let Some(o) = stack.outrun {
+            if !(o.factor > 0.0 && o.factor.is_finite()) {
+                return Err(SimError::Stack("outrun.factor must be finite and > 0"));
+            }
+            if !(o.max_speed > 0.0 && o.max_speed.is_finite()) {
+                return Err(SimError::Stack("outrun.max_speed must be finite and > 0"));
+            }
+        }
         if tracker.settings().r.len() != model.input_dim() {
             return Err(SimError::Scenario(
                 "tracker: its input dimension is not the robot model's",

@@ -647,3 +647,52 @@ fn outrunning_leaves_slow_matches_unchanged() {
         assert_eq!(key(&a), key(&b), "seed {seed}");
     }
 }
+
+/// The new stack settings are checked before a tick runs: a track gain
+/// outside [0, 1] (NaN too) or a non-positive outrunning factor or speed
+/// is a typed error naming the field, never a panic.
+#[test]
+fn bad_stack_settings_are_typed_errors() {
+    use sidestep_sim::Outrun;
+    let scenario = Scenario::crossing(vec![]);
+    let run = |stack: Stack| run_episode(&scenario, &stack, &Perception::perfect(), 1, &mut ());
+    for (stack, field) in [
+        (
+            Stack {
+                track_gain: f64::NAN,
+                ..Stack::default()
+            },
+            "stack.track_gain",
+        ),
+        (
+            Stack {
+                track_gain: 1.5,
+                ..Stack::default()
+            },
+            "stack.track_gain",
+        ),
+        (
+            Stack {
+                outrun: Some(Outrun {
+                    factor: 0.0,
+                    max_speed: 1.9,
+                }),
+                ..Stack::default()
+            },
+            "stack.outrun.factor",
+        ),
+        (
+            Stack {
+                outrun: Some(Outrun {
+                    factor: 2.8,
+                    max_speed: f64::INFINITY,
+                }),
+                ..Stack::default()
+            },
+            "stack.outrun.max_speed",
+        ),
+    ] {
+        let err = run(stack).unwrap_err().to_string();
+        assert!(err.starts_with(field), "{err}");
+    }
+}
