@@ -31,6 +31,15 @@ fn main() {
             },
         ));
     }
+    for growth in [0.2, 0.3] {
+        variants.push((
+            format!("growth {growth}"),
+            Stack {
+                memory_growth: growth,
+                ..base.clone()
+            },
+        ));
+    }
     for vmax in [1.2, 1.5] {
         let mut s = base.clone();
         let mut hi = s.mpc.bounds.max().to_vec();
