@@ -713,54 +713,23 @@ pub trait Tracker: Send {
     ) -> Result<&MpcSolution, MpcError>;
 }
 
-/// `Tracker` for an MPC type with inherent `backend`, `settings`,
-/// `forget_warm_start` and `solve`.
+/// `Tracker` for an MPC type with inherent `settings`, `forget_warm_start`
+/// and `solve`: `[generics] type, form, |s| backend name of s`.
 macro_rules! tracker_impl {
-    ($ty:ident<$p:ident: $bound:ident>, $form:expr) => {
-        impl<$p: $bound> Tracker for $ty<$p> {
+    ([$($g:tt)*] $ty:ty, $form:expr, |$s:ident| $name:expr) => {
+        impl<$($g)*> Tracker for $ty {
             fn form(&self) -> Form {
                 $form
             }
             fn backend_name(&self) -> &'static str {
-                self.backend().name()
-            }
-            fn settings(&self) -> &MpcSettings {
-                $ty::settings(self)
-            }
-            fn forget_warm_start(&mut self) {
-                $ty::forget_warm_start(self);
-            }
-            fn solve(
-                &mut self,
-                x0: &[f64; 3],
-                reference: &Reference,
-                obstacles: &[Obstacle],
-            ) -> Result<&MpcSolution, MpcError> {
-                $ty::solve(self, x0, reference, obstacles)
-            }
-        }
-    };
-}
-
-tracker_impl!(LinearMpc<S: QpSolver>, Form::Linear);
-tracker_impl!(CondensedLinearMpc<S: QpSolver>, Form::Linear);
-tracker_impl!(NonlinearMpc<B: NlpSolver>, Form::Nonlinear);
-
-/// `Tracker` for a stage-wise form (one backend each).
-macro_rules! stagewise_tracker {
-    ($ty:ident, $form:expr, $name:expr) => {
-        impl Tracker for $ty {
-            fn form(&self) -> Form {
-                $form
-            }
-            fn backend_name(&self) -> &'static str {
+                let $s = self;
                 $name
             }
             fn settings(&self) -> &MpcSettings {
-                $ty::settings(self)
+                <$ty>::settings(self)
             }
             fn forget_warm_start(&mut self) {
-                $ty::forget_warm_start(self);
+                <$ty>::forget_warm_start(self);
             }
             fn solve(
                 &mut self,
@@ -768,11 +737,14 @@ macro_rules! stagewise_tracker {
                 reference: &Reference,
                 obstacles: &[Obstacle],
             ) -> Result<&MpcSolution, MpcError> {
-                $ty::solve(self, x0, reference, obstacles)
+                <$ty>::solve(self, x0, reference, obstacles)
             }
         }
     };
 }
 
-stagewise_tracker!(StagewiseLinearMpc, Form::Linear, "riccati");
-stagewise_tracker!(StagewiseNonlinearMpc, Form::Nonlinear, "sqp-riccati");
+tracker_impl!([S: QpSolver] LinearMpc<S>, Form::Linear, |s| s.backend().name());
+tracker_impl!([S: QpSolver] CondensedLinearMpc<S>, Form::Linear, |s| s.backend().name());
+tracker_impl!([B: NlpSolver] NonlinearMpc<B>, Form::Nonlinear, |s| s.backend().name());
+tracker_impl!([] StagewiseLinearMpc, Form::Linear, |_s| "riccati");
+tracker_impl!([] StagewiseNonlinearMpc, Form::Nonlinear, |_s| "sqp-riccati");

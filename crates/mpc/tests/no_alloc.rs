@@ -77,30 +77,8 @@ fn warm_dense_lmpc_ticks_do_not_allocate() {
 #[test]
 fn warm_condensed_nmpc_ticks_do_not_allocate() {
     use sidestep_mpc::Backend;
-    let robot = Arc::new(Humanoid::new());
-    let settings = MpcSettings::defaults_for(robot.as_ref());
-    let (obstacles, path) = scene();
     for backend in [Backend::SQP_RTI_DENSE, Backend::SQP_DENSE] {
-        let mut mpc = backend.build(robot.clone(), settings.clone()).unwrap();
-        let mut reference = Reference::default();
-        let mut x = [0.0, 0.0, 0.0];
-        for tick in 0..40 {
-            reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
-            let before = allocs();
-            let sol = mpc.solve(&x, &reference, &obstacles).unwrap();
-            let allocated = allocs() - before;
-            assert!(sol.status.is_success());
-            let u = [sol.u[0], sol.u[1], sol.u[2]];
-            if tick >= 10 {
-                assert_eq!(
-                    allocated,
-                    0,
-                    "{}: a warm tick allocated {allocated} times",
-                    backend.name()
-                );
-            }
-            x = Humanoid::new().step(&x, &u, 0.05);
-        }
+        assert_warm_ticks_allocate_nothing(backend);
     }
 }
 
@@ -110,34 +88,12 @@ fn warm_condensed_nmpc_ticks_do_not_allocate() {
 #[test]
 fn warm_riccati_ticks_do_not_allocate() {
     use sidestep_mpc::Backend;
-    let robot = Arc::new(Humanoid::new());
-    let settings = MpcSettings::defaults_for(robot.as_ref());
-    let (obstacles, path) = scene();
     for backend in [
         Backend::RICCATI,
         Backend::SQP_RTI_RICCATI,
         Backend::SQP_RICCATI,
     ] {
-        let mut mpc = backend.build(robot.clone(), settings.clone()).unwrap();
-        let mut reference = Reference::default();
-        let mut x = [0.0, 0.0, 0.0];
-        for tick in 0..40 {
-            reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
-            let before = allocs();
-            let sol = mpc.solve(&x, &reference, &obstacles).unwrap();
-            let allocated = allocs() - before;
-            assert!(sol.status.is_success(), "{:?}", sol.status);
-            let u = [sol.u[0], sol.u[1], sol.u[2]];
-            if tick >= 10 {
-                assert_eq!(
-                    allocated,
-                    0,
-                    "{}: a warm tick allocated {allocated} times",
-                    backend.name()
-                );
-            }
-            x = Humanoid::new().step(&x, &u, 0.05);
-        }
+        assert_warm_ticks_allocate_nothing(backend);
     }
 }
 
@@ -148,30 +104,16 @@ fn warm_riccati_ticks_do_not_allocate() {
 #[test]
 fn sparse_forms_allocate_only_inside_clarabel() {
     use sidestep_mpc::Backend;
-    let robot = Arc::new(Humanoid::new());
-    let settings = MpcSettings::defaults_for(robot.as_ref());
-    let (obstacles, path) = scene();
     for backend in [
         Backend::CLARABEL,
         Backend::SQP_RTI,
         Backend::SQP,
         Backend::PANOC,
     ] {
-        let mut mpc = backend.build(robot.clone(), settings.clone()).unwrap();
-        let mut reference = Reference::default();
-        let mut x = [0.0, 0.0, 0.0];
-        let mut counted = Vec::new();
-        for tick in 0..20 {
-            reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
-            let before = allocs();
-            let sol = mpc.solve(&x, &reference, &obstacles).unwrap();
-            let allocated = allocs() - before;
-            let u = [sol.u[0], sol.u[1], sol.u[2]];
-            if tick >= 10 {
-                counted.push(allocated);
-            }
-            x = Humanoid::new().step(&x, &u, 0.05);
-        }
+        let counted: Vec<usize> = warm_ticks(backend, 20)
+            .into_iter()
+            .map(|(c, _)| c)
+            .collect();
         println!("{}: allocations per warm tick {counted:?}", backend.name());
         if matches!(backend, Backend::CLARABEL | Backend::SQP_RTI) {
             assert!(
@@ -183,7 +125,44 @@ fn sparse_forms_allocate_only_inside_clarabel() {
     }
 }
 
-/// Two obstacles on an 8 m path: the ticks both tests run along.
+/// Allocations and success of the warm ticks (after ten) of `ticks`
+/// closed-loop ticks of `backend` along [`scene`].
+fn warm_ticks(backend: sidestep_mpc::Backend, ticks: usize) -> Vec<(usize, bool)> {
+    let robot = Arc::new(Humanoid::new());
+    let settings = MpcSettings::defaults_for(robot.as_ref());
+    let (obstacles, path) = scene();
+    let mut mpc = backend.build(robot, settings.clone()).unwrap();
+    let mut reference = Reference::default();
+    let mut x = [0.0, 0.0, 0.0];
+    let mut warm = Vec::new();
+    for tick in 0..ticks {
+        reference.fill_along_path(&path, None, x[2], &settings.sampling(1.0, 3), 0.0);
+        let before = allocs();
+        let sol = mpc.solve(&x, &reference, &obstacles).unwrap();
+        let allocated = allocs() - before;
+        let u = [sol.u[0], sol.u[1], sol.u[2]];
+        if tick >= 10 {
+            warm.push((allocated, sol.status.is_success()));
+        }
+        x = Humanoid::new().step(&x, &u, 0.05);
+    }
+    warm
+}
+
+/// Every warm tick of 40 succeeds and allocates nothing.
+fn assert_warm_ticks_allocate_nothing(backend: sidestep_mpc::Backend) {
+    for (allocated, ok) in warm_ticks(backend, 40) {
+        assert!(ok, "{}: a warm tick failed", backend.name());
+        assert_eq!(
+            allocated,
+            0,
+            "{}: a warm tick allocated {allocated} times",
+            backend.name()
+        );
+    }
+}
+
+/// Two obstacles on an 8 m path: the ticks the tests run along.
 fn scene() -> ([Obstacle; 2], Path) {
     let obstacles = [
         Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap(),
