@@ -72,9 +72,18 @@ fn main() {
             let cols: Vec<String> = seeds
                 .iter()
                 .map(|&seed| {
-                    let r =
-                        monte_carlo_in(s, &Perception::default(), episodes, seed, &family, &|| {})
-                            .expect("valid");
+                    let perception = match std::env::var("PERCEPTION").as_deref() {
+                        Ok("perfect") => Perception::perfect(),
+                        Ok("nonoise") => Perception {
+                            pose_sigma: 0.0,
+                            heading_sigma: 0.0,
+                            obstacle_sigma: 0.0,
+                            ..Perception::default()
+                        },
+                        _ => Perception::default(),
+                    };
+                    let r = monte_carlo_in(s, &perception, episodes, seed, &family, &|| {})
+                        .expect("valid");
                     let sum = Summary::of(&r);
                     format!(
                         "{:5.1}% ok {:4.1}% hit {:5.2} s",
