@@ -97,7 +97,7 @@ enum Command {
         /// Tracker form: lmpc or nmpc.
         #[arg(long, default_value = "lmpc")]
         tracker: String,
-        /// Backend: dense (default), clarabel, osqp, riccati (LMPC); sqp (default), sqp-rti, sqp-dense, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc, ipopt (NMPC).
+        /// Backend: dense (default), clarabel, osqp, riccati (LMPC); sqp-dense (default), sqp, sqp-rti, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc, ipopt (NMPC).
         #[arg(long)]
         solver: Option<String>,
         /// Opponents per match (the first two are interceptors).

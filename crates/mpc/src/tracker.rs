@@ -106,7 +106,7 @@ impl Form {
     pub fn default_backend(self) -> Backend {
         match self {
             Self::Linear => Backend::DENSE,
-            Self::Nonlinear => Backend::SQP,
+            Self::Nonlinear => Backend::SQP_DENSE,
         }
     }
 }
@@ -199,7 +199,7 @@ impl Backend {
         qp: QpKind::Riccati,
         settings: QP_MPC,
     };
-    /// `sqp`: full SQP on the sparse NLP, QPs on Clarabel (the NMPC default).
+    /// `sqp`: full SQP on the sparse NLP, QPs on Clarabel.
     pub const SQP: Self = Self::Nonlinear {
         formulation: Formulation::Sparse,
         solver: NlpKind::Sqp {
@@ -215,8 +215,9 @@ impl Backend {
             settings: SQP_RTI,
         },
     };
-    /// `sqp-dense`: full SQP on the condensed NLP, QPs on [`DenseQp`], the
-    /// Lagrangian's Hessian kept after three iterations ([`SQP_DENSE`]).
+    /// `sqp-dense` (the NMPC default): full SQP on the condensed NLP, QPs
+    /// on [`DenseQp`], the Lagrangian's Hessian kept after three iterations
+    /// ([`SQP_DENSE`]), started twice ([`crate::FirstGuess::LmpcAndReference`]).
     pub const SQP_DENSE: Self = Self::Nonlinear {
         formulation: Formulation::Condensed,
         solver: NlpKind::Sqp {
@@ -473,6 +474,10 @@ impl Backend {
                 formulation,
                 solver,
             } => {
+                // The condensed full SQP starts twice (the LMPC's inputs
+                // and the reference's, the lower J kept): on 5127
+                // closed-loop ticks it then reaches IPOPT's J on every one
+                // at almost no cost in the median (docs/DESIGN.md).
                 let guess = match (formulation, solver) {
                     (
                         Condensed,
@@ -483,9 +488,9 @@ impl Backend {
                                     ..
                                 },
                             ..
-                        }
-                        | NlpKind::Panoc(_),
-                    ) => FirstGuess::Lmpc,
+                        },
+                    ) => FirstGuess::LmpcAndReference,
+                    (Condensed, NlpKind::Panoc(_)) => FirstGuess::Lmpc,
                     _ => FirstGuess::WarmStart,
                 };
                 match solver {

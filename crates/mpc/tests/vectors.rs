@@ -207,7 +207,7 @@ fn check_nonlinear_on<Q: QpSolver + 'static>(
         // Hessian after three iterations).
         let (base, formulation, guess) = if condensed {
             let guess = match mode {
-                sidestep_solvers::SqpMode::Full => FirstGuess::Lmpc,
+                sidestep_solvers::SqpMode::Full => FirstGuess::LmpcAndReference,
                 sidestep_solvers::SqpMode::RealTime => FirstGuess::WarmStart,
             };
             (sidestep_mpc::SQP_DENSE, Formulation::Condensed, guess)

@@ -80,7 +80,7 @@ def test_mpc_vector(name, problem, expected):
         other = sidestep.mpc(problem, "clarabel")
         assert abs(other["objective"] - want) <= 1e-5 * max(abs(want), 1.0)
     else:
-        assert got["solver"] == "sqp"
+        assert got["solver"] == "sqp-dense"
         # As the Rust test: one vector has two nearby local optima (5.8e-4 apart).
         tol = 1e-3 if name == "mpc_humanoid_non_N20_dt025_01" else 1e-4
         assert got["objective"] <= want * (1 + tol) + 1e-9
