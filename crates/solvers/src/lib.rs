@@ -44,6 +44,7 @@ mod osqp_qp;
 mod panoc;
 mod riccati;
 mod sqp;
+mod stages;
 
 pub use clarabel::algebra::CscMatrix;
 pub use clarabel_qp::ClarabelQp;

@@ -17,6 +17,7 @@
 //! system, started cold from the inputs' guess (interior points do not
 //! warm-start usefully); statuses and limits as the other backends.
 
+use crate::stages::{Barrier, Kernel, MAX_STAGE, Rhs};
 use crate::{QpSettings, SolveStatus, SolverError};
 use std::time::{Duration, Instant};
 
@@ -274,13 +275,8 @@ pub struct RiccatiQp {
     gp: Vec<f64>,
     rdyn: Vec<f64>,
     costate: Vec<f64>,
-    /// Riccati factors: P_k (N+1 blocks; P_0 unused), gains K_k, Cholesky
-    /// of H_uu per stage, and the vectors of one solve.
-    pm: Vec<f64>,
-    kg: Vec<f64>,
-    luu: Vec<f64>,
-    pv: Vec<f64>,
-    kff: Vec<f64>,
+    /// The stage blocks and the Riccati factors, fixed-size.
+    kernel: Kernel,
     /// Homogeneous responses to each used global variable: dx and du per
     /// global (np · N · nx, np · N · nu), the coupling G = Cᵀ Σ E per stage
     /// (N · nx · np), the Schur complement (np × np) and its factor.
@@ -318,17 +314,8 @@ pub struct RiccatiQp {
     lp: Vec<f64>,
     colx: Vec<f64>,
     zero_u: Vec<f64>,
-    /// Per stage Aᵀ and Bᵀ (row-major, so every product below is a dot
-    /// of rows), and the gains' transposes Kᵀ.
-    at: Vec<f64>,
-    bt: Vec<f64>,
-    kt: Vec<f64>,
-    /// Scratch: vectors, (P B)ᵀ (nu × nx), H_ux (nu × nx), (P A)ᵀ (nx × nx).
+    /// Scratch of the rollout (nx).
     t1: Vec<f64>,
-    t2: Vec<f64>,
-    pb: Vec<f64>,
-    hux: Vec<f64>,
-    pa: Vec<f64>,
     solution: OcpSolution,
 }
 
@@ -336,10 +323,21 @@ impl RiccatiQp {
     /// A solver for problems of `dims`.
     ///
     /// # Errors
-    /// [`SolverError::Setting`] for invalid settings.
+    /// [`SolverError::Setting`] for invalid settings;
+    /// [`SolverError::Dimension`] for a horizon of 0, or more than 8 states
+    /// or inputs per stage (the stage kernel's largest size).
     pub fn new(dims: OcpDims, settings: QpSettings) -> Result<Self, SolverError> {
         settings.validate()?;
         let (n, nx, nu, ng, np) = dims.sizes();
+        for (field, v, lo) in [("horizon", n, 1), ("nx", nx, 1), ("nu", nu, 1)] {
+            if v < lo || (field != "horizon" && v > MAX_STAGE) {
+                return Err(SolverError::Dimension {
+                    field,
+                    expected: if v < lo { lo } else { MAX_STAGE },
+                    got: v,
+                });
+            }
+        }
         let ne = n * ng + n * nu + np;
         let z = |len: usize| vec![0.0; len];
         Ok(Self {
@@ -370,11 +368,7 @@ impl RiccatiQp {
             gp: z(np),
             rdyn: z(n * nx),
             costate: z((n + 1) * nx),
-            pm: z((n + 1) * nx * nx),
-            kg: z(n * nu * nx),
-            luu: z(n * nu * nu),
-            pv: z((n + 1) * nx),
-            kff: z(n * nu),
+            kernel: Kernel::new(n, nx, nu),
             zx: z(np * n * nx),
             zu: z(np * n * nu),
             gcoup: z(n * nx * np),
@@ -397,14 +391,7 @@ impl RiccatiQp {
             lp: z(np),
             colx: z(n * nx),
             zero_u: z(n * nu),
-            t1: z(nx.max(nu).max(np)),
-            t2: z(nx.max(nu).max(np)),
-            at: z(n * nx * nx),
-            bt: z(n * nu * nx),
-            kt: z(n * nx * nu),
-            pb: z(nx * nu),
-            hux: z(nu * nx),
-            pa: z(nx * nx),
+            t1: z(nx),
             solution: OcpSolution {
                 x: z(n * nx),
                 u: z(n * nu),
@@ -480,7 +467,7 @@ impl RiccatiQp {
         t0: Instant,
     ) -> (SolveStatus, u32) {
         let d = self.dims;
-        let (n, nx, nu, ng, np) = (d.horizon, d.nx, d.nu, d.ng, d.np);
+        let (n, nu, ng, np) = (d.horizon, d.nu, d.ng, d.np);
         // Start: the guess's inputs and globals, the states rolled out.
         match guess {
             Some((u, _)) if u.len() == n * nu => self.u.copy_from_slice(u),
@@ -491,17 +478,7 @@ impl RiccatiQp {
             _ => self.p.iter_mut().for_each(|v| *v = 0.0),
         }
         self.rollout(qp);
-        for k in 0..n {
-            let (a, b) = (&qp.a[k * nx * nx..], &qp.b[k * nx * nu..]);
-            for i in 0..nx {
-                for j in 0..nx {
-                    self.at[(k * nx + j) * nx + i] = a[i * nx + j];
-                }
-                for j in 0..nu {
-                    self.bt[(k * nu + j) * nx + i] = b[i * nu + j];
-                }
-            }
-        }
+        self.kernel.load(qp);
         // Bounds of every expression, and a centred start of the slacks.
         for k in 0..n * ng {
             self.lo[k] = qp.g_lo[k];
@@ -873,97 +850,16 @@ impl RiccatiQp {
     /// Riccati factorisation with the barrier Hessian, and the coupling
     /// of the states to the global variables; false on a breakdown.
     fn factor(&mut self, qp: &OcpQp) -> bool {
-        match (self.dims.nx, self.dims.nu) {
-            (3, 2) => self.factor_sized(qp, 3, 2),
-            (3, 3) => self.factor_sized(qp, 3, 3),
-            (nx, nu) => self.factor_sized(qp, nx, nu),
-        }
-    }
-
-    /// [`RiccatiQp::factor`] with the stage sizes as arguments: inlined
-    /// into a dispatch on this problem's sizes (nx = 3, nu = 2 or 3), the
-    /// constants unroll the small loops and drop their bounds checks.
-    #[inline(always)]
-    fn factor_sized(&mut self, qp: &OcpQp, nx: usize, nu: usize) -> bool {
-        let (n, _, _, ng, np) = self.dims.sizes();
-        // P_N = Q_N + C_Nᵀ Σ C_N (x_N at block N − 1).
-        let pn = n * nx * nx;
-        self.pm[pn..pn + nx * nx].copy_from_slice(&qp.q[(n - 1) * nx * nx..n * nx * nx]);
-        self.add_ctsc(qp, n - 1, n, nx);
-        for k in (0..n).rev() {
-            let at = &self.at[k * nx * nx..(k + 1) * nx * nx];
-            let bt = &self.bt[k * nu * nx..(k + 1) * nu * nx];
-            let (head, tail) = self.pm.split_at_mut((k + 1) * nx * nx);
-            let p1 = &tail[..nx * nx];
-            // (P B)ᵀ: row j is P b_j (P symmetric).
-            for j in 0..nu {
-                let bj = &bt[j * nx..(j + 1) * nx];
-                for i in 0..nx {
-                    self.pb[j * nx + i] = dot(&p1[i * nx..(i + 1) * nx], bj);
-                }
-            }
-            // H_uu = R + Σ_u + Bᵀ P B, factored.
-            let l = &mut self.luu[k * nu * nu..(k + 1) * nu * nu];
-            for i in 0..nu {
-                for j in 0..nu {
-                    let mut v = qp.r[(k * nu + i) * nu + j]
-                        + dot(&bt[i * nx..(i + 1) * nx], &self.pb[j * nx..(j + 1) * nx]);
-                    if i == j {
-                        v += self.sigma[n * ng + k * nu + i];
-                    }
-                    l[i * nu + j] = v;
-                }
-            }
-            if !cholesky(l, nu) {
-                return false;
-            }
-            if k == 0 {
-                break;
-            }
-            // (P A)ᵀ: row j is P a_j; H_ux = S + Bᵀ P A (nu × nx).
-            for j in 0..nx {
-                let aj = &at[j * nx..(j + 1) * nx];
-                for i in 0..nx {
-                    self.pa[j * nx + i] = dot(&p1[i * nx..(i + 1) * nx], aj);
-                }
-            }
-            for i in 0..nu {
-                let pbi = &self.pb[i * nx..(i + 1) * nx];
-                for j in 0..nx {
-                    self.hux[i * nx + j] =
-                        qp.s[(k * nu + i) * nx + j] + dot(pbi, &at[j * nx..(j + 1) * nx]);
-                }
-            }
-            // P_k = Q + Aᵀ P A − H_uxᵀ H_uu⁻¹ H_ux, and K = −H_uu⁻¹ H_ux,
-            // column by column (Kᵀ kept too).
-            let pk = &mut head[k * nx * nx..];
-            for i in 0..nx {
-                let ai = &at[i * nx..(i + 1) * nx];
-                for j in 0..nx {
-                    pk[i * nx + j] =
-                        qp.q[((k - 1) * nx + i) * nx + j] + dot(ai, &self.pa[j * nx..(j + 1) * nx]);
-                }
-            }
-            let luu = &self.luu[k * nu * nu..(k + 1) * nu * nu];
-            for j in 0..nx {
-                for i in 0..nu {
-                    self.t1[i] = self.hux[i * nx + j];
-                }
-                chol_solve(luu, nu, &mut self.t1[..nu]);
-                for i in 0..nx {
-                    let mut v = 0.0;
-                    for r in 0..nu {
-                        v += self.hux[r * nx + i] * self.t1[r];
-                    }
-                    pk[i * nx + j] -= v;
-                }
-                for i in 0..nu {
-                    self.kg[(k * nu + i) * nx + j] = -self.t1[i];
-                    self.kt[(k * nx + j) * nu + i] = -self.t1[i];
-                }
-            }
-            self.add_ctsc(qp, k - 1, k, nx);
-            symmetrize(&mut self.pm[k * nx * nx..(k + 1) * nx * nx], nx);
+        let (n, nx, nu, ng, np) = self.dims.sizes();
+        let barrier = Barrier {
+            rows: &self.rows,
+            stage_rows: &self.stage_rows,
+            sigma: &self.sigma,
+            cg: &qp.cg,
+            sigma_u: &self.sigma[n * ng..n * ng + n * nu],
+        };
+        if !self.kernel.factor(&barrier) {
+            return false;
         }
         // The coupling G = Cᵀ Σ E of the states and the used globals, from
         // E's non-zeros (rows of block k are on the state at block k).
@@ -981,121 +877,6 @@ impl RiccatiQp {
             }
         }
         true
-    }
-
-    /// Adds C_bᵀ Σ C_b (rows of block `block`) to P_{stage}.
-    #[inline(always)]
-    fn add_ctsc(&mut self, qp: &OcpQp, block: usize, stage: usize, nx: usize) {
-        let p = &mut self.pm[stage * nx * nx..(stage + 1) * nx * nx];
-        for &row in &self.rows[self.stage_rows[block]..self.stage_rows[block + 1]] {
-            let sg = self.sigma[row];
-            if sg == 0.0 {
-                continue;
-            }
-            let c = &qp.cg[row * nx..(row + 1) * nx];
-            for i in 0..nx {
-                for j in 0..nx {
-                    p[i * nx + j] += c[i] * sg * c[j];
-                }
-            }
-        }
-    }
-
-    /// The Riccati solve of the LQ problem with linear terms (gx, gu) and
-    /// dynamics offsets `off` (None: zero): dx, du into (ox, ou).
-    fn lq_solve(
-        &mut self,
-        qp: &OcpQp,
-        gx: &[f64],
-        gu: &[f64],
-        off: Option<&[f64]>,
-        ox: &mut [f64],
-        ou: &mut [f64],
-    ) {
-        match (self.dims.nx, self.dims.nu) {
-            (3, 2) => self.lq_solve_sized(qp, (gx, gu, off), ox, ou, 3, 2),
-            (3, 3) => self.lq_solve_sized(qp, (gx, gu, off), ox, ou, 3, 3),
-            (nx, nu) => self.lq_solve_sized(qp, (gx, gu, off), ox, ou, nx, nu),
-        }
-    }
-
-    /// [`RiccatiQp::lq_solve`] with the stage sizes as arguments (see
-    /// [`RiccatiQp::factor_sized`]).
-    #[inline(always)]
-    fn lq_solve_sized(
-        &mut self,
-        qp: &OcpQp,
-        (gx, gu, off): (&[f64], &[f64], Option<&[f64]>),
-        ox: &mut [f64],
-        ou: &mut [f64],
-        nx: usize,
-        nu: usize,
-    ) {
-        let n = self.dims.horizon;
-        // p_N = g_{x_N}.
-        self.pv[n * nx..(n + 1) * nx].copy_from_slice(&gx[(n - 1) * nx..n * nx]);
-        for k in (0..n).rev() {
-            let p1 = &self.pm[(k + 1) * nx * nx..(k + 2) * nx * nx];
-            // v = P c + p.
-            let pnext = &self.pv[(k + 1) * nx..(k + 2) * nx];
-            for i in 0..nx {
-                self.t1[i] = pnext[i]
-                    + off.map_or(0.0, |o| {
-                        dot(&p1[i * nx..(i + 1) * nx], &o[k * nx..(k + 1) * nx])
-                    });
-            }
-            let v = &self.t1[..nx];
-            // h_u = g_u + Bᵀ v; kff = −H_uu⁻¹ h_u.
-            for j in 0..nu {
-                self.t2[j] =
-                    gu[k * nu + j] + dot(&self.bt[(k * nu + j) * nx..(k * nu + j + 1) * nx], v);
-            }
-            let h = &mut self.kff[k * nu..(k + 1) * nu];
-            h.copy_from_slice(&self.t2[..nu]);
-            chol_solve(&self.luu[k * nu * nu..(k + 1) * nu * nu], nu, h);
-            h.iter_mut().for_each(|x| *x = -*x);
-            if k >= 1 {
-                // p_k = g_x + Aᵀ v + Kᵀ h_u.
-                for i in 0..nx {
-                    self.pv[k * nx + i] = gx[(k - 1) * nx + i]
-                        + dot(
-                            &self.at[(k * nx + i) * nx..(k * nx + i + 1) * nx],
-                            &self.t1[..nx],
-                        )
-                        + dot(
-                            &self.kt[(k * nx + i) * nu..(k * nx + i + 1) * nu],
-                            &self.t2[..nu],
-                        );
-                }
-            }
-        }
-        // Forward: dx_0 = 0.
-        for k in 0..n {
-            for j in 0..nu {
-                let mut v = self.kff[k * nu + j];
-                if k >= 1 {
-                    v += dot(
-                        &self.kg[(k * nu + j) * nx..(k * nu + j + 1) * nx],
-                        &ox[(k - 1) * nx..k * nx],
-                    );
-                }
-                ou[k * nu + j] = v;
-            }
-            for i in 0..nx {
-                let mut v = off.map_or(0.0, |o| o[k * nx + i])
-                    + dot(
-                        &qp.b[(k * nx + i) * nu..(k * nx + i + 1) * nu],
-                        &ou[k * nu..(k + 1) * nu],
-                    );
-                if k >= 1 {
-                    v += dot(
-                        &qp.a[(k * nx + i) * nx..(k * nx + i + 1) * nx],
-                        &ox[(k - 1) * nx..k * nx],
-                    );
-                }
-                ox[k * nx + i] = v;
-            }
-        }
     }
 
     /// The Newton direction for complementarity target `target` (σμ), with
@@ -1146,7 +927,12 @@ impl RiccatiQp {
             std::mem::take(&mut self.rdyn),
         );
         let (mut dx, mut du) = (std::mem::take(&mut self.dx), std::mem::take(&mut self.du));
-        self.lq_solve(qp, &lx, &lu, Some(&rdyn), &mut dx, &mut du);
+        let rhs = Rhs {
+            gx: &lx,
+            gu: &lu,
+            off: Some(&rdyn),
+        };
+        self.kernel.solve(&rhs, &mut dx, &mut du);
         (self.lx, self.lu, self.rdyn) = (lx, lu, rdyn);
         // The responses Z_j to a unit change of each used global variable
         // (the predictor computes them; the corrector's Σ is the same).
@@ -1163,11 +949,13 @@ impl RiccatiQp {
                 for r in 0..n * nx {
                     colx[r] = self.gcoup[r * np + j];
                 }
-                self.lq_solve(
-                    qp,
-                    &colx,
-                    &zero_u,
-                    None,
+                let rhs = Rhs {
+                    gx: &colx,
+                    gu: &zero_u,
+                    off: None,
+                };
+                self.kernel.solve(
+                    &rhs,
                     &mut zx[j * n * nx..(j + 1) * n * nx],
                     &mut zu[j * n * nu..(j + 1) * n * nu],
                 );

@@ -321,6 +321,44 @@ fn riccati_agrees_with_clarabel_on_random_ocp_qps() {
     }
 }
 
+/// Stage sizes other than the MPC's (3, 2) and (3, 3) run on the padded
+/// kernels (4 × 4, 8 × 8): the same optimum as Clarabel; larger stages
+/// and an empty horizon are typed errors.
+#[test]
+fn padded_stage_sizes_agree_with_clarabel() {
+    for (seed, (nx, nu)) in [(2, 1), (3, 1), (4, 4), (1, 3), (5, 3), (8, 8), (6, 2)]
+        .into_iter()
+        .enumerate()
+    {
+        let d = OcpDims {
+            horizon: 9,
+            nx,
+            nu,
+            ng: 2,
+            np: 1,
+        };
+        let qp = random(seed as u64, d);
+        let (ours, clarabel, diff, _) = agree(&qp);
+        assert!(
+            (ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()) && diff < 1e-4,
+            "nx {nx} nu {nu}: J {ours} against Clarabel's {clarabel}, diff {diff}"
+        );
+    }
+    for (nx, nu, horizon, field) in [(9, 2, 5, "nx"), (3, 9, 5, "nu"), (3, 2, 0, "horizon")] {
+        let d = OcpDims {
+            horizon,
+            nx,
+            nu,
+            ng: 1,
+            np: 1,
+        };
+        match RiccatiQp::new(d, tight()) {
+            Err(sidestep_solvers::SolverError::Dimension { field: f, .. }) => assert_eq!(f, field),
+            other => panic!("{d:?}: {other:?}"),
+        }
+    }
+}
+
 #[test]
 fn riccati_agrees_with_the_dense_active_set_method() {
     // DenseQp needs a positive definite Hessian over all variables: the

@@ -1,0 +1,436 @@
+//! The Riccati recursion of [`crate::RiccatiQp`] on fixed-size stage
+//! blocks: `X` states and `U` inputs known at compile time, so every
+//! product of a stage unrolls and needs no bounds checks. The solver keeps
+//! one [`Stages`] instantiated for its sizes ([`Kernel`]): exact for
+//! nx = 3 with nu = 2 or 3 (the MPC's models), padded to 4 × 4 or 8 × 8
+//! otherwise (zero dynamics and cost on the padding, identity R, so the
+//! padded states and inputs stay zero).
+
+use crate::OcpQp;
+
+/// Stage blocks `X` × `U` and the Riccati factors of one factorisation.
+#[derive(Debug, Clone)]
+pub(crate) struct Stages<const X: usize, const U: usize> {
+    n: usize,
+    nx: usize,
+    nu: usize,
+    /// A_k, B_k (row-major), per stage.
+    a: Vec<[[f64; X]; X]>,
+    b: Vec<[[f64; U]; X]>,
+    /// Q of x_k at block k − 1, S_k (nu × nx; block 0 unused), R_k.
+    q: Vec<[[f64; X]; X]>,
+    s: Vec<[[f64; X]; U]>,
+    r: Vec<[[f64; U]; U]>,
+    /// P_k (k = 0 … N; P_0 unused), gains K_k (nu × nx), the Cholesky
+    /// factor of H_uu per stage, and one solve's vectors.
+    p: Vec<[[f64; X]; X]>,
+    k: Vec<[[f64; X]; U]>,
+    l: Vec<[[f64; U]; U]>,
+    pv: Vec<[f64; X]>,
+    kff: Vec<[f64; U]>,
+}
+
+/// The recursion for the solver's stage sizes.
+#[derive(Debug, Clone)]
+pub(crate) enum Kernel {
+    /// nx = 3, nu = 2.
+    S32(Stages<3, 2>),
+    /// nx = 3, nu = 3.
+    S33(Stages<3, 3>),
+    /// nx, nu ≤ 4, padded.
+    S44(Stages<4, 4>),
+    /// nx, nu ≤ 8, padded.
+    S88(Stages<8, 8>),
+}
+
+/// Largest stage sizes the kernel takes.
+pub(crate) const MAX_STAGE: usize = 8;
+
+/// What the barrier adds to a stage: the rows that take part on the
+/// state of each block, their Σ and their `C` (flat, nx per row), and Σ of
+/// the inputs' bounds (n · nu).
+pub(crate) struct Barrier<'a> {
+    pub rows: &'a [usize],
+    pub stage_rows: &'a [usize],
+    pub sigma: &'a [f64],
+    pub cg: &'a [f64],
+    pub sigma_u: &'a [f64],
+}
+
+/// The right-hand side of one LQ solve: linear terms of the states
+/// (x_1 … x_N) and the inputs, and the dynamics offsets (None: zero).
+pub(crate) struct Rhs<'a> {
+    pub gx: &'a [f64],
+    pub gu: &'a [f64],
+    pub off: Option<&'a [f64]>,
+}
+
+macro_rules! dispatch {
+    ($self:ident, $s:ident => $e:expr) => {
+        match $self {
+            Kernel::S32($s) => $e,
+            Kernel::S33($s) => $e,
+            Kernel::S44($s) => $e,
+            Kernel::S88($s) => $e,
+        }
+    };
+}
+
+impl Kernel {
+    /// The kernel for horizon `n` and stage sizes `nx`, `nu` (at most
+    /// [`MAX_STAGE`] each; the caller checks).
+    pub(crate) fn new(n: usize, nx: usize, nu: usize) -> Self {
+        match (nx, nu) {
+            (3, 2) => Self::S32(Stages::new(n, nx, nu)),
+            (3, 3) => Self::S33(Stages::new(n, nx, nu)),
+            _ if nx <= 4 && nu <= 4 => Self::S44(Stages::new(n, nx, nu)),
+            _ => Self::S88(Stages::new(n, nx, nu)),
+        }
+    }
+
+    /// Copies the stage blocks of `qp` (once per solve).
+    pub(crate) fn load(&mut self, qp: &OcpQp) {
+        dispatch!(self, s => s.load(qp));
+    }
+
+    /// Factors with the barrier terms; false on a breakdown of H_uu.
+    pub(crate) fn factor(&mut self, barrier: &Barrier<'_>) -> bool {
+        dispatch!(self, s => s.factor(barrier))
+    }
+
+    /// One LQ solve: the steps of x_1 … x_N and of the inputs into
+    /// `(ox, ou)`.
+    pub(crate) fn solve(&mut self, rhs: &Rhs<'_>, ox: &mut [f64], ou: &mut [f64]) {
+        dispatch!(self, s => s.solve(rhs, ox, ou));
+    }
+}
+
+/// `v[..len]` from `src[at..at + len]`, the rest zero (a copy of constant
+/// length when the block is not padded: no call to `memcpy`).
+#[inline(always)]
+fn load<const N: usize>(src: &[f64], at: usize, len: usize) -> [f64; N] {
+    let mut v = [0.0; N];
+    if len == N {
+        v.copy_from_slice(&src[at..at + N]);
+    } else {
+        v[..len].copy_from_slice(&src[at..at + len]);
+    }
+    v
+}
+
+/// `dst[at..at + len]` from `v[..len]` (see [`load`]).
+#[inline(always)]
+fn store<const N: usize>(dst: &mut [f64], at: usize, len: usize, v: &[f64; N]) {
+    if len == N {
+        dst[at..at + N].copy_from_slice(v);
+    } else {
+        dst[at..at + len].copy_from_slice(&v[..len]);
+    }
+}
+
+#[inline(always)]
+fn dot<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
+    let mut s = 0.0;
+    for i in 0..N {
+        s += a[i] * b[i];
+    }
+    s
+}
+
+/// M v.
+#[inline(always)]
+fn mul<const R: usize, const C: usize>(m: &[[f64; C]; R], v: &[f64; C]) -> [f64; R] {
+    let mut out = [0.0; R];
+    for i in 0..R {
+        out[i] = dot(&m[i], v);
+    }
+    out
+}
+
+/// Mᵀ v.
+#[inline(always)]
+fn mul_t<const R: usize, const C: usize>(m: &[[f64; C]; R], v: &[f64; R]) -> [f64; C] {
+    let mut out = [0.0; C];
+    for i in 0..R {
+        for j in 0..C {
+            out[j] += m[i][j] * v[i];
+        }
+    }
+    out
+}
+
+/// In-place Cholesky (lower factor); false when not positive definite.
+#[inline(always)]
+fn cholesky<const N: usize>(m: &mut [[f64; N]; N]) -> bool {
+    for j in 0..N {
+        let mut d = m[j][j];
+        for k in 0..j {
+            d -= m[j][k] * m[j][k];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let d = d.sqrt();
+        m[j][j] = d;
+        for i in j + 1..N {
+            let mut v = m[i][j];
+            for k in 0..j {
+                v -= m[i][k] * m[j][k];
+            }
+            m[i][j] = v / d;
+        }
+    }
+    true
+}
+
+/// Solves L Lᵀ x = b in place.
+#[inline(always)]
+fn chol_solve<const N: usize>(l: &[[f64; N]; N], b: &mut [f64; N]) {
+    for i in 0..N {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= l[i][k] * b[k];
+        }
+        b[i] = v / l[i][i];
+    }
+    for i in (0..N).rev() {
+        let mut v = b[i];
+        for k in i + 1..N {
+            v -= l[k][i] * b[k];
+        }
+        b[i] = v / l[i][i];
+    }
+}
+
+impl<const X: usize, const U: usize> Stages<X, U> {
+    fn new(n: usize, nx: usize, nu: usize) -> Self {
+        let xx = [[0.0; X]; X];
+        let uu = [[0.0; U]; U];
+        let ux = [[0.0; X]; U];
+        Self {
+            n,
+            nx,
+            nu,
+            a: vec![xx; n],
+            b: vec![[[0.0; U]; X]; n],
+            q: vec![xx; n],
+            s: vec![ux; n],
+            r: vec![uu; n],
+            p: vec![xx; n + 1],
+            k: vec![ux; n],
+            l: vec![uu; n],
+            pv: vec![[0.0; X]; n + 1],
+            kff: vec![[0.0; U]; n],
+        }
+    }
+
+    fn load(&mut self, qp: &OcpQp) {
+        let (nx, nu) = (self.nx, self.nu);
+        for k in 0..self.n {
+            for i in 0..nx {
+                let row = (k * nx + i) * nx;
+                self.a[k][i][..nx].copy_from_slice(&qp.a[row..row + nx]);
+                self.q[k][i][..nx].copy_from_slice(&qp.q[row..row + nx]);
+                let row = (k * nx + i) * nu;
+                self.b[k][i][..nu].copy_from_slice(&qp.b[row..row + nu]);
+            }
+            for i in 0..nu {
+                let row = (k * nu + i) * nx;
+                self.s[k][i][..nx].copy_from_slice(&qp.s[row..row + nx]);
+                let row = (k * nu + i) * nu;
+                self.r[k][i][..nu].copy_from_slice(&qp.r[row..row + nu]);
+                // Padded inputs: identity, so H_uu stays positive definite.
+                for j in nu..U {
+                    self.r[k][j][j] = 1.0;
+                }
+            }
+        }
+    }
+
+    /// Adds C_bᵀ Σ C_b (the rows of block `block`) to `p`.
+    #[inline(always)]
+    fn add_rows(&self, p: &mut [[f64; X]; X], barrier: &Barrier<'_>, block: usize) {
+        let rows = &barrier.rows[barrier.stage_rows[block]..barrier.stage_rows[block + 1]];
+        for &row in rows {
+            let sg = barrier.sigma[row];
+            if sg == 0.0 {
+                continue;
+            }
+            let c: [f64; X] = load(barrier.cg, row * self.nx, self.nx);
+            for i in 0..X {
+                let ci = c[i] * sg;
+                for j in 0..X {
+                    p[i][j] += ci * c[j];
+                }
+            }
+        }
+    }
+
+    fn factor(&mut self, barrier: &Barrier<'_>) -> bool {
+        let n = self.n;
+        // P_N = Q_N + C_Nᵀ Σ C_N (x_N at block N − 1).
+        let mut pk = self.q[n - 1];
+        self.add_rows(&mut pk, barrier, n - 1);
+        self.p[n] = pk;
+        for k in (0..n).rev() {
+            let p1 = &self.p[k + 1];
+            let (a, b) = (&self.a[k], &self.b[k]);
+            // PB = P B (X × U).
+            let mut pb = [[0.0; U]; X];
+            for i in 0..X {
+                for j in 0..U {
+                    let mut v = 0.0;
+                    for r in 0..X {
+                        v += p1[i][r] * b[r][j];
+                    }
+                    pb[i][j] = v;
+                }
+            }
+            // H_uu = R + Σ_u + Bᵀ P B.
+            let mut h = self.r[k];
+            for i in 0..U {
+                for j in 0..U {
+                    let mut v = 0.0;
+                    for r in 0..X {
+                        v += b[r][i] * pb[r][j];
+                    }
+                    h[i][j] += v;
+                }
+                if i < self.nu {
+                    h[i][i] += barrier.sigma_u[k * self.nu + i];
+                }
+            }
+            if !cholesky(&mut h) {
+                return false;
+            }
+            self.l[k] = h;
+            if k == 0 {
+                break;
+            }
+            // H_ux = S + Bᵀ P A = S + PBᵀ A (U × X).
+            let mut hux = self.s[k];
+            for i in 0..U {
+                for j in 0..X {
+                    let mut v = 0.0;
+                    for r in 0..X {
+                        v += pb[r][i] * a[r][j];
+                    }
+                    hux[i][j] += v;
+                }
+            }
+            // K = −H_uu⁻¹ H_ux, column by column.
+            let mut gain = [[0.0; X]; U];
+            for j in 0..X {
+                let mut col = [0.0; U];
+                for i in 0..U {
+                    col[i] = hux[i][j];
+                }
+                chol_solve(&h, &mut col);
+                for i in 0..U {
+                    gain[i][j] = -col[i];
+                }
+            }
+            // P_k = Q + Aᵀ P A + H_uxᵀ K (+ the rows of block k − 1).
+            let mut pa = [[0.0; X]; X];
+            for i in 0..X {
+                for j in 0..X {
+                    let mut v = 0.0;
+                    for r in 0..X {
+                        v += p1[i][r] * a[r][j];
+                    }
+                    pa[i][j] = v;
+                }
+            }
+            let mut pk = self.q[k - 1];
+            for i in 0..X {
+                for j in 0..X {
+                    let mut v = 0.0;
+                    for r in 0..X {
+                        v += a[r][i] * pa[r][j];
+                    }
+                    for r in 0..U {
+                        v += hux[r][i] * gain[r][j];
+                    }
+                    pk[i][j] += v;
+                }
+            }
+            self.add_rows(&mut pk, barrier, k - 1);
+            for i in 0..X {
+                for j in i + 1..X {
+                    let v = 0.5 * (pk[i][j] + pk[j][i]);
+                    pk[i][j] = v;
+                    pk[j][i] = v;
+                }
+            }
+            self.p[k] = pk;
+            self.k[k] = gain;
+        }
+        true
+    }
+
+    fn solve(&mut self, rhs: &Rhs<'_>, ox: &mut [f64], ou: &mut [f64]) {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        // p_N = g_{x_N}.
+        self.pv[n] = load(rhs.gx, (n - 1) * nx, nx);
+        for k in (0..n).rev() {
+            // v = P c + p.
+            let mut v = self.pv[k + 1];
+            if let Some(off) = rhs.off {
+                let c: [f64; X] = load(off, k * nx, nx);
+                let pc = mul(&self.p[k + 1], &c);
+                for i in 0..X {
+                    v[i] += pc[i];
+                }
+            }
+            // h_u = g_u + Bᵀ v; kff = −H_uu⁻¹ h_u.
+            let bv = mul_t(&self.b[k], &v);
+            let mut hu: [f64; U] = load(rhs.gu, k * nu, nu);
+            for i in 0..U {
+                hu[i] += bv[i];
+            }
+            let mut kff = hu;
+            chol_solve(&self.l[k], &mut kff);
+            for x in &mut kff {
+                *x = -*x;
+            }
+            self.kff[k] = kff;
+            if k >= 1 {
+                // p_k = g_x + Aᵀ v + Kᵀ h_u.
+                let mut pk: [f64; X] = load(rhs.gx, (k - 1) * nx, nx);
+                let av = mul_t(&self.a[k], &v);
+                let kh = mul_t(&self.k[k], &hu);
+                for i in 0..X {
+                    pk[i] += av[i] + kh[i];
+                }
+                self.pv[k] = pk;
+            }
+        }
+        // Forward from dx_0 = 0.
+        let mut dx = [0.0; X];
+        for k in 0..n {
+            let mut du = self.kff[k];
+            if k >= 1 {
+                let kd = mul(&self.k[k], &dx);
+                for i in 0..U {
+                    du[i] += kd[i];
+                }
+            }
+            store(ou, k * nu, nu, &du);
+            let mut next = mul(&self.b[k], &du);
+            if k >= 1 {
+                let ad = mul(&self.a[k], &dx);
+                for i in 0..X {
+                    next[i] += ad[i];
+                }
+            }
+            if let Some(off) = rhs.off {
+                let c: [f64; X] = load(off, k * nx, nx);
+                for i in 0..X {
+                    next[i] += c[i];
+                }
+            }
+            store(ox, k * nx, nx, &next);
+            dx = next;
+        }
+    }
+}
