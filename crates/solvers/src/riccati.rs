@@ -17,7 +17,7 @@
 //! system, started cold from the inputs' guess (interior points do not
 //! warm-start usefully); statuses and limits as the other backends.
 
-use crate::stages::{Barrier, Kernel, MAX_STAGE, Rhs};
+use crate::stages::{Barrier, Iterate, Kernel, MAX_STAGE, Rhs};
 use crate::{QpSettings, SolveStatus, SolverError};
 use std::time::{Duration, Instant};
 
@@ -244,20 +244,13 @@ pub struct OcpSolution {
 pub struct RiccatiQp {
     dims: OcpDims,
     settings: QpSettings,
-    /// Constraint expressions e (rows, inputs, globals: ne of them), their
-    /// slacks and multipliers per side (a side with an infinite bound has
-    /// s = 1, λ = 0 and takes no part).
+    /// Constraint expressions e (rows, inputs, globals: ne of them) and
+    /// their bounds; the lower and the upper sides with a finite bound,
+    /// packed, with their slacks and multipliers.
     e: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
-    s_lo: Vec<f64>,
-    s_hi: Vec<f64>,
-    l_lo: Vec<f64>,
-    l_hi: Vec<f64>,
-    ds_lo: Vec<f64>,
-    ds_hi: Vec<f64>,
-    dl_lo: Vec<f64>,
-    dl_hi: Vec<f64>,
+    sides: [Side; 2],
     /// Combined Σ = λ/s per expression and a combined vector ν.
     sigma: Vec<f64>,
     nu: Vec<f64>,
@@ -274,12 +267,12 @@ pub struct RiccatiQp {
     gu: Vec<f64>,
     gp: Vec<f64>,
     rdyn: Vec<f64>,
-    costate: Vec<f64>,
     /// The stage blocks and the Riccati factors, fixed-size.
     kernel: Kernel,
     /// Homogeneous responses to each used global variable: dx and du per
-    /// global (np · N · nx, np · N · nu), the coupling G = Cᵀ Σ E per stage
-    /// (N · nx · np), the Schur complement (np × np) and its factor.
+    /// global (np · N · nx, np · N · nu), the coupling G = Cᵀ Σ E of the
+    /// states and each global (np · N · nx, a column per global), the Schur
+    /// complement (np × np) and its factor.
     zx: Vec<f64>,
     zu: Vec<f64>,
     gcoup: Vec<f64>,
@@ -295,27 +288,20 @@ pub struct RiccatiQp {
     /// Per global its place among the used ones; the Schur right-hand side.
     pos: Vec<usize>,
     rhs_q: Vec<f64>,
-    /// The expressions with a finite bound (the others take no part), and
-    /// those with a finite lower and a finite upper bound: the loops over
-    /// one side run without a branch.
+    /// The expressions with a finite bound (the others take no part).
     live: Vec<usize>,
-    side_lo: Vec<usize>,
-    side_hi: Vec<usize>,
     /// The rows that take part, ascending, with their stage, and per stage
     /// `k` its rows at `rows[stage_rows[k]..stage_rows[k + 1]]` (an MPC
     /// reserves obstacle slots it does not fill: those rows cost nothing).
     rows: Vec<usize>,
     row_k: Vec<usize>,
     stage_rows: Vec<usize>,
-    /// The linear terms of one LQ solve (∇f − Jeᵀν), the column of one
-    /// homogeneous solve, zero inputs' terms.
+    /// The linear terms of one LQ solve (∇f − Jeᵀν), and the zero inputs'
+    /// terms of a homogeneous solve.
     lx: Vec<f64>,
     lu: Vec<f64>,
     lp: Vec<f64>,
-    colx: Vec<f64>,
     zero_u: Vec<f64>,
-    /// Scratch of the rollout (nx).
-    t1: Vec<f64>,
     solution: OcpSolution,
 }
 
@@ -346,14 +332,7 @@ impl RiccatiQp {
             e: z(ne),
             lo: z(ne),
             hi: z(ne),
-            s_lo: z(ne),
-            s_hi: z(ne),
-            l_lo: z(ne),
-            l_hi: z(ne),
-            ds_lo: z(ne),
-            ds_hi: z(ne),
-            dl_lo: z(ne),
-            dl_hi: z(ne),
+            sides: [Side::new(1.0, ne), Side::new(-1.0, ne)],
             sigma: z(ne),
             nu: z(ne),
             de: z(ne),
@@ -367,7 +346,6 @@ impl RiccatiQp {
             gu: z(n * nu),
             gp: z(np),
             rdyn: z(n * nx),
-            costate: z((n + 1) * nx),
             kernel: Kernel::new(n, nx, nu),
             zx: z(np * n * nx),
             zu: z(np * n * nu),
@@ -381,17 +359,13 @@ impl RiccatiQp {
             pos: vec![0; np],
             rhs_q: vec![0.0; np],
             live: Vec::with_capacity(ne),
-            side_lo: Vec::with_capacity(ne),
-            side_hi: Vec::with_capacity(ne),
             rows: Vec::with_capacity(n * ng),
             row_k: Vec::with_capacity(n * ng),
             stage_rows: vec![0; n + 1],
             lx: z(n * nx),
             lu: z(n * nu),
             lp: z(np),
-            colx: z(n * nx),
             zero_u: z(n * nu),
-            t1: z(nx),
             solution: OcpSolution {
                 x: z(n * nx),
                 u: z(n * nu),
@@ -443,15 +417,21 @@ impl RiccatiQp {
         sol.x.copy_from_slice(&self.x);
         sol.u.copy_from_slice(&self.u);
         sol.p.copy_from_slice(&self.p);
-        let y = |i: usize| self.l_lo[i] - self.l_hi[i];
-        for i in 0..n * ng {
-            sol.y_g[i] = y(i);
+        // y = λ_lo − λ_hi per expression.
+        for v in sol.y_g.iter_mut().chain(&mut sol.y_u).chain(&mut sol.y_p) {
+            *v = 0.0;
         }
-        for i in 0..n * nu {
-            sol.y_u[i] = y(n * ng + i);
-        }
-        for j in 0..self.dims.np {
-            sol.y_p[j] = y(n * ng + n * nu + j);
+        for side in &self.sides {
+            for (&i, &l) in side.idx.iter().zip(&side.l) {
+                let y = if i < n * ng {
+                    &mut sol.y_g[i]
+                } else if i < n * ng + n * nu {
+                    &mut sol.y_u[i - n * ng]
+                } else {
+                    &mut sol.y_p[i - n * ng - n * nu]
+                };
+                *y += side.sign * l;
+            }
         }
         sol.objective = qp.objective(&self.x, &self.u, &self.p);
         sol.status = status;
@@ -477,8 +457,8 @@ impl RiccatiQp {
             Some((_, p)) if p.len() == np => self.p.copy_from_slice(p),
             _ => self.p.iter_mut().for_each(|v| *v = 0.0),
         }
-        self.rollout(qp);
         self.kernel.load(qp);
+        self.kernel.rollout(&qp.x0, &qp.c, &self.u, &mut self.x);
         // Bounds of every expression, and a centred start of the slacks.
         for k in 0..n * ng {
             self.lo[k] = qp.g_lo[k];
@@ -526,37 +506,23 @@ impl RiccatiQp {
             self.pos[j] = a;
         }
         self.expressions(qp);
-        let mut sides = 0usize;
         self.live.clear();
-        self.side_lo.clear();
-        self.side_hi.clear();
+        self.sides.iter_mut().for_each(Side::clear);
         self.sigma.iter_mut().for_each(|v| *v = 0.0);
         self.nu.iter_mut().for_each(|v| *v = 0.0);
         for i in 0..self.e.len() {
-            let (lo, hi) = (finite(self.lo[i]), finite(self.hi[i]));
-            if lo || hi {
+            let (lo, hi) = (self.lo[i], self.hi[i]);
+            if finite(lo) || finite(hi) {
                 self.live.push(i);
             }
-            if lo {
-                self.side_lo.push(i);
+            if finite(lo) {
+                self.sides[0].push(i, lo, self.e[i]);
             }
-            if hi {
-                self.side_hi.push(i);
+            if finite(hi) {
+                self.sides[1].push(i, hi, self.e[i]);
             }
-            self.s_lo[i] = if lo {
-                (self.e[i] - self.lo[i]).max(1.0)
-            } else {
-                1.0
-            };
-            self.s_hi[i] = if hi {
-                (self.hi[i] - self.e[i]).max(1.0)
-            } else {
-                1.0
-            };
-            self.l_lo[i] = if lo { 1.0 } else { 0.0 };
-            self.l_hi[i] = if hi { 1.0 } else { 0.0 };
-            sides += usize::from(lo) + usize::from(hi);
         }
+        let sides = self.sides[0].idx.len() + self.sides[1].idx.len();
         let eps = self.settings.eps_abs;
         let mut iters = 0u32;
         loop {
@@ -565,11 +531,7 @@ impl RiccatiQp {
             let mu = if sides == 0 {
                 0.0
             } else {
-                self.live
-                    .iter()
-                    .map(|&i| self.s_lo[i] * self.l_lo[i] + self.s_hi[i] * self.l_hi[i])
-                    .sum::<f64>()
-                    / sides as f64
+                self.sides.iter().map(|d| dot(&d.s, &d.l)).sum::<f64>() / sides as f64
             };
             let (primal, dual, scale) = self.residuals(qp);
             let eps_dual = eps + self.settings.eps_rel * scale;
@@ -588,9 +550,13 @@ impl RiccatiQp {
             // Σ per expression, then the Riccati factorisation of the
             // Hessian with the barrier terms, and the responses to the
             // global variables.
-            for t in 0..self.live.len() {
-                let i = self.live[t];
-                self.sigma[i] = self.l_lo[i] / self.s_lo[i] + self.l_hi[i] / self.s_hi[i];
+            for &i in &self.live {
+                self.sigma[i] = 0.0;
+            }
+            for side in &self.sides {
+                for ((&i, &l), &s) in side.idx.iter().zip(&side.l).zip(&side.s) {
+                    self.sigma[i] += l / s;
+                }
             }
             if !self.factor(qp) {
                 // Barrier terms of 1e12 and more can break the factor
@@ -608,12 +574,10 @@ impl RiccatiQp {
             self.direction(qp, 0.0, false);
             let alpha = self.step_length().min(1.0);
             let mut mu_aff = 0.0;
-            for t in 0..self.live.len() {
-                let i = self.live[t];
-                mu_aff += (self.s_lo[i] + alpha * self.ds_lo[i])
-                    * (self.l_lo[i] + alpha * self.dl_lo[i])
-                    + (self.s_hi[i] + alpha * self.ds_hi[i])
-                        * (self.l_hi[i] + alpha * self.dl_hi[i]);
+            for d in &self.sides {
+                for t in 0..d.idx.len() {
+                    mu_aff += (d.s[t] + alpha * d.ds[t]) * (d.l[t] + alpha * d.dl[t]);
+                }
             }
             let sigma = if sides == 0 {
                 0.0
@@ -633,26 +597,12 @@ impl RiccatiQp {
             for (v, dv) in self.p.iter_mut().zip(&self.dp) {
                 *v += alpha * dv;
             }
-            let Self {
-                s_lo,
-                s_hi,
-                l_lo,
-                l_hi,
-                ds_lo,
-                ds_hi,
-                dl_lo,
-                dl_hi,
-                side_lo,
-                side_hi,
-                ..
-            } = self;
-            for (side, s, l, ds, dl) in [
-                (side_lo, s_lo, l_lo, ds_lo, dl_lo),
-                (side_hi, s_hi, l_hi, ds_hi, dl_hi),
-            ] {
-                for &i in side.iter() {
-                    s[i] = (s[i] + alpha * ds[i]).max(1e-300);
-                    l[i] = (l[i] + alpha * dl[i]).max(1e-300);
+            for d in &mut self.sides {
+                for (s, ds) in d.s.iter_mut().zip(&d.ds) {
+                    *s = (*s + alpha * ds).max(1e-300);
+                }
+                for (l, dl) in d.l.iter_mut().zip(&d.dl) {
+                    *l = (*l + alpha * dl).max(1e-300);
                 }
             }
         }
@@ -661,30 +611,6 @@ impl RiccatiQp {
     /// A row with no finite bound takes no part.
     fn free_row(&self, i: usize) -> bool {
         !finite(self.lo[i]) && !finite(self.hi[i])
-    }
-
-    /// States from the inputs by the dynamics.
-    fn rollout(&mut self, qp: &OcpQp) {
-        let OcpDims {
-            horizon: n, nx, nu, ..
-        } = self.dims;
-        for k in 0..n {
-            for i in 0..nx {
-                let prev = if k == 0 {
-                    &qp.x0[..]
-                } else {
-                    &self.x[(k - 1) * nx..k * nx]
-                };
-                let mut v =
-                    qp.c[k * nx + i] + dot(&qp.a[(k * nx + i) * nx..(k * nx + i + 1) * nx], prev);
-                v += dot(
-                    &qp.b[(k * nx + i) * nu..(k * nx + i + 1) * nu],
-                    &self.u[k * nu..(k + 1) * nu],
-                );
-                self.t1[i] = v;
-            }
-            self.x[k * nx..(k + 1) * nx].copy_from_slice(&self.t1[..nx]);
-        }
     }
 
     /// e = (rows, inputs, globals) at the iterate.
@@ -710,37 +636,13 @@ impl RiccatiQp {
 
     /// ∇f at the iterate, in gx, gu, gp.
     fn gradients(&mut self, qp: &OcpQp) {
-        let OcpDims {
-            horizon: n, nx, nu, ..
-        } = self.dims;
-        for k in 0..n {
-            let xk = &self.x[k * nx..(k + 1) * nx];
-            for i in 0..nx {
-                let mut g =
-                    qp.qv[k * nx + i] + dot(&qp.q[(k * nx + i) * nx..(k * nx + i + 1) * nx], xk);
-                // S_{k+1}ᵀ u_{k+1}: x_{k+1} (block k) meets u_{k+1}.
-                if k + 1 < n {
-                    for j in 0..nu {
-                        g += qp.s[((k + 1) * nu + j) * nx + i] * self.u[(k + 1) * nu + j];
-                    }
-                }
-                self.gx[k * nx + i] = g;
-            }
-            for j in 0..nu {
-                let mut g = qp.rv[k * nu + j]
-                    + dot(
-                        &qp.r[(k * nu + j) * nu..(k * nu + j + 1) * nu],
-                        &self.u[k * nu..(k + 1) * nu],
-                    );
-                if k >= 1 {
-                    g += dot(
-                        &qp.s[(k * nu + j) * nx..(k * nu + j + 1) * nx],
-                        &self.x[(k - 1) * nx..k * nx],
-                    );
-                }
-                self.gu[k * nu + j] = g;
-            }
-        }
+        let at = Iterate {
+            x0: &qp.x0,
+            x: &self.x,
+            u: &self.u,
+        };
+        self.kernel
+            .gradients(at, &qp.qv, &qp.rv, &mut self.gx, &mut self.gu);
         for j in 0..self.dims.np {
             self.gp[j] = qp.w[j] * self.p[j] + qp.pv[j];
         }
@@ -750,71 +652,37 @@ impl RiccatiQp {
     /// residuals, with the costate from the states' stationarity, and the
     /// scale the dual one is relative to (gradients and multipliers).
     fn residuals(&mut self, qp: &OcpQp) -> (f64, f64, f64) {
-        let OcpDims {
-            horizon: n, nx, nu, ..
-        } = self.dims;
-        let mut primal = 0.0f64;
-        for k in 0..n {
-            for i in 0..nx {
-                let prev = if k == 0 {
-                    &qp.x0[..]
-                } else {
-                    &self.x[(k - 1) * nx..k * nx]
-                };
-                let r = qp.c[k * nx + i]
-                    + dot(&qp.a[(k * nx + i) * nx..(k * nx + i + 1) * nx], prev)
-                    + dot(
-                        &qp.b[(k * nx + i) * nu..(k * nx + i + 1) * nu],
-                        &self.u[k * nu..(k + 1) * nu],
-                    )
-                    - self.x[k * nx + i];
-                self.rdyn[k * nx + i] = r;
-                primal = primal.max(r.abs());
-            }
-        }
-        for t in 0..self.live.len() {
-            let i = self.live[t];
-            if finite(self.lo[i]) {
-                primal = primal.max((self.e[i] - self.lo[i] - self.s_lo[i]).abs());
-            }
-            if finite(self.hi[i]) {
-                primal = primal.max((self.hi[i] - self.e[i] - self.s_hi[i]).abs());
+        let at = Iterate {
+            x0: &qp.x0,
+            x: &self.x,
+            u: &self.u,
+        };
+        let mut primal = self.kernel.dynamics_residual(at, &qp.c, &mut self.rdyn);
+        for d in &self.sides {
+            for t in 0..d.idx.len() {
+                primal = primal.max(d.residual(t, &self.e).abs());
             }
         }
         // Stationarity: ∇f − Jeᵀ(λ_lo − λ_hi) + the dynamics' terms. With
         // the costate π_N = ∂/∂x_N, π_k = ∂/∂x_k + A_kᵀ π_{k+1} the states'
         // rows hold exactly; the inputs' and the globals' are the residual.
         let mut scale = 1.0f64;
-        for t in 0..self.live.len() {
-            let i = self.live[t];
-            self.nu[i] = self.l_lo[i] - self.l_hi[i];
+        for &i in &self.live {
+            self.nu[i] = 0.0;
+        }
+        for d in &self.sides {
+            for (&i, &l) in d.idx.iter().zip(&d.l) {
+                self.nu[i] += d.sign * l;
+            }
+        }
+        for &i in &self.live {
             scale = scale.max(self.nu[i].abs());
         }
         for v in self.gu.iter().chain(&self.gp) {
             scale = scale.max(v.abs());
         }
         self.lagrangian_gradient(qp);
-        let cs = &mut self.costate;
-        cs[n * nx..(n + 1) * nx].copy_from_slice(&self.lx[(n - 1) * nx..n * nx]);
-        for k in (1..n).rev() {
-            for i in 0..nx {
-                let mut v = self.lx[(k - 1) * nx + i];
-                for r in 0..nx {
-                    v += qp.a[(k * nx + r) * nx + i] * cs[(k + 1) * nx + r];
-                }
-                cs[k * nx + i] = v;
-            }
-        }
-        let mut dual = 0.0f64;
-        for k in 0..n {
-            for j in 0..nu {
-                let mut v = self.lu[k * nu + j];
-                for r in 0..nx {
-                    v += qp.b[(k * nx + r) * nu + j] * cs[(k + 1) * nx + r];
-                }
-                dual = dual.max(v.abs());
-            }
-        }
+        let mut dual = self.kernel.dual_residual(&self.lx, &self.lu);
         for &v in &self.lp {
             dual = dual.max(v.abs());
         }
@@ -850,7 +718,7 @@ impl RiccatiQp {
     /// Riccati factorisation with the barrier Hessian, and the coupling
     /// of the states to the global variables; false on a breakdown.
     fn factor(&mut self, qp: &OcpQp) -> bool {
-        let (n, nx, nu, ng, np) = self.dims.sizes();
+        let (n, nx, nu, ng, _) = self.dims.sizes();
         let barrier = Barrier {
             rows: &self.rows,
             stage_rows: &self.stage_rows,
@@ -872,7 +740,7 @@ impl RiccatiQp {
             for t in self.enz_start[row]..self.enz_start[row + 1] {
                 let (j, v) = (self.enz_j[t], self.enz_v[t]);
                 for i in 0..nx {
-                    self.gcoup[(k * nx + i) * np + j] += qp.cg[row * nx + i] * sg * v;
+                    self.gcoup[(j * n + k) * nx + i] += qp.cg[row * nx + i] * sg * v;
                 }
             }
         }
@@ -883,39 +751,16 @@ impl RiccatiQp {
     /// the second-order term of the last predictor when `corrector`.
     fn direction(&mut self, qp: &OcpQp, target: f64, corrector: bool) {
         let (n, nx, nu, ng, np) = self.dims.sizes();
-        // ν per expression: (τ/s − Σ r) of the lower side minus the upper's.
-        {
-            let Self {
-                e,
-                lo,
-                hi,
-                s_lo,
-                s_hi,
-                l_lo,
-                l_hi,
-                ds_lo,
-                ds_hi,
-                dl_lo,
-                dl_hi,
-                nu,
-                live,
-                side_lo,
-                side_hi,
-                ..
-            } = self;
-            let second = if corrector { 1.0 } else { 0.0 };
-            for &i in live.iter() {
-                nu[i] = 0.0;
-            }
-            for &i in side_lo.iter() {
-                let r = e[i] - lo[i] - s_lo[i];
-                let tau = target - second * (ds_lo[i] * dl_lo[i]);
-                nu[i] += (tau - l_lo[i] * r) / s_lo[i];
-            }
-            for &i in side_hi.iter() {
-                let r = hi[i] - e[i] - s_hi[i];
-                let tau = target - second * (ds_hi[i] * dl_hi[i]);
-                nu[i] -= (tau - l_hi[i] * r) / s_hi[i];
+        // ν per expression: (τ − λ r)/s of the lower side minus the upper's.
+        let second = if corrector { 1.0 } else { 0.0 };
+        for &i in &self.live {
+            self.nu[i] = 0.0;
+        }
+        for d in &self.sides {
+            for t in 0..d.idx.len() {
+                let r = d.residual(t, &self.e);
+                let tau = target - second * (d.ds[t] * d.dl[t]);
+                self.nu[d.idx[t]] += d.sign * ((tau - d.l[t] * r) / d.s[t]);
             }
         }
         // The LQ problem's linear terms ∇f − Jeᵀν; the base solve with the
@@ -937,30 +782,19 @@ impl RiccatiQp {
         // The responses Z_j to a unit change of each used global variable
         // (the predictor computes them; the corrector's Σ is the same).
         if !corrector {
-            let (mut colx, zero_u) = (
-                std::mem::take(&mut self.colx),
-                std::mem::take(&mut self.zero_u),
-            );
-            let (mut zx, mut zu) = (std::mem::take(&mut self.zx), std::mem::take(&mut self.zu));
-            for j in 0..np {
-                if !self.used[j] {
-                    continue;
-                }
-                for r in 0..n * nx {
-                    colx[r] = self.gcoup[r * np + j];
-                }
+            let m = n * nx;
+            for &j in &self.used_list {
                 let rhs = Rhs {
-                    gx: &colx,
-                    gu: &zero_u,
+                    gx: &self.gcoup[j * m..(j + 1) * m],
+                    gu: &self.zero_u,
                     off: None,
                 };
                 self.kernel.solve(
                     &rhs,
-                    &mut zx[j * n * nx..(j + 1) * n * nx],
-                    &mut zu[j * n * nu..(j + 1) * n * nu],
+                    &mut self.zx[j * m..(j + 1) * m],
+                    &mut self.zu[j * n * nu..(j + 1) * n * nu],
                 );
             }
-            (self.colx, self.zero_u, self.zx, self.zu) = (colx, zero_u, zx, zu);
         }
         // The Schur system over the used globals,
         // (W + Σ_p + Σ EᵀΣE + Gᵀ Z) dp = −l_p − Gᵀ dx₀; the unused ones
@@ -972,22 +806,19 @@ impl RiccatiQp {
                 self.dp[j] = -self.lp[j] / (qp.w[j] + self.sigma[ne0 + j]);
             }
         }
+        let m = n * nx;
         for a in 0..nq {
             let ja = self.used_list[a];
+            let ga = &self.gcoup[ja * m..(ja + 1) * m];
             for b in 0..nq {
                 let jb = self.used_list[b];
-                let mut v: f64 = (0..n * nx)
-                    .map(|r| self.gcoup[r * np + ja] * self.zx[jb * n * nx + r])
-                    .sum();
+                let mut v = dot(ga, &self.zx[jb * m..(jb + 1) * m]);
                 if a == b {
                     v += qp.w[ja] + self.sigma[ne0 + ja];
                 }
                 self.schur[a * nq + b] = v;
             }
-            self.rhs_q[a] = -self.lp[ja]
-                - (0..n * nx)
-                    .map(|r| self.gcoup[r * np + ja] * dx[r])
-                    .sum::<f64>();
+            self.rhs_q[a] = -self.lp[ja] - dot(ga, &dx);
         }
         // Σ EᵀΣE from the rows' non-zeros.
         for &row in &self.rows {
@@ -1036,37 +867,14 @@ impl RiccatiQp {
         self.de[n * ng..n * ng + n * nu].copy_from_slice(&du);
         self.de[n * ng + n * nu..].copy_from_slice(&self.dp);
         (self.dx, self.du) = (dx, du);
-        let Self {
-            e,
-            lo,
-            hi,
-            s_lo,
-            s_hi,
-            l_lo,
-            l_hi,
-            ds_lo,
-            ds_hi,
-            dl_lo,
-            dl_hi,
-            de,
-            side_lo,
-            side_hi,
-            ..
-        } = self;
-        let second = if corrector { 1.0 } else { 0.0 };
-        for &i in side_lo.iter() {
-            let r = e[i] - lo[i] - s_lo[i];
-            let tau = target - second * (ds_lo[i] * dl_lo[i]);
-            let ds = de[i] + r;
-            dl_lo[i] = (tau - l_lo[i] * ds) / s_lo[i] - l_lo[i];
-            ds_lo[i] = ds;
-        }
-        for &i in side_hi.iter() {
-            let r = hi[i] - e[i] - s_hi[i];
-            let tau = target - second * (ds_hi[i] * dl_hi[i]);
-            let ds = -de[i] + r;
-            dl_hi[i] = (tau - l_hi[i] * ds) / s_hi[i] - l_hi[i];
-            ds_hi[i] = ds;
+        for d in &mut self.sides {
+            for t in 0..d.idx.len() {
+                let r = d.residual(t, &self.e);
+                let tau = target - second * (d.ds[t] * d.dl[t]);
+                let ds = d.sign * self.de[d.idx[t]] + r;
+                d.dl[t] = (tau - d.l[t] * ds) / d.s[t] - d.l[t];
+                d.ds[t] = ds;
+            }
         }
     }
 
@@ -1074,20 +882,74 @@ impl RiccatiQp {
     /// when nothing limits it).
     fn step_length(&self) -> f64 {
         let mut alpha = f64::INFINITY;
-        let mut limit = |v: f64, dv: f64| {
-            if dv < 0.0 {
-                alpha = alpha.min(-v / dv);
+        for d in &self.sides {
+            for (v, dv) in d.s.iter().zip(&d.ds).chain(d.l.iter().zip(&d.dl)) {
+                if *dv < 0.0 {
+                    alpha = alpha.min(-v / dv);
+                }
             }
-        };
-        for &i in &self.side_lo {
-            limit(self.s_lo[i], self.ds_lo[i]);
-            limit(self.l_lo[i], self.dl_lo[i]);
-        }
-        for &i in &self.side_hi {
-            limit(self.s_hi[i], self.ds_hi[i]);
-            limit(self.l_hi[i], self.dl_hi[i]);
         }
         alpha
+    }
+}
+
+/// One side of the bounds, packed: the expressions with a finite bound on
+/// it, the bound, and the slack s = sign·(e − bound) at a solution, its
+/// multiplier λ and their steps (`sign` 1 for the lower side, −1 for the
+/// upper).
+#[derive(Debug, Clone)]
+struct Side {
+    sign: f64,
+    idx: Vec<usize>,
+    bound: Vec<f64>,
+    s: Vec<f64>,
+    l: Vec<f64>,
+    ds: Vec<f64>,
+    dl: Vec<f64>,
+}
+
+impl Side {
+    fn new(sign: f64, capacity: usize) -> Self {
+        let v = || Vec::with_capacity(capacity);
+        Self {
+            sign,
+            idx: Vec::with_capacity(capacity),
+            bound: v(),
+            s: v(),
+            l: v(),
+            ds: v(),
+            dl: v(),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.idx.clear();
+        for v in [
+            &mut self.bound,
+            &mut self.s,
+            &mut self.l,
+            &mut self.ds,
+            &mut self.dl,
+        ] {
+            v.clear();
+        }
+    }
+
+    /// Adds expression `i` with `bound`, started at slack max(gap, 1) and
+    /// multiplier 1 from its value `e`.
+    fn push(&mut self, i: usize, bound: f64, e: f64) {
+        self.idx.push(i);
+        self.bound.push(bound);
+        self.s.push((self.sign * (e - bound)).max(1.0));
+        self.l.push(1.0);
+        self.ds.push(0.0);
+        self.dl.push(0.0);
+    }
+
+    /// The primal residual sign·(e − bound) − s of entry `t`.
+    #[inline(always)]
+    fn residual(&self, t: usize, e: &[f64]) -> f64 {
+        self.sign * (e[self.idx[t]] - self.bound[t]) - self.s[t]
     }
 }
 

@@ -103,6 +103,47 @@ impl Kernel {
     pub(crate) fn solve(&mut self, rhs: &Rhs<'_>, ox: &mut [f64], ou: &mut [f64]) {
         dispatch!(self, s => s.solve(rhs, ox, ou));
     }
+
+    /// The states x_1 … x_N from `x0` and the inputs `u` by the dynamics
+    /// (offsets `c`).
+    pub(crate) fn rollout(&self, x0: &[f64], c: &[f64], u: &[f64], x: &mut [f64]) {
+        dispatch!(self, s => s.rollout(x0, c, u, x));
+    }
+
+    /// The dynamics' residuals `A x_{k−1} + B u_k + c − x_k` into `r`, and
+    /// the largest of them.
+    pub(crate) fn dynamics_residual(&self, at: Iterate<'_>, c: &[f64], r: &mut [f64]) -> f64 {
+        dispatch!(self, s => s.dynamics_residual(at, c, r))
+    }
+
+    /// ∇f of the states (`gx`) and the inputs (`gu`) with linear terms
+    /// `qv`, `rv`.
+    pub(crate) fn gradients(
+        &self,
+        at: Iterate<'_>,
+        qv: &[f64],
+        rv: &[f64],
+        gx: &mut [f64],
+        gu: &mut [f64],
+    ) {
+        dispatch!(self, s => s.gradients(at, qv, rv, gx, gu));
+    }
+
+    /// The largest entry of the inputs' stationarity `lu_k + B_kᵀ π_{k+1}`
+    /// with the costate from the states' (`π_N = lx_N`, `π_k = lx_k +
+    /// A_kᵀ π_{k+1}`), for the Lagrangian's gradients `lx`, `lu`.
+    pub(crate) fn dual_residual(&self, lx: &[f64], lu: &[f64]) -> f64 {
+        dispatch!(self, s => s.dual_residual(lx, lu))
+    }
+}
+
+/// An iterate: the fixed initial state, the states x_1 … x_N and the
+/// inputs (flat).
+#[derive(Clone, Copy)]
+pub(crate) struct Iterate<'a> {
+    pub x0: &'a [f64],
+    pub x: &'a [f64],
+    pub u: &'a [f64],
 }
 
 /// `v[..len]` from `src[at..at + len]`, the rest zero (a copy of constant
@@ -432,5 +473,112 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             store(ox, k * nx, nx, &next);
             dx = next;
         }
+    }
+
+    /// x_{k} before stage k: `x0` for k = 0.
+    #[inline(always)]
+    fn state_before(&self, at: Iterate<'_>, k: usize) -> [f64; X] {
+        if k == 0 {
+            load(at.x0, 0, self.nx)
+        } else {
+            load(at.x, (k - 1) * self.nx, self.nx)
+        }
+    }
+
+    /// A_k x + B_k u + c_k.
+    #[inline(always)]
+    fn step(&self, k: usize, x: &[f64; X], u: &[f64; U], c: &[f64]) -> [f64; X] {
+        let mut next: [f64; X] = load(c, k * self.nx, self.nx);
+        let (ax, bu) = (mul(&self.a[k], x), mul(&self.b[k], u));
+        for i in 0..X {
+            next[i] += ax[i] + bu[i];
+        }
+        next
+    }
+
+    fn rollout(&self, x0: &[f64], c: &[f64], u: &[f64], x: &mut [f64]) {
+        let (nx, nu) = (self.nx, self.nu);
+        let mut xk: [f64; X] = load(x0, 0, nx);
+        for k in 0..self.n {
+            let uk: [f64; U] = load(u, k * nu, nu);
+            xk = self.step(k, &xk, &uk, c);
+            store(x, k * nx, nx, &xk);
+        }
+    }
+
+    fn dynamics_residual(&self, at: Iterate<'_>, c: &[f64], r: &mut [f64]) -> f64 {
+        let (nx, nu) = (self.nx, self.nu);
+        let mut worst = 0.0f64;
+        for k in 0..self.n {
+            let prev = self.state_before(at, k);
+            let uk: [f64; U] = load(at.u, k * nu, nu);
+            let mut rk = self.step(k, &prev, &uk, c);
+            let xk: [f64; X] = load(at.x, k * nx, nx);
+            for i in 0..X {
+                rk[i] -= xk[i];
+                worst = worst.max(rk[i].abs());
+            }
+            store(r, k * nx, nx, &rk);
+        }
+        worst
+    }
+
+    fn gradients(&self, at: Iterate<'_>, qv: &[f64], rv: &[f64], gx: &mut [f64], gu: &mut [f64]) {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        for k in 0..n {
+            // x_{k+1} (block k): Q x + q + S_{k+1}ᵀ u_{k+1}.
+            let xk: [f64; X] = load(at.x, k * nx, nx);
+            let mut g: [f64; X] = load(qv, k * nx, nx);
+            let qx = mul(&self.q[k], &xk);
+            for i in 0..X {
+                g[i] += qx[i];
+            }
+            if k + 1 < n {
+                let u1: [f64; U] = load(at.u, (k + 1) * nu, nu);
+                let su = mul_t(&self.s[k + 1], &u1);
+                for i in 0..X {
+                    g[i] += su[i];
+                }
+            }
+            store(gx, k * nx, nx, &g);
+            // u_k: R u + r + S_k x_k.
+            let uk: [f64; U] = load(at.u, k * nu, nu);
+            let mut h: [f64; U] = load(rv, k * nu, nu);
+            let ru = mul(&self.r[k], &uk);
+            for i in 0..U {
+                h[i] += ru[i];
+            }
+            if k >= 1 {
+                let xs = self.state_before(at, k);
+                let sx = mul(&self.s[k], &xs);
+                for i in 0..U {
+                    h[i] += sx[i];
+                }
+            }
+            store(gu, k * nu, nu, &h);
+        }
+    }
+
+    fn dual_residual(&self, lx: &[f64], lu: &[f64]) -> f64 {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        let mut pi: [f64; X] = load(lx, (n - 1) * nx, nx);
+        let mut worst = 0.0f64;
+        for k in (0..n).rev() {
+            let mut h: [f64; U] = load(lu, k * nu, nu);
+            let bp = mul_t(&self.b[k], &pi);
+            for i in 0..nu.min(U) {
+                h[i] += bp[i];
+                worst = worst.max(h[i].abs());
+            }
+            if k >= 1 {
+                let mut next: [f64; X] = load(lx, (k - 1) * nx, nx);
+                let ap = mul_t(&self.a[k], &pi);
+                for i in 0..X {
+                    next[i] += ap[i];
+                }
+                pi = next;
+            }
+        }
+        worst
     }
 }
