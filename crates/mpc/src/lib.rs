@@ -58,8 +58,8 @@ pub use nonlinear::NonlinearMpc;
 pub use reference::{Reference, Sampling, nearest_branch};
 pub use stagewise::{StagewiseLinearMpc, StagewiseNonlinearMpc};
 pub use tracker::{
-    Backend, Form, IPOPT_MPC, NlpKind, OSQP_MPC, PANOC_MPC, QP_MPC, QpKind, SQP, SQP_DENSE,
-    SQP_RTI, Tracker, UnknownBackend,
+    Backend, Form, IPOPT_MPC, NlpKind, OSQP_MPC, PANOC_MPC, QP_MPC, QpKind, RICCATI_MPC, SQP,
+    SQP_DENSE, SQP_RTI, Tracker, UnknownBackend,
 };
 
 use sidestep_geometry::Obstacle;

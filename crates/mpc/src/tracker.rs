@@ -46,6 +46,17 @@ pub const QP_MPC: QpSettings = QpSettings {
     time_limit: None,
 };
 
+/// The Riccati interior point in the MPC (`riccati`): [`QP_MPC`] with at
+/// most 50 iterations — an interior point needs 7–21 a tick on 2000
+/// closed-loop matches (`benches/examples/worst_tick`), so the budget
+/// bounds the worst tick's work at about 2.5 times the most seen; an
+/// overrun returns the iterate with `MaxIterations` and the loop's SPEC §5
+/// fallback.
+pub const RICCATI_MPC: QpSettings = QpSettings {
+    max_iter: 50,
+    ..QP_MPC
+};
+
 /// The full SQP (`sqp`): tolerance 1e-6, 300 iterations, a fresh Hessian
 /// of the Lagrangian every iteration.
 pub const SQP: SqpSettings = SqpSettings {
@@ -197,7 +208,7 @@ impl Backend {
     pub const RICCATI: Self = Self::Linear {
         formulation: Formulation::Sparse,
         qp: QpKind::Riccati,
-        settings: QP_MPC,
+        settings: RICCATI_MPC,
     };
     /// `sqp`: full SQP on the sparse NLP, QPs on Clarabel.
     pub const SQP: Self = Self::Nonlinear {

@@ -696,3 +696,21 @@ fn bad_stack_settings_are_typed_errors() {
         assert!(err.starts_with(field), "{err}");
     }
 }
+
+/// The worst tick of 2000 default matches (seeds 60000–61999) on the
+/// Riccati interior point: seed 60741's tick 300 used to cycle to the 4000
+/// iteration limit (47 ms; μ stuck near 1e-5 while dsᵀdλ outgrew its
+/// decrease). With the step cut to μ's minimiser along it, it converges in
+/// ten, and no tick of the episode needs more than 30.
+#[test]
+fn a_degenerate_tick_no_longer_cycles_the_riccati_interior_point() {
+    use sidestep_sim::{MatchFamily, random_match_in};
+    let stack = Stack {
+        tracker: Backend::RICCATI,
+        ..Stack::default()
+    };
+    let scenario = random_match_in(60741, &MatchFamily::new(4));
+    let r = run_episode(&scenario, &stack, &Perception::default(), 60741, &mut ()).unwrap();
+    assert!(r.max_iterations <= 30, "{} iterations", r.max_iterations);
+    assert_eq!(r.solver_failures, 0);
+}

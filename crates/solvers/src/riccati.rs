@@ -587,7 +587,21 @@ impl RiccatiQp {
                     .powi(3)
             };
             self.direction(qp, sigma * mu, true);
-            let alpha = (0.995 * self.step_length()).min(1.0);
+            let mut alpha = (0.995 * self.step_length()).min(1.0);
+            // μ along the step is a quadratic, (A + αB + α²C)/m: a step
+            // that would raise it is cut to its minimiser (late in a
+            // degenerate solve, dsᵀdλ = dxᵀH dx > 0 can outgrow the
+            // decrease and make the iteration cycle).
+            let (mut b, mut c) = (0.0, 0.0);
+            for d in &self.sides {
+                for t in 0..d.idx.len() {
+                    b += d.s[t] * d.dl[t] + d.l[t] * d.ds[t];
+                    c += d.ds[t] * d.dl[t];
+                }
+            }
+            if c > 0.0 && b < 0.0 && alpha * (b + alpha * c) > 0.0 {
+                alpha = alpha.min(-b / (2.0 * c));
+            }
             for (v, dv) in self.x.iter_mut().zip(&self.dx) {
                 *v += alpha * dv;
             }
