@@ -697,20 +697,28 @@ fn bad_stack_settings_are_typed_errors() {
     }
 }
 
-/// The worst tick of 2000 default matches (seeds 60000–61999) on the
-/// Riccati interior point: seed 60741's tick 300 used to cycle to the 4000
-/// iteration limit (47 ms; μ stuck near 1e-5 while dsᵀdλ outgrew its
-/// decrease). With the step cut to μ's minimiser along it, it converges in
-/// ten, and no tick of the episode needs more than 30.
+/// The worst ticks of default matches on the Riccati interior point:
+/// seed 60741's tick 300 (LMPC) used to cycle to the 4000-iteration limit
+/// (47 ms; μ stuck near 1e-5 while dsᵀdλ outgrew its decrease), and cutting
+/// every μ-raising step stalled seed 60253's tick 415 of the real-time
+/// NMPC for 1130 iterations (μ may rise while the residuals fall). With the
+/// cut only once the residuals have converged, no tick of either episode
+/// needs more than 30.
 #[test]
-fn a_degenerate_tick_no_longer_cycles_the_riccati_interior_point() {
+fn degenerate_ticks_do_not_stall_the_riccati_interior_point() {
     use sidestep_sim::{MatchFamily, random_match_in};
-    let stack = Stack {
-        tracker: Backend::RICCATI,
-        ..Stack::default()
-    };
-    let scenario = random_match_in(60741, &MatchFamily::new(4));
-    let r = run_episode(&scenario, &stack, &Perception::default(), 60741, &mut ()).unwrap();
-    assert!(r.max_iterations <= 30, "{} iterations", r.max_iterations);
-    assert_eq!(r.solver_failures, 0);
+    for (seed, backend) in [(60741, Backend::RICCATI), (60253, Backend::SQP_RTI_RICCATI)] {
+        let stack = Stack {
+            tracker: backend,
+            ..Stack::default()
+        };
+        let scenario = random_match_in(seed, &MatchFamily::new(4));
+        let r = run_episode(&scenario, &stack, &Perception::default(), seed, &mut ()).unwrap();
+        assert!(
+            r.max_iterations <= 30,
+            "{backend}: {} iterations",
+            r.max_iterations
+        );
+        assert_eq!(r.solver_failures, 0, "{backend}");
+    }
 }

@@ -588,10 +588,13 @@ impl RiccatiQp {
             };
             self.direction(qp, sigma * mu, true);
             let mut alpha = (0.995 * self.step_length()).min(1.0);
-            // μ along the step is a quadratic, (A + αB + α²C)/m: a step
-            // that would raise it is cut to its minimiser (late in a
-            // degenerate solve, dsᵀdλ = dxᵀH dx > 0 can outgrow the
-            // decrease and make the iteration cycle).
+            // μ along the step is a quadratic, (A + αB + α²C)/m. Once the
+            // primal and dual residuals have converged only μ is left to
+            // reduce, and a step that would raise it is cut to its
+            // minimiser (late in a degenerate solve dsᵀdλ = dxᵀH dx > 0
+            // can outgrow the decrease and make the iteration cycle).
+            // Before that, μ may rise while the residuals fall.
+            let feasible = primal <= eps && dual <= eps_dual;
             let (mut b, mut c) = (0.0, 0.0);
             for d in &self.sides {
                 for t in 0..d.idx.len() {
@@ -599,7 +602,7 @@ impl RiccatiQp {
                     c += d.ds[t] * d.dl[t];
                 }
             }
-            if c > 0.0 && b < 0.0 && alpha * (b + alpha * c) > 0.0 {
+            if feasible && c > 0.0 && b < 0.0 && alpha * (b + alpha * c) > 0.0 {
                 alpha = alpha.min(-b / (2.0 * c));
             }
             for (v, dv) in self.x.iter_mut().zip(&self.dx) {
