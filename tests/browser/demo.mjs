@@ -1,5 +1,5 @@
-// demo.html in a real browser: it draws the plan, the horizon and the
-// plots, the slider moves all of them, and the console stays clean.
+// demo.html in a real browser: it draws the plan, the horizon, the
+// opponents' predicted positions and the plots, the slider moves all of them, and the console stays clean.
 import { strict as assert } from "node:assert";
 import { pathToFileURL } from "node:url";
 
@@ -17,6 +17,7 @@ export async function testDemo(browser, html, shot) {
     time: document.getElementById("time").textContent,
     series: document.querySelectorAll("svg .series").length,
     ticks: document.querySelectorAll("#plot-slack text").length,
+    predicted: document.querySelectorAll("#field .predicted").length,
   }));
   await page.evaluate(() => { const s = document.getElementById("slider"); s.value = 0; s.dispatchEvent(new Event("input")); });
   const first = await state();
@@ -29,6 +30,7 @@ export async function testDemo(browser, html, shot) {
   assert.notEqual(later.plan, first.plan, "the plan changes with the slider");
   assert.notEqual(later.horizon, first.horizon, "the horizon changes with the slider");
   assert.notEqual(later.cursor, first.cursor, "the plots' cursor follows the slider");
+  assert.ok(later.predicted >= 1, "the moving opponents' predicted positions are drawn");
   assert.equal(later.time, "t = 4.00 s");
   // A click on a plot seeks the slider.
   const box = await page.locator("#plot-compute").boundingBox();

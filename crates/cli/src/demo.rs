@@ -159,6 +159,17 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
             false,
             "fill=\"none\" stroke=\"#ef6c00\" stroke-width=\"2.5\"",
         );
+        // The opponents as the stack predicted them then.
+        for track in predictions(f) {
+            svg.poly(
+                &track,
+                false,
+                "fill=\"none\" stroke=\"#8e24aa\" stroke-width=\"1.5\" stroke-dasharray=\"3 3\"",
+            );
+            for &p in &track[1..] {
+                svg.circle(p, 0.03, "fill=\"#8e24aa\"");
+            }
+        }
     }
     // Opponent traces and final discs.
     let colors = [
@@ -236,6 +247,7 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
         ("heading every 0.5 s".into(), "#000".into()),
         ("plans at a few moments".into(), "#7e57c2".into()),
         ("MPC horizon at those moments".into(), "#ef6c00".into()),
+        ("opponents as predicted then".into(), "#8e24aa".into()),
     ];
     for (j, o) in s.opponents.iter().enumerate() {
         let kind = match o.behaviour {
@@ -339,6 +351,21 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
     svg.finish()
 }
 
+/// The moving obstacles of a frame as the stack predicted them: per
+/// obstacle with a velocity, its handed centre (where the planner put it)
+/// and then its centre at each MPC step (constant velocity).
+fn predictions(f: &sidestep::sim::Frame) -> Vec<Vec<Point2<f64>>> {
+    let mpc = Stack::default().mpc;
+    (0..f.obstacles.len())
+        .filter(|&i| f.velocities[i].norm() > 1e-3)
+        .map(|i| {
+            let mut t = vec![f.obstacles[i].0];
+            t.extend(f.predicted(i, mpc.horizon, mpc.dt));
+            t
+        })
+        .collect()
+}
+
 /// Ticks per frame of demo.html (10 Hz at the 50 Hz tick).
 pub const FRAME_EVERY: usize = 5;
 
@@ -364,6 +391,7 @@ fn html(s: &Scenario, rec: &Recorder) -> String {
                 "plan": f.plan.iter().map(|&p| xy(p)).collect::<Vec<_>>(),
                 "horizon": f.horizon,
                 "obstacles": f.obstacles.iter().map(|(c, r)| json!([c.x, c.y, r])).collect::<Vec<_>>(),
+                "predicted": predictions(f).iter().map(|t| t.iter().map(|&p| xy(p)).collect::<Vec<_>>()).collect::<Vec<_>>(),
                 "active": f.active,
                 "slack": f.slacks,
                 "fallback": rec.fallback[k],

@@ -54,7 +54,13 @@ fn demo_writes_wellformed_svg_and_html() {
     }
     // The frames carry the plan, the horizon, the obstacles and the slack
     // (drawn by web/field.js; tests/browser checks the drawing).
-    for key in ["\"plan\":", "\"horizon\":", "\"active\":", "\"slack\":"] {
+    for key in [
+        "\"plan\":",
+        "\"horizon\":",
+        "\"active\":",
+        "\"slack\":",
+        "\"predicted\":[[",
+    ] {
         assert!(html.contains(key), "no {key} in the frames");
     }
     // Nothing is fetched from a network.

@@ -1,7 +1,7 @@
 //! A ready-made [`Observer`] that keeps what pictures need.
 
 use crate::{Observer, TickRecord};
-use sidestep_geometry::{Path, Point2, distance_to_polyline};
+use sidestep_geometry::{Obstacle, Path, Point2, Vector2, distance_to_polyline};
 
 /// An opponent seen in a frame: centre and radius, `None` while absent.
 pub type OpponentFrame = Option<(Point2<f64>, f64)>;
@@ -19,10 +19,27 @@ pub struct Frame {
     pub horizon: Vec<[f64; 3]>,
     /// The obstacles handed to the planner and the MPC: centre, radius.
     pub obstacles: Vec<(Point2<f64>, f64)>,
+    /// Their velocities (remembered from the last sighting): the MPC
+    /// predicts each at constant velocity, `centre + velocity · k·dt` at its
+    /// step k ([`Frame::predicted`]).
+    pub velocities: Vec<Vector2<f64>>,
     /// The planner's active set (indices into `obstacles`; `None`: all).
     pub active: Option<Vec<usize>>,
     /// Slack per obstacle (empty after a failed solve).
     pub slacks: Vec<f64>,
+}
+
+impl Frame {
+    /// Where the MPC predicts obstacle `i` of the frame at its steps
+    /// `k = 1..=n`, `dt` apart (constant velocity from the handed centre;
+    /// empty for an unknown index).
+    #[must_use]
+    pub fn predicted(&self, i: usize, n: usize, dt: f64) -> Vec<Point2<f64>> {
+        match (self.obstacles.get(i), self.velocities.get(i)) {
+            (Some(&(c, _)), Some(&v)) => (1..=n).map(|k| c + v * (k as f64 * dt)).collect(),
+            _ => Vec::new(),
+        }
+    }
 }
 
 /// Records the robot's trace, the opponents' traces, a plan every
@@ -118,6 +135,7 @@ impl Observer for Recorder {
                     .iter()
                     .map(|o| (o.center(), o.radius()))
                     .collect(),
+                velocities: r.obstacles.iter().map(Obstacle::velocity).collect(),
                 active: r.active.map(<[usize]>::to_vec),
                 slacks: r.slacks.to_vec(),
             });
@@ -177,5 +195,41 @@ mod tests {
                 .as_deref()
                 .is_some_and(|a| !a.is_empty())
         );
+    }
+
+    #[test]
+    fn frames_predict_a_walking_opponent_where_it_will_be() {
+        use crate::{Behaviour, Opponent, Perception, Scenario, Stack, run_episode};
+        use sidestep_geometry::Vector2;
+        // One opponent walking straight down at 0.3 m/s, far from the edges
+        // for the first seconds: the MPC's constant-velocity prediction is
+        // where it really is k steps later.
+        let mut walker = Opponent::new(2.0, 2.0, 0.3, Behaviour::ConstantVelocity);
+        walker.velocity = Vector2::new(0.0, -0.3);
+        let scenario = Scenario::crossing(vec![walker]);
+        let stack = Stack::default();
+        let mut rec = Recorder::new(0).with_frames(10);
+        run_episode(&scenario, &stack, &Perception::perfect(), 5, &mut rec).expect("runs");
+        let (n, dt) = (stack.mpc.horizon, stack.mpc.dt);
+        let f = &rec.frames[1];
+        assert_eq!(f.velocities, vec![Vector2::new(0.0, -0.3)]);
+        let predicted = f.predicted(0, n, dt);
+        assert_eq!(predicted.len(), n);
+        // The steps that fall on a tick (k·dt a whole number of ticks),
+        // against the recorded true position then (the frame is tick 10).
+        let mut checked = 0;
+        for (k, p) in (1..=n).zip(&predicted) {
+            let ticks = k as f64 * dt / scenario.tick;
+            if (ticks - ticks.round()).abs() > 1e-9 || ticks > 100.0 {
+                continue;
+            }
+            let later = rec.opponents[10 + ticks.round() as usize][0]
+                .expect("present")
+                .0;
+            assert!((p - later).norm() < 1e-9, "step {k}: {p} against {later}");
+            checked += 1;
+        }
+        assert!(checked >= 2, "{checked} steps checked");
+        assert!(f.predicted(1, n, dt).is_empty());
     }
 }

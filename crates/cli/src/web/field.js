@@ -33,7 +33,7 @@ class FieldView {
       fill: "#e8f4e8", stroke: "#6a6", "stroke-width": 0.05,
     }, this.world);
     this.layers = {};
-    for (const name of ["region", "zones", "obstacles", "trace", "plan", "horizon", "marks", "robot"]) {
+    for (const name of ["region", "zones", "obstacles", "predicted", "trace", "plan", "horizon", "marks", "robot"]) {
       this.layers[name] = svgEl("g", { id: "layer-" + name }, this.world);
     }
   }
@@ -108,6 +108,22 @@ class FieldView {
       }
       body.style.cursor = "grab";
     });
+  }
+
+  /**
+   * Where the MPC predicts the moving obstacles over its horizon: one list
+   * of [x, y] per obstacle (class "predicted"), from its handed centre on.
+   */
+  setPredictions(tracks) {
+    const g = this.clear("predicted");
+    for (const t of tracks || []) {
+      if (t.length < 2) continue;
+      svgEl("polyline", {
+        class: "predicted", points: pts(t), fill: "none", stroke: "#8e24aa",
+        "stroke-width": 0.025, "stroke-dasharray": "0.08 0.06",
+      }, g);
+      for (const p of t.slice(1)) svgEl("circle", { cx: p[0], cy: p[1], r: 0.03, fill: "#8e24aa" }, g);
+    }
   }
 
   /** The plan: a polyline of [x, y]. */
