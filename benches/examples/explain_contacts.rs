@@ -2,9 +2,7 @@
 //! contact of the first kind, the second before it (robot speed, the
 //! opponent's behaviour, speed and distance, whether the MPC had it, its
 //! slack). `explain_contacts EPISODES SEED OPPONENTS [fast]`.
-use sidestep_sim::{
-    MatchFamily, Observer, Perception, Stack, TickRecord, random_match_in, run_episode,
-};
+use sidestep_sim::{MatchFamily, Observer, Stack, TickRecord, random_match_in, run_episode};
 
 #[derive(Default)]
 struct Trace {
@@ -63,15 +61,7 @@ fn main() {
         family = family.fast();
     }
     let stack = Stack::default();
-    let perception = match std::env::var("PERCEPTION").as_deref() {
-        Ok("nonoise") => Perception {
-            pose_sigma: 0.0,
-            heading_sigma: 0.0,
-            obstacle_sigma: 0.0,
-            ..Perception::default()
-        },
-        _ => Perception::default(),
-    };
+    let perception = sidestep_benches::perception_from_env();
     for s in seed..seed + episodes {
         let scenario = random_match_in(s, &family);
         let mut trace = Trace::default();

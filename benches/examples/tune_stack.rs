@@ -2,7 +2,7 @@
 //! 13's session-8 search: track gain, MPC obstacle slots, margin, a forward
 //! speed cap). `tune_stack EPISODES SEED...`; `ONLY=default,gain` keeps the
 //! variants whose labels start so. Tune on one seed range, report on another.
-use sidestep_sim::{MatchFamily, Perception, Stack, Summary, monte_carlo_in};
+use sidestep_sim::{MatchFamily, Stack, Summary, monte_carlo_in};
 
 fn main() {
     let args: Vec<u64> = std::env::args()
@@ -72,16 +72,7 @@ fn main() {
             let cols: Vec<String> = seeds
                 .iter()
                 .map(|&seed| {
-                    let perception = match std::env::var("PERCEPTION").as_deref() {
-                        Ok("perfect") => Perception::perfect(),
-                        Ok("nonoise") => Perception {
-                            pose_sigma: 0.0,
-                            heading_sigma: 0.0,
-                            obstacle_sigma: 0.0,
-                            ..Perception::default()
-                        },
-                        _ => Perception::default(),
-                    };
+                    let perception = sidestep_benches::perception_from_env();
                     let r = monte_carlo_in(s, &perception, episodes, seed, &family, &|| {})
                         .expect("valid");
                     let sum = Summary::of(&r);

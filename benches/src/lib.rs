@@ -68,3 +68,21 @@ pub fn mpc_ticks(n: usize, count: usize) -> Vec<Tick> {
     }
     ticks
 }
+
+/// The perception an example runs with, from the `PERCEPTION` environment
+/// variable: `perfect` (no noise, all-seeing), `nonoise` (no noise, the
+/// default field of view and dropouts), else the default.
+#[must_use]
+pub fn perception_from_env() -> sidestep_sim::Perception {
+    use sidestep_sim::Perception;
+    match std::env::var("PERCEPTION").as_deref() {
+        Ok("perfect") => Perception::perfect(),
+        Ok("nonoise") => Perception {
+            pose_sigma: 0.0,
+            heading_sigma: 0.0,
+            obstacle_sigma: 0.0,
+            ..Perception::default()
+        },
+        _ => Perception::default(),
+    }
+}
