@@ -113,8 +113,9 @@ fn main() {
     }
     all.sort_unstable();
     let q = |p: f64| all[((all.len() - 1) as f64 * p) as usize];
+    let mean = all.iter().map(|&v| f64::from(v)).sum::<f64>() / all.len() as f64;
     println!(
-        "{} ticks of {episodes} episodes from seed {seed} on {backend}: iterations p50 {} p99 {} p99.99 {} max {}",
+        "{} ticks of {episodes} episodes from seed {seed} on {backend}: iterations mean {mean:.2} p50 {} p99 {} p99.99 {} max {}",
         all.len(),
         q(0.5),
         q(0.99),

@@ -100,9 +100,11 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         &self.settings
     }
 
-    /// Drops the warm start: the next solve starts from the reference.
+    /// Drops the warm start: the next solve starts from the reference (and
+    /// the backend forgets its own, [`NlpSolver::forget_warm_start`]).
     pub fn forget_warm_start(&mut self) {
         self.has_warm = false;
+        self.backend.forget_warm_start();
     }
 
     /// The NLP backend.
@@ -218,6 +220,7 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         let single = Condensed {
             full: &problem,
             work: &self.condensed,
+            same_rows: warm && self.settings.warm_start != WarmStart::Off,
         };
         let nlp = if condensed {
             // A new tick: the cached rollout belongs to the last one.
@@ -655,6 +658,9 @@ struct CondensedWork {
 struct Condensed<'a, 'b> {
     full: &'b Nmpc<'a>,
     work: &'b RefCell<CondensedWork>,
+    /// This tick's rows are the last tick's (the same obstacles in the
+    /// slots, and the warm start in use).
+    same_rows: bool,
 }
 
 impl Condensed<'_, '_> {
@@ -724,6 +730,10 @@ impl NlpProblem for Condensed<'_, '_> {
             lower[r] = if e.is_some() { 0.0 } else { -1.0 };
             upper[r] = f64::INFINITY;
         }
+    }
+
+    fn same_rows_as_last(&self) -> bool {
+        self.same_rows
     }
 
     fn cost(&self, w: &[f64]) -> f64 {
@@ -965,6 +975,7 @@ mod tests {
                 let single = Condensed {
                     full: &full,
                     work: &work,
+                    same_rows: false,
                 };
                 assert_eq!(single.jacobian_len(), single.jacobian_pattern().len());
             }

@@ -49,6 +49,13 @@ pub trait NlpProblem {
     /// iteration: the Gauss–Newton Hessian of the cost), made positive
     /// semi-definite where it is not (each QP must stay convex).
     fn hessian_values(&self, z: &[f64], y: &[f64], values: &mut [f64]);
+    /// Whether this problem's constraint rows are the last solve's (an MPC
+    /// tick with the same obstacles in its slots): a real-time iteration
+    /// then starts its QP from the last QP's active set. `false` (the
+    /// default): its QP starts cold.
+    fn same_rows_as_last(&self) -> bool {
+        false
+    }
 }
 
 /// How many QPs an SQP solve may take.
@@ -191,6 +198,11 @@ pub trait NlpSolver: Send {
     /// # Errors
     /// Wrong dimensions or a QP setup failure; limits are statuses.
     fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError>;
+
+    /// Forgets what the last solve leaves for the next (the real-time
+    /// iteration's active set): the next solve starts cold. The default
+    /// does nothing.
+    fn forget_warm_start(&mut self) {}
 }
 
 /// SQP over the QP backend `S`.
@@ -263,6 +275,7 @@ impl<S: QpSolver> Sqp<S> {
     /// identity row per variable with a finite bound).
     fn setup(&mut self, problem: &dyn NlpProblem) -> Result<(), SolverError> {
         let (n, m) = (problem.n(), problem.m());
+        self.qp_y.clear();
         let jp = problem.jacobian_pattern();
         let hp = problem.hessian_pattern();
         self.zl.resize(n, 0.0);
@@ -342,6 +355,10 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
         }
     }
 
+    fn forget_warm_start(&mut self) {
+        self.qp_y.clear();
+    }
+
     fn solve(&mut self, problem: &dyn NlpProblem, z0: &[f64]) -> Result<&NlpSolution, SolverError> {
         let t0 = Instant::now();
         let (n, m) = (problem.n(), problem.m());
@@ -364,6 +381,10 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
         self.y.clear();
         self.y.resize(m, 0.0);
         let rti = self.settings.mode == SqpMode::RealTime;
+        // A real-time iteration starts its QP from the last tick's active
+        // set when the rows are the same (on 20 matches, 774 of 2501 such
+        // guesses were right; a wrong one costs a q × q factorisation).
+        let warm_qp = rti && self.qp_y.len() == self.ql.len() && problem.same_rows_as_last();
         let max_iter = if rti { 1 } else { self.settings.nlp.max_iter };
         let tol = self.settings.nlp.tolerance;
         let mut mu = 10.0f64;
@@ -415,7 +436,7 @@ impl<S: QpSolver> NlpSolver for Sqp<S> {
             qp.update_q(&self.grad)?;
             qp.update_a(&self.a_vals)?;
             qp.update_bounds(&self.ql, &self.qu)?;
-            if iters > 1 {
+            if iters > 1 || warm_qp {
                 // The last QP's step and duals: its active set is the best
                 // guess of this one's.
                 qp.warm_start(&self.dir, &self.qp_y);
