@@ -18,6 +18,17 @@ use crate::{
 };
 use std::time::Instant;
 
+/// The outcome of [`DenseQp::solve_active`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Guess {
+    /// The KKT conditions hold.
+    Optimal,
+    /// Some inequality multiplier is below the threshold.
+    NegativeDual(f64),
+    /// A constraint outside the set is violated, or the set is degenerate.
+    Infeasible,
+}
+
 /// One inequality `s·a_rowᵀx ≥ s·bound` (or an equality when `eq`).
 #[derive(Clone, Copy)]
 struct Con {
@@ -294,14 +305,11 @@ impl DenseQp {
         self.is_active[con] = false;
     }
 
-    /// One direct solve with the guessed active set as equalities, from the
-    /// Cholesky factor alone: `x₀ = −H⁻¹q`, `M = L⁻¹N`,
-    /// `(MᵀM) λ = b − Nᵀx₀`, `x = x₀ + L⁻ᵀMλ`. Accepted, and left as the
-    /// active set with its multipliers, when every inequality multiplier is
-    /// non-negative and every other constraint holds: then it is the
-    /// optimum (KKT).
+    /// The guessed active set, tried directly ([`DenseQp::solve_active`]);
+    /// when only some multipliers come out negative — the guess held a row
+    /// that is no longer active, as a shifted guess often does — those rows
+    /// are dropped and the rest tried once more.
     fn solve_guess(&mut self, x: &mut [f64], tol: f64) -> bool {
-        let n = self.n;
         // Map the guessed rows onto constraints.
         self.active.clear();
         for gi in 0..self.guess.len() {
@@ -322,9 +330,32 @@ impl DenseQp {
             self.is_active[ci] = true;
             self.active.push(ci);
         }
-        let q = self.active.len();
+        match self.solve_active(x, tol) {
+            Guess::Optimal => true,
+            Guess::Infeasible => false,
+            Guess::NegativeDual(threshold) => {
+                let (mut a, rhs, cons) = (0, &self.g_rhs, &self.cons);
+                let is_active = &mut self.is_active;
+                self.active.retain(|&ci| {
+                    let keep = cons[ci].eq || rhs[a] >= threshold;
+                    a += 1;
+                    is_active[ci] = keep;
+                    keep
+                });
+                self.solve_active(x, tol) == Guess::Optimal
+            }
+        }
+    }
+
+    /// One direct solve with the active set as equalities, from the
+    /// Cholesky factor alone: `x₀ = −H⁻¹q`, `M = L⁻¹N`,
+    /// `(MᵀM) λ = b − Nᵀx₀`, `x = x₀ + L⁻ᵀMλ`. Optimal, and left as the
+    /// active set with its multipliers, when every inequality multiplier is
+    /// non-negative and every other constraint holds (KKT).
+    fn solve_active(&mut self, x: &mut [f64], tol: f64) -> Guess {
+        let (n, q) = (self.n, self.active.len());
         if q == 0 || q > n {
-            return false;
+            return Guess::Infeasible;
         }
         // x₀ = −H⁻¹q = −L⁻ᵀL⁻¹q.
         for (xi, &qi) in x.iter_mut().zip(&self.q) {
@@ -363,7 +394,7 @@ impl DenseQp {
                     - dot(&self.g_s[i * q..i * q + c], &self.g_s[c * q..c * q + c]);
                 if c == i {
                     if v.is_nan() || v <= 1e-12 * (1.0 + self.g_s[i * q + i].abs()) {
-                        return false;
+                        return Guess::Infeasible;
                     }
                     self.g_s[i * q + i] = v.sqrt();
                 } else {
@@ -402,10 +433,14 @@ impl DenseQp {
         // KKT: dual feasibility of the inequalities, primal feasibility of
         // the rest.
         let lmax = self.g_rhs.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        for (a, &ci) in self.active.iter().enumerate() {
-            if !self.cons[ci].eq && self.g_rhs[a] < -1e-10 * (1.0 + lmax) {
-                return false;
-            }
+        let threshold = -1e-10 * (1.0 + lmax);
+        let negative = self
+            .active
+            .iter()
+            .zip(&self.g_rhs)
+            .any(|(&ci, &l)| !self.cons[ci].eq && l < threshold);
+        if negative {
+            return Guess::NegativeDual(threshold);
         }
         for ci in 0..self.cons.len() {
             if self.is_active[ci] {
@@ -413,12 +448,12 @@ impl DenseQp {
             }
             let con = self.cons[ci];
             if self.slack(con, x) < -tol * (1.0 + self.bound(con).abs()) {
-                return false;
+                return Guess::Infeasible;
             }
         }
         self.mult.clear();
         self.mult.extend_from_slice(&self.g_rhs);
-        true
+        Guess::Optimal
     }
 
     fn run(&mut self, x: &mut [f64], t0: Instant) -> (SolveStatus, u32) {

@@ -302,3 +302,34 @@ fn bad_problems_are_typed_errors() {
     };
     assert_eq!(bad.validate(), Err(SolverError::Setting("eps_abs")));
 }
+
+/// A guess holding a row that is no longer active (as a shifted warm start
+/// often does) is repaired: the row with the negative multiplier is dropped
+/// and the rest solved directly — one step, where the full method adds the
+/// two active rows one at a time. min ½|x|² − Σx, x₁ ≤ ½, x₂ ≤ ½, x₃ ≤ 5:
+/// x = (½, ½, 1).
+#[test]
+fn a_guess_with_a_stale_row_is_repaired() {
+    let eye = || CscMatrix::new(3, 3, vec![0, 1, 2, 3], vec![0, 1, 2], vec![1.0; 3]);
+    let inf = f64::INFINITY;
+    let qp = QpProblem::new(
+        eye(),
+        vec![-1.0; 3],
+        eye(),
+        vec![-inf; 3],
+        vec![0.5, 0.5, 5.0],
+    )
+    .unwrap();
+    let mut d = DenseQp::setup(&qp, &QpSettings::default()).unwrap();
+    let cold = d.solve().unwrap().clone();
+    assert_eq!(cold.iterations, 2);
+    // Every row guessed at its upper bound: x₃ = 5 would need λ₃ = −4.
+    d.warm_start(&cold.x, &[1.0, 1.0, 1.0]);
+    let hot = d.solve().unwrap().clone();
+    assert_eq!(hot.status, SolveStatus::Solved);
+    assert_eq!(hot.iterations, 1, "taken from the repaired guess");
+    for (got, want) in hot.x.iter().zip([0.5, 0.5, 1.0]) {
+        assert!((got - want).abs() < 1e-12, "{:?}", hot.x);
+    }
+    assert!(hot.y[2].abs() < 1e-12 && (hot.y[0] - 0.5).abs() < 1e-12);
+}
