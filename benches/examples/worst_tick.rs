@@ -1,53 +1,31 @@
-//! The worst tick in work (issue 12): runs `sidestep sim` matches with a
-//! tracker that records, per tick, the solver's iterations and keeps the
-//! inputs (estimate, reference, obstacles) of the tick with the most; then
-//! solves that tick again `REPEAT` times from the same warm state (a
+//! The worst tick in work (issue 12): runs `sidestep sim` matches with an
+//! observer that records, per tick, the solver's iterations and the
+//! tracker's inputs (estimate, reference, obstacles); then it solves the
+//! tick with the most again `REPEAT` times from the same warm state (a
 //! tracker replayed through the same episode up to it) inside
 //! `solve_worst`, so that `valgrind --tool=callgrind
 //! --toggle-collect='*solve_worst*'` counts its instructions.
 //! `worst_tick EPISODES SEED [BACKEND] [REPEAT]`.
 use sidestep_geometry::Obstacle;
-use sidestep_mpc::{Backend, Form, MpcError, MpcSettings, MpcSolution, Reference, Tracker};
+use sidestep_mpc::{Backend, Reference, Tracker};
 use sidestep_robot::Humanoid;
-use sidestep_sim::{MatchFamily, Perception, Stack, random_match_in, run_with_tracker};
-use std::sync::{Arc, Mutex};
+use sidestep_sim::{
+    MatchFamily, Observer, Perception, Stack, TickRecord, random_match_in, run_episode,
+};
+use std::sync::Arc;
 use std::time::Instant;
 
 type Problem = ([f64; 3], Reference, Vec<Obstacle>);
 
-/// The tracker of the closed loop, recording every tick's inputs and
-/// iterations of the current episode.
-struct Recording {
-    inner: Box<dyn Tracker>,
-    log: Arc<Mutex<Vec<(Problem, u32)>>>,
-}
+/// Every tick's tracker inputs (the estimate, the reference and the
+/// obstacles — the stack's constraints are on) and its iterations.
+#[derive(Default)]
+struct Log(Vec<(Problem, u32)>);
 
-impl Tracker for Recording {
-    fn form(&self) -> Form {
-        self.inner.form()
-    }
-    fn backend_name(&self) -> &'static str {
-        self.inner.backend_name()
-    }
-    fn settings(&self) -> &MpcSettings {
-        self.inner.settings()
-    }
-    fn forget_warm_start(&mut self) {
-        self.inner.forget_warm_start();
-    }
-    fn solve(
-        &mut self,
-        x0: &[f64; 3],
-        reference: &Reference,
-        obstacles: &[Obstacle],
-    ) -> Result<&MpcSolution, MpcError> {
-        let sol = self.inner.solve(x0, reference, obstacles)?;
-        let problem = (*x0, reference.clone(), obstacles.to_vec());
-        self.log
-            .lock()
-            .expect("one thread")
-            .push((problem, sol.iterations));
-        Ok(sol)
+impl Observer for Log {
+    fn tick(&mut self, r: &TickRecord<'_>) {
+        let problem = (*r.estimate, r.reference.clone(), r.obstacles.to_vec());
+        self.0.push((problem, r.iterations));
     }
 }
 
@@ -85,25 +63,10 @@ fn main() {
     let mut worst: Option<(u32, u64, usize, Vec<Problem>)> = None;
     let mut all = Vec::new();
     for s in seed..seed + episodes {
-        let log = Arc::new(Mutex::new(Vec::new()));
-        let tracker = Recording {
-            inner: backend
-                .build(robot.clone(), stack.mpc.clone())
-                .expect("builds"),
-            log: log.clone(),
-        };
+        let mut log = Log::default();
         let scenario = random_match_in(s, &family);
-        run_with_tracker(
-            &scenario,
-            &stack,
-            &Perception::default(),
-            s,
-            robot.as_ref(),
-            Box::new(tracker),
-            &mut (),
-        )
-        .expect("runs");
-        let log = std::mem::take(&mut *log.lock().expect("one thread"));
+        run_episode(&scenario, &stack, &Perception::default(), s, &mut log).expect("runs");
+        let log = log.0;
         all.extend(log.iter().map(|e| e.1));
         if let Some((k, &(_, it))) = log.iter().enumerate().max_by_key(|(_, e)| e.1) {
             if worst.as_ref().is_none_or(|w| it > w.0) {

@@ -4,6 +4,7 @@ use crate::CliError;
 use crate::svg::Svg;
 use serde_json::json;
 use sidestep::geometry::{Point2, Pose, Vector2};
+use sidestep::mpc::MpcSettings;
 use sidestep::robot::RobotModel as _;
 use sidestep::sim::{
     Behaviour, EpisodeReport, Opponent, Perception, Recorder, Scenario, Stack, run_episode,
@@ -125,6 +126,7 @@ fn print_summary(r: &EpisodeReport) {
 const PANEL: f64 = 330.0;
 
 fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
+    let mpc = Stack::default().mpc;
     let f = s.field;
     let mut svg = Svg::new(f.min.x, f.max.x, f.min.y, f.max.y, 60.0, PANEL + 40.0);
     let field = [
@@ -160,7 +162,7 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
             "fill=\"none\" stroke=\"#ef6c00\" stroke-width=\"2.5\"",
         );
         // The opponents as the stack predicted them then.
-        for track in predictions(f) {
+        for track in predictions(f, &mpc) {
             svg.poly(
                 &track,
                 false,
@@ -354,8 +356,7 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
 /// The moving obstacles of a frame as the stack predicted them: per
 /// obstacle with a velocity, its handed centre (where the planner put it)
 /// and then its centre at each MPC step (constant velocity).
-fn predictions(f: &sidestep::sim::Frame) -> Vec<Vec<Point2<f64>>> {
-    let mpc = Stack::default().mpc;
+fn predictions(f: &sidestep::sim::Frame, mpc: &MpcSettings) -> Vec<Vec<Point2<f64>>> {
     (0..f.obstacles.len())
         .filter(|&i| f.velocities[i].norm() > 1e-3)
         .map(|i| {
@@ -372,6 +373,7 @@ pub const FRAME_EVERY: usize = 5;
 /// demo.html: the shared field drawing (web/field.js) replaying the
 /// recorder's frames, with the time series below linked to the slider.
 fn html(s: &Scenario, rec: &Recorder) -> String {
+    let mpc = Stack::default().mpc;
     let xy = |p: Point2<f64>| json!([p.x, p.y]);
     let frames: Vec<_> = rec
         .frames
@@ -391,7 +393,7 @@ fn html(s: &Scenario, rec: &Recorder) -> String {
                 "plan": f.plan.iter().map(|&p| xy(p)).collect::<Vec<_>>(),
                 "horizon": f.horizon,
                 "obstacles": f.obstacles.iter().map(|(c, r)| json!([c.x, c.y, r])).collect::<Vec<_>>(),
-                "predicted": predictions(f).iter().map(|t| t.iter().map(|&p| xy(p)).collect::<Vec<_>>()).collect::<Vec<_>>(),
+                "predicted": predictions(f, &mpc).iter().map(|t| t.iter().map(|&p| xy(p)).collect::<Vec<_>>()).collect::<Vec<_>>(),
                 "active": f.active,
                 "slack": f.slacks,
                 "fallback": rec.fallback[k],

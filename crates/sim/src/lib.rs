@@ -252,6 +252,8 @@ pub struct TickRecord<'a> {
     pub t: f64,
     /// True state before the tick's input is applied.
     pub state: &'a [f64; 3],
+    /// The perceived state the tracker started from.
+    pub estimate: &'a [f64; 3],
     /// Opponents (true state).
     pub opponents: &'a [Opponent],
     /// The tick's plan.
@@ -272,6 +274,9 @@ pub struct TickRecord<'a> {
     pub slacks: &'a [f64],
     /// Largest slack of the tick's solution (0 after a failure).
     pub slack: f64,
+    /// The MPC solver's iterations this tick (after a failed solve,
+    /// those it took; 0 on an error).
+    pub iterations: u32,
     /// Whether the fallback input was applied.
     pub fallback: bool,
     /// Compute time of the plan.

@@ -28,14 +28,14 @@ fn grow(o: &Obstacle, by: f64) -> Obstacle {
 
 /// The track's position after a sighting `z` at time `t`: a track seen
 /// last tick (within 1.5 ticks) blends it into its prediction with weight
-/// `gain` (a constant-gain filter: on a still opponent the error's variance
-/// falls to `gain / (2 − gain)` of the sighting's); a new or stale track
-/// starts from the sighting.
+/// `gain` (in [0, 1], checked by [`Pipeline::new`]; a constant-gain filter:
+/// on a still opponent the error's variance falls to `gain / (2 − gain)`
+/// of the sighting's); a new or stale track starts from the sighting.
 fn blend(track: Option<Sighting>, t: f64, z: Point2<f64>, gain: f64, tick: f64) -> Point2<f64> {
     match track {
         Some((t0, p0, v0)) if t - t0 <= 1.5 * tick => {
             let predicted = p0 + v0 * (t - t0);
-            predicted + (z - predicted) * gain.clamp(0.0, 1.0)
+            predicted + (z - predicted) * gain
         }
         _ => z,
     }
@@ -417,12 +417,12 @@ impl<'a> Pipeline<'a> {
         let result = self.tracker.solve(estimate, &self.reference, obstacles);
         let solve_time = t0.elapsed();
         self.solve_times.push(solve_time);
-        if let Ok(sol) = &result {
-            self.report.max_iterations = self.report.max_iterations.max(sol.iterations);
-        }
+        let iterations = result.as_ref().map_or(0, |sol| sol.iterations);
+        self.report.max_iterations = self.report.max_iterations.max(iterations);
         let mut record = TickRecord {
             t,
             state: &self.x,
+            estimate,
             opponents: &self.opponents,
             plan: &self.path,
             reference: &self.reference,
@@ -431,6 +431,7 @@ impl<'a> Pipeline<'a> {
             active: self.planner.as_ref().and_then(|p| p.active_obstacles()),
             slacks: &[],
             slack: 0.0,
+            iterations,
             fallback: false,
             plan_time,
             solve_time,

@@ -313,9 +313,24 @@ mod tests {
         p
     }
 
+    /// One 0.02 s step of `o` to time `t`, the robot at the origin going
+    /// to (10, 0) along `plan`, on the default field.
+    fn step(o: &mut Opponent, t: f64, plan: &Path, rng: &mut Rng) {
+        let goal = Point2::new(10.0, 0.0);
+        o.step(
+            0.02,
+            t,
+            Point2::origin(),
+            goal,
+            plan,
+            &Field::default(),
+            rng,
+        );
+    }
+
     #[test]
     fn a_stopper_walks_into_the_way_and_stands() {
-        let (field, mut rng, plan) = (Field::default(), Rng::new(1), plan());
+        let (mut rng, plan) = (Rng::new(1), plan());
         let mut o = Opponent::new(
             2.0,
             3.0,
@@ -325,42 +340,25 @@ mod tests {
                 ahead: 2.0,
             },
         );
-        let robot = Point2::new(0.0, 0.0);
-        // 3 m from (2, 0) at 0.5 m/s: 5.8 s to come within 0.1 m.
+        // The robot at the origin, 3 m from (2, 0) at 0.5 m/s: 5.8 s to come within 0.1 m.
         let mut t = 0.0;
         while !o.settled && t < 20.0 {
             t += 0.02;
-            o.step(
-                0.02,
-                t,
-                robot,
-                Point2::new(10.0, 0.0),
-                &plan,
-                &field,
-                &mut rng,
-            );
+            step(&mut o, t, &plan, &mut rng);
         }
         assert!((t - 5.8).abs() < 0.05, "settled at {t} s");
         assert!((o.position - Point2::new(2.0, 0.0)).norm() < 0.1 + 1e-9);
         let at = o.position;
         for _ in 0..100 {
             t += 0.02;
-            o.step(
-                0.02,
-                t,
-                robot,
-                Point2::new(10.0, 0.0),
-                &plan,
-                &field,
-                &mut rng,
-            );
+            step(&mut o, t, &plan, &mut rng);
         }
         assert_eq!((o.position, o.velocity), (at, Vector2::zeros()));
     }
 
     #[test]
     fn an_ambush_appears_on_the_plan_at_its_time() {
-        let (field, mut rng, plan) = (Field::default(), Rng::new(1), plan());
+        let (mut rng, plan) = (Rng::new(1), plan());
         let mut o = Opponent::new(
             -6.0,
             -4.0,
@@ -374,15 +372,7 @@ mod tests {
         while t < 0.99 {
             assert!(!o.present(t), "present at {t}");
             t += 0.02;
-            o.step(
-                0.02,
-                t,
-                Point2::origin(),
-                Point2::new(10.0, 0.0),
-                &plan,
-                &field,
-                &mut rng,
-            );
+            step(&mut o, t, &plan, &mut rng);
         }
         assert!(o.present(t) && o.settled, "absent at {t}");
         assert_eq!(o.position, Point2::new(2.5, 0.0));

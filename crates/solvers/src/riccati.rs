@@ -315,12 +315,17 @@ impl RiccatiQp {
     pub fn new(dims: OcpDims, settings: QpSettings) -> Result<Self, SolverError> {
         settings.validate()?;
         let (n, nx, nu, ng, np) = dims.sizes();
-        for (field, v, lo) in [("horizon", n, 1), ("nx", nx, 1), ("nu", nu, 1)] {
-            if v < lo || (field != "horizon" && v > MAX_STAGE) {
+        for (field, got, max) in [
+            ("horizon", n, usize::MAX),
+            ("nx", nx, MAX_STAGE),
+            ("nu", nu, MAX_STAGE),
+        ] {
+            if got == 0 || got > max {
+                let expected = if got == 0 { 1 } else { max };
                 return Err(SolverError::Dimension {
                     field,
-                    expected: if v < lo { lo } else { MAX_STAGE },
-                    got: v,
+                    expected,
+                    got,
                 });
             }
         }
@@ -413,26 +418,17 @@ impl RiccatiQp {
         let OcpDims {
             horizon: n, nu, ng, ..
         } = self.dims;
+        // y = λ_lo − λ_hi per expression.
+        self.signed_multipliers();
         let sol = &mut self.solution;
         sol.x.copy_from_slice(&self.x);
         sol.u.copy_from_slice(&self.u);
         sol.p.copy_from_slice(&self.p);
-        // y = λ_lo − λ_hi per expression.
-        for v in sol.y_g.iter_mut().chain(&mut sol.y_u).chain(&mut sol.y_p) {
-            *v = 0.0;
-        }
-        for side in &self.sides {
-            for (&i, &l) in side.idx.iter().zip(&side.l) {
-                let y = if i < n * ng {
-                    &mut sol.y_g[i]
-                } else if i < n * ng + n * nu {
-                    &mut sol.y_u[i - n * ng]
-                } else {
-                    &mut sol.y_p[i - n * ng - n * nu]
-                };
-                *y += side.sign * l;
-            }
-        }
+        let (rows, rest) = self.nu.split_at(n * ng);
+        let (inputs, globals) = rest.split_at(n * nu);
+        sol.y_g.copy_from_slice(rows);
+        sol.y_u.copy_from_slice(inputs);
+        sol.y_p.copy_from_slice(globals);
         sol.objective = qp.objective(&self.x, &self.u, &self.p);
         sol.status = status;
         sol.iterations = iterations;
@@ -684,14 +680,7 @@ impl RiccatiQp {
         // the costate π_N = ∂/∂x_N, π_k = ∂/∂x_k + A_kᵀ π_{k+1} the states'
         // rows hold exactly; the inputs' and the globals' are the residual.
         let mut scale = 1.0f64;
-        for &i in &self.live {
-            self.nu[i] = 0.0;
-        }
-        for d in &self.sides {
-            for (&i, &l) in d.idx.iter().zip(&d.l) {
-                self.nu[i] += d.sign * l;
-            }
-        }
+        self.signed_multipliers();
         for &i in &self.live {
             scale = scale.max(self.nu[i].abs());
         }
@@ -704,6 +693,18 @@ impl RiccatiQp {
             dual = dual.max(v.abs());
         }
         (primal, dual, scale)
+    }
+
+    /// ν = λ_lo − λ_hi per expression (0 where no bound is finite).
+    fn signed_multipliers(&mut self) {
+        for &i in &self.live {
+            self.nu[i] = 0.0;
+        }
+        for d in &self.sides {
+            for (&i, &l) in d.idx.iter().zip(&d.l) {
+                self.nu[i] += d.sign * l;
+            }
+        }
     }
 
     /// (lx, lu, lp) = ∇f − Jeᵀ ν.
