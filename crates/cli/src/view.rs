@@ -321,8 +321,7 @@ fn play<S: std::io::Read + std::io::Write>(ws: &mut WebSocket<S>, request: &Valu
         let (scenario, stack, model, radius) = play_match(request)?;
         let robot = model.build(radius)?;
         let tracker = stack
-            .tracker
-            .build(robot.clone(), stack.mpc.clone())
+            .build_tracker(&scenario, robot.clone())
             .map_err(|e| InputError::at("backend", e))?;
         let mut stream = Stream {
             ws: &mut *ws,

@@ -3,7 +3,9 @@
 use crate::condense::{Sensitivities, dense_upper_pattern};
 use crate::obstacles::{ABSENT, Disc};
 use crate::qp_buffers::QpBuffers;
-use crate::{MpcError, MpcSettings, MpcSolution, Reference, TickInputs, WarmStart, finish_tick};
+use crate::{
+    MpcError, MpcSettings, MpcSolution, Reference, TickInputs, advance_blocks, finish_tick,
+};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{QpProblem, QpSettings, QpSolver, csc_from_pattern};
@@ -273,23 +275,22 @@ impl<S: QpSolver> Core<S> {
             &mut self.active,
             sol,
         );
-        // Warm start (for backends that take one): inputs shifted one step,
-        // and the duals too (rows: input bounds, slacks, obstacle rows
+        // Warm start (for backends that take one), moved forward as the
+        // settings say (`MpcSettings::warm_start`): the inputs, and the
+        // duals by whole steps (rows: input bounds, slacks, obstacle rows
         // step-major), the last step repeated: the active set one tick on,
         // the guess DenseQp tries first.
-        // Or kept as they are, or none (`MpcSettings::warm_start`).
         let rows_o = nu + kk;
-        let warm = self.settings.warm_start;
+        let steps = self.settings.warm_start.steps(self.settings.dt);
         self.qp.keep_warm(
             &qp.x,
             &qp.y,
-            sol.status.is_success() && warm != WarmStart::Off,
+            sol.status.is_success() && steps.is_some(),
             |x, y| {
-                if warm == WarmStart::Shift {
-                    x.copy_within(m..nu, 0);
-                    y.copy_within(m..nu, 0);
-                    y.copy_within(rows_o + kk..rows_o + n * kk, rows_o);
-                }
+                let steps = steps.unwrap_or(0.0);
+                advance_blocks(&mut x[..nu], m, steps);
+                advance_blocks(&mut y[..nu], m, steps.round());
+                advance_blocks(&mut y[rows_o..rows_o + n * kk], kk, steps.round());
             },
         );
         self.inputs = inputs;

@@ -85,15 +85,12 @@ impl Layout {
         }
     }
 
-    /// Shifts a decision vector by one step in place (the warm start):
-    /// `X_k ← X_{k+1}`, `u_{k−1} ← u_k`; the last state and input repeat.
-    pub(crate) fn shift(&self, w: &mut [f64]) {
-        for k in 1..self.n {
-            let (dst, src) = (self.x(k), self.x(k + 1));
-            w.copy_within(src..src + 3, dst);
-            let (dst, src) = (self.u(k - 1), self.u(k));
-            w.copy_within(src..src + self.m, dst);
-        }
+    /// Moves a decision vector forward by `steps` steps in place (the warm
+    /// start, see [`advance_blocks`]): the states `X_1..N` and the inputs
+    /// `u_0..N−1`; the slacks stay.
+    pub(crate) fn advance(&self, w: &mut [f64], steps: f64) {
+        advance_blocks(&mut w[..3 * self.n], 3, steps);
+        advance_blocks(&mut w[self.u(0)..self.u(self.n)], self.m, steps);
     }
 
     pub(crate) fn x(&self, step: usize) -> usize {
@@ -141,18 +138,76 @@ pub enum Formulation {
 }
 
 /// What a solve keeps of the last solution for the next one.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub enum WarmStart {
     /// The last solution shifted one step (the last step repeated): the
     /// guess for the next tick of a loop whose ticks are `dt` apart.
     #[default]
     Shift,
+    /// The last solution moved forward by this time (s), interpolated
+    /// between its steps (the last step repeated): the guess for a loop
+    /// that solves more often than once a step — a 50 Hz loop with
+    /// `dt` = 0.25 s is `Advance(0.02)`, where [`WarmStart::Shift`] would
+    /// run 12.5 ticks ahead. `Advance(dt)` is `Shift`, `Advance(0.0)` is
+    /// `Keep`. Multipliers, which an active-set guess reads, move by the
+    /// nearest whole number of steps.
+    Advance(f64),
     /// The last solution as it is: for re-solving the same tick (a changed
     /// state or obstacle at the same time), or repeated real-time
     /// iterations on one tick, which then converge instead of drifting.
     Keep,
     /// None: every solve starts cold.
     Off,
+}
+
+impl WarmStart {
+    /// How many steps of `dt` the last solution moves forward, `None` when
+    /// nothing is kept.
+    #[must_use]
+    pub fn steps(self, dt: f64) -> Option<f64> {
+        match self {
+            Self::Shift => Some(1.0),
+            Self::Advance(t) => Some(t / dt),
+            Self::Keep => Some(0.0),
+            Self::Off => None,
+        }
+    }
+
+    /// `Shift` becomes `Advance(period)`, the guess for a loop that solves
+    /// every `period` seconds; the others stay.
+    #[must_use]
+    pub fn every(self, period: f64) -> Self {
+        match self {
+            Self::Shift => Self::Advance(period),
+            other => other,
+        }
+    }
+}
+
+/// Moves the blocks of `width` entries in `w` forward by `steps` ≥ 0 steps
+/// in place: block k becomes `(1 − φ)·w[k + s] + φ·w[k + s + 1]` with
+/// `s = ⌊steps⌋`, `φ = steps − s`, blocks past the last read as the last.
+/// A whole number of steps copies (bit for bit).
+pub(crate) fn advance_blocks(w: &mut [f64], width: usize, steps: f64) {
+    let n = w.len() / width.max(1);
+    if n == 0 || steps.is_nan() || steps <= 0.0 {
+        return;
+    }
+    let whole = steps.floor();
+    let phi = steps - whole;
+    // Saturating; any shift past the horizon repeats the last block.
+    let s = whole.min(n as f64) as usize;
+    for k in 0..n {
+        let (a, b) = ((k + s).min(n - 1), (k + s + 1).min(n - 1));
+        for i in 0..width {
+            let (wa, wb) = (w[a * width + i], w[b * width + i]);
+            w[k * width + i] = if phi == 0.0 {
+                wa
+            } else {
+                (1.0 - phi) * wa + phi * wb
+            };
+        }
+    }
 }
 
 /// Where a nonlinear solve starts.
@@ -318,6 +373,11 @@ impl MpcSettings {
         }
         if !(self.obstacle_range.is_finite() && self.obstacle_range >= 0.0) {
             return bad("obstacle_range".into(), "must be finite and >= 0");
+        }
+        if let WarmStart::Advance(t) = self.warm_start
+            && !(t.is_finite() && t >= 0.0)
+        {
+            return bad("warm_start".into(), "Advance(t) needs t finite and >= 0");
         }
         Ok(())
     }
@@ -492,4 +552,39 @@ fn finish_tick(
         active.push(sol.slack[j]);
     }
     sol.objective = objective(settings, reference, &sol.x, &sol.u, active);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{WarmStart, advance_blocks};
+
+    #[test]
+    fn blocks_advance_by_whole_and_fractional_steps() {
+        let start = [0.0, 10.0, 1.0, 11.0, 2.0, 12.0, 3.0, 13.0];
+        let moved = |steps| {
+            let mut w = start;
+            advance_blocks(&mut w, 2, steps);
+            w
+        };
+        assert_eq!(moved(0.0), start);
+        assert_eq!(moved(1.0), [1.0, 11.0, 2.0, 12.0, 3.0, 13.0, 3.0, 13.0]);
+        assert_eq!(moved(2.0), [2.0, 12.0, 3.0, 13.0, 3.0, 13.0, 3.0, 13.0]);
+        assert_eq!(moved(9.0), [3.0, 13.0, 3.0, 13.0, 3.0, 13.0, 3.0, 13.0]);
+        // A quarter step: each block a quarter of the way to the next; the
+        // last one stays.
+        assert_eq!(
+            moved(0.25),
+            [0.25, 10.25, 1.25, 11.25, 2.25, 12.25, 3.0, 13.0]
+        );
+        assert_eq!(moved(1.5), [1.5, 11.5, 2.5, 12.5, 3.0, 13.0, 3.0, 13.0]);
+    }
+
+    #[test]
+    fn a_shift_in_a_faster_loop_advances_by_the_loop_period() {
+        assert_eq!(WarmStart::Shift.steps(0.25), Some(1.0));
+        assert_eq!(WarmStart::Shift.every(0.02), WarmStart::Advance(0.02));
+        assert_eq!(WarmStart::Advance(0.02).steps(0.25), Some(0.08));
+        assert_eq!(WarmStart::Keep.every(0.02).steps(0.25), Some(0.0));
+        assert_eq!(WarmStart::Off.every(0.02).steps(0.25), None);
+    }
 }

@@ -2,9 +2,7 @@
 
 use crate::obstacles::{ABSENT, Disc};
 use crate::qp_buffers::QpBuffers;
-use crate::{
-    Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, WarmStart, finish_tick,
-};
+use crate::{Layout, MpcError, MpcSettings, MpcSolution, Reference, TickInputs, finish_tick};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{CscMatrix, QpProblem, QpSettings, QpSolver, csc_from_pattern};
@@ -167,18 +165,15 @@ impl<S: QpSolver> LinearMpc<S> {
             &mut self.active,
             sol,
         );
-        // Warm start for the next solve: the primal, shifted by one step
-        // unless the settings keep it as it is.
+        // Warm start for the next solve: the primal, moved forward as the
+        // settings say (`MpcSettings::warm_start`).
         let warm = self.asm.settings.warm_start;
+        let steps = warm.steps(self.asm.settings.dt);
         self.asm.qp.keep_warm(
             &qp.x,
             &qp.y,
-            sol.status.is_success() && warm != WarmStart::Off,
-            |x, _| {
-                if warm == WarmStart::Shift {
-                    l.shift(x);
-                }
-            },
+            sol.status.is_success() && steps.is_some(),
+            |x, _| l.advance(x, steps.unwrap_or(0.0)),
         );
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();

@@ -283,11 +283,9 @@ impl<B: NlpSolver> NonlinearMpc<B> {
         }
         w[tail..tail + lay.m * lay.n].copy_from_slice(&sol.u);
         w[tail + lay.m * lay.n..].copy_from_slice(slacks);
-        let warm = self.settings.warm_start;
-        if warm == WarmStart::Shift {
-            lay.shift(w);
-        }
-        self.has_warm = sol.status.is_success() && warm != WarmStart::Off;
+        let steps = self.settings.warm_start.steps(self.settings.dt);
+        lay.advance(w, steps.unwrap_or(0.0));
+        self.has_warm = sol.status.is_success() && steps.is_some();
         std::mem::swap(&mut self.warm_ids, &mut self.ids);
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();

@@ -2,7 +2,9 @@
 //! structure ([`OcpQp`]), solved in time linear in the horizon.
 
 use crate::obstacles::{Disc, fill_disc_table, slack_need};
-use crate::{MpcError, MpcSettings, MpcSolution, Reference, TickInputs, WarmStart, finish_tick};
+use crate::{
+    MpcError, MpcSettings, MpcSolution, Reference, TickInputs, advance_blocks, finish_tick,
+};
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{OcpDims, OcpQp, QpSettings, RiccatiQp};
@@ -203,13 +205,11 @@ impl StagewiseLinearMpc {
         );
         // The next guess: these inputs (shifted by a step unless the
         // settings keep them) and slacks.
-        let warm = self.settings.warm_start;
-        self.warm = sol.status.is_success() && warm != WarmStart::Off;
-        if self.warm {
+        let steps = self.settings.warm_start.steps(self.settings.dt);
+        self.warm = sol.status.is_success() && steps.is_some();
+        if let Some(steps) = steps.filter(|_| self.warm) {
             self.guess_u.copy_from_slice(&ocp.u);
-            if warm == WarmStart::Shift && n > 1 {
-                self.guess_u.copy_within(m.., 0);
-            }
+            advance_blocks(&mut self.guess_u, m, steps);
             self.guess_p.copy_from_slice(&ocp.p);
         }
         self.inputs = inputs;
@@ -390,13 +390,11 @@ impl StagewiseNonlinearMpc {
             sol,
         );
         // The next tick starts from these inputs, shifted a step.
-        let warm = self.settings.warm_start;
-        self.warm = sol.status.is_success() && warm != WarmStart::Off;
-        if self.warm {
+        let steps = self.settings.warm_start.steps(self.settings.dt);
+        self.warm = sol.status.is_success() && steps.is_some();
+        if let Some(steps) = steps.filter(|_| self.warm) {
             self.warm_u.copy_from_slice(&self.u);
-            if warm == WarmStart::Shift && n > 1 {
-                self.warm_u.copy_within(m.., 0);
-            }
+            advance_blocks(&mut self.warm_u, m, steps);
         }
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();

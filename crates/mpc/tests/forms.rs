@@ -459,3 +459,85 @@ fn both_forms_track_a_path_with_an_arc() {
         assert!(end < 0.03, "{backend}: {end} m from the goal");
     }
 }
+
+/// A 50 Hz loop (tick 0.02 s, dt 0.25 s) past an obstacle: each tick the
+/// robot applies the first input for the tick and the reference runs on
+/// with the clock. `WarmStart::Advance(tick)` starts the real-time
+/// iteration where the last solution says the robot now is; `Shift` starts
+/// it 12.5 ticks ahead. Measured: the RTI's J exceeds the converged SQP's
+/// by 3.1 % on average with `Advance(0.02)`, 4.5 % with `Keep`, 24.7 % with
+/// `Shift`, with 536 / 505 / 1164 QP iterations over the 150 ticks. The
+/// LMPC's optimum does not depend on the guess. `Advance(dt)` is `Shift`
+/// and `Advance(0)` is `Keep`, bit for bit.
+#[test]
+fn the_warm_start_advances_with_the_loop() {
+    use sidestep_mpc::WarmStart;
+    let robot = Arc::new(Humanoid::new());
+    let obstacles = [Obstacle::new(Point2::new(2.0, 0.1), 0.3).unwrap()];
+    let base = MpcSettings::defaults_for(robot.as_ref());
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(5.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let sampling = base.sampling(1.0, 3);
+    // (mean relative J excess of `backend` over the converged SQP, its
+    // iterations, its objectives), 150 ticks.
+    let run = |backend: Backend, warm: WarmStart| {
+        let s = MpcSettings {
+            warm_start: warm,
+            ..base.clone()
+        };
+        let mut tracker = backend.build(robot.clone(), s.clone()).unwrap();
+        let mut full = Backend::SQP_DENSE.build(robot.clone(), s).unwrap();
+        let (mut x, mut reference) = ([0.0, 0.0, 0.0], Reference::default());
+        let (mut excess, mut iterations, mut objectives) = (0.0, 0, Vec::new());
+        for tick in 0..150 {
+            reference.fill_along_path(&path, None, x[2], &sampling, 0.02 * f64::from(tick));
+            let sol = tracker.solve(&x, &reference, &obstacles).unwrap().clone();
+            let best = full.solve(&x, &reference, &obstacles).unwrap().objective;
+            excess += (sol.objective - best) / best / 150.0;
+            iterations += sol.iterations;
+            objectives.push(sol.objective);
+            x = robot.step(&x, &sol.u[..3], 0.02);
+        }
+        (excess, iterations, objectives)
+    };
+    let rti = Backend::SQP_RTI_DENSE;
+    let (advanced, it_advanced, j_advanced) = run(rti, WarmStart::Advance(0.02));
+    let (shifted, it_shifted, j_shifted) = run(rti, WarmStart::Shift);
+    let (kept, _, j_kept) = run(rti, WarmStart::Keep);
+    assert!(
+        advanced < 0.04 && kept > advanced && shifted > 0.2,
+        "{advanced} {kept} {shifted}"
+    );
+    assert!(2 * it_advanced < it_shifted, "{it_advanced} {it_shifted}");
+    assert_eq!(run(rti, WarmStart::Advance(base.dt)).2, j_shifted);
+    assert_eq!(run(rti, WarmStart::Advance(0.0)).2, j_kept);
+    assert_ne!(j_advanced, j_kept);
+    let lmpc = |warm| run(Backend::DENSE, warm).2;
+    for (a, b) in lmpc(WarmStart::Advance(0.02))
+        .iter()
+        .zip(lmpc(WarmStart::Off))
+    {
+        assert!((a - b).abs() <= 1e-9 * b, "{a} {b}");
+    }
+}
+
+/// A bad `Advance` is named.
+#[test]
+fn a_negative_advance_is_refused() {
+    use sidestep_mpc::{MpcError, WarmStart};
+    let robot = Humanoid::new();
+    for t in [-0.01, f64::NAN, f64::INFINITY] {
+        let s = MpcSettings {
+            warm_start: WarmStart::Advance(t),
+            ..MpcSettings::defaults_for(&robot)
+        };
+        assert!(
+            matches!(s.validate(&robot), Err(MpcError::BadSetting { ref field, .. }) if field == "warm_start"),
+            "{t}"
+        );
+    }
+}

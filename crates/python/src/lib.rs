@@ -628,6 +628,14 @@ impl Solution {
     }
 }
 
+/// `warm_start`: a name, or the seconds between two solves
+/// (`WarmStart::Advance`).
+#[derive(FromPyObject)]
+enum WarmArg {
+    Seconds(f64),
+    Name(String),
+}
+
 /// A cf-MPC tracker (either form, any backend), warm-started between
 /// solves.
 #[pyclass(module = "sidestep", frozen)]
@@ -640,7 +648,7 @@ impl Tracker {
     #[new]
     #[pyo3(signature = (backend = "dense", *, model = "humanoid", radius = None, horizon = 10, dt = 0.25,
                         q = (10.0, 10.0, 1.0), r = None, rho = 1000.0, u_min = None, u_max = None,
-                        obstacle_range = 3.0, max_obstacles = 8, warm_start = "shift",
+                        obstacle_range = 3.0, max_obstacles = 8, warm_start = None,
                         tolerance = None, max_iter = None, time_limit = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
@@ -657,7 +665,7 @@ impl Tracker {
         u_max: Option<Vec<f64>>,
         obstacle_range: f64,
         max_obstacles: usize,
-        warm_start: &str,
+        warm_start: Option<WarmArg>,
         tolerance: Option<f64>,
         max_iter: Option<u32>,
         time_limit: Option<f64>,
@@ -704,17 +712,23 @@ impl Tracker {
             bounds,
             obstacle_range,
             max_obstacles,
-            warm_start: match warm_start {
-                "shift" => WarmStart::Shift,
-                "keep" => WarmStart::Keep,
-                "off" => WarmStart::Off,
-                other => {
-                    return Err(bad(
-                        py,
-                        "warm_start",
-                        format!("unknown {other:?} (expected shift, keep or off)"),
-                    ));
-                }
+            warm_start: match warm_start.unwrap_or(WarmArg::Name("shift".into())) {
+                WarmArg::Seconds(t) => WarmStart::Advance(t),
+                WarmArg::Name(name) => match name.as_str() {
+                    "shift" => WarmStart::Shift,
+                    "keep" => WarmStart::Keep,
+                    "off" => WarmStart::Off,
+                    other => {
+                        return Err(bad(
+                            py,
+                            "warm_start",
+                            format!(
+                                "unknown {other:?} (expected shift, keep, off or the seconds \
+                                 between solves)"
+                            ),
+                        ));
+                    }
+                },
             },
         };
         let mpc_error = |e: &sidestep::mpc::MpcError| input_error(py, &RustInputError::from_mpc(e));

@@ -135,6 +135,14 @@ def test_solver_limits_and_warm_start():
     again = keep.solve((0.0, 0.0, 0.0), ref, obstacles)
     assert again.objective == pytest.approx(first.objective, rel=1e-9)
     assert again.iterations <= first.iterations
+    # Seconds between solves: 0 keeps the solution, dt shifts it a step.
+    for seconds, name in [(0.0, "keep"), (0.25, "shift")]:
+        a = sidestep.Tracker("sqp-rti-dense", warm_start=seconds)
+        b = sidestep.Tracker("sqp-rti-dense", warm_start=name)
+        for _ in range(3):
+            ja = a.solve((0.0, 0.0, 0.0), ref, obstacles).objective
+            jb = b.solve((0.0, 0.0, 0.0), ref, obstacles).objective
+            assert ja == jb
 
 
 def test_unicycle_has_two_inputs():
@@ -166,6 +174,7 @@ def test_unicycle_has_two_inputs():
         (lambda: sidestep.Tracker(max_iter=0), "max_iter"),
         (lambda: sidestep.Tracker(time_limit=-1.0), "time_limit"),
         (lambda: sidestep.Tracker(warm_start="sometimes"), "warm_start"),
+        (lambda: sidestep.Tracker(warm_start=-0.02), "warm_start"),
         (lambda: sidestep.run_episode(1, backend="gurobi"), "backend"),
     ],
 )

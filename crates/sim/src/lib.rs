@@ -117,7 +117,10 @@ pub struct Stack {
     pub planner_settings: PlannerSettings,
     /// MPC backend.
     pub tracker: Backend,
-    /// MPC settings.
+    /// MPC settings. The tracker runs every [`Scenario::tick`], so a
+    /// [`WarmStart::Shift`](sidestep_mpc::WarmStart::Shift) warm start is
+    /// advanced by the tick rather than a whole step
+    /// ([`Stack::build_tracker`]).
     pub mpc: MpcSettings,
     /// Hand the MPC the obstacles (false: the ablation without constraints).
     pub constraints: bool,
@@ -242,6 +245,29 @@ impl Default for Stack {
             outrun: Some(Outrun::default()),
             field: true,
         }
+    }
+}
+
+impl Stack {
+    /// The stack's tracker for `robot` in `scenario`: its backend with its
+    /// MPC settings, the warm start [`WarmStart::Shift`] replaced by
+    /// [`WarmStart::Advance`] of the scenario's tick (the loop solves every
+    /// tick, not every MPC step; [`WarmStart::every`]).
+    ///
+    /// [`WarmStart::Shift`]: sidestep_mpc::WarmStart::Shift
+    /// [`WarmStart::Advance`]: sidestep_mpc::WarmStart::Advance
+    /// [`WarmStart::every`]: sidestep_mpc::WarmStart::every
+    ///
+    /// # Errors
+    /// Invalid MPC settings, or a backend not in this build.
+    pub fn build_tracker(
+        &self,
+        scenario: &Scenario,
+        robot: Arc<dyn RobotModel>,
+    ) -> Result<Box<dyn Tracker>, sidestep_mpc::MpcError> {
+        let mut mpc = self.mpc.clone();
+        mpc.warm_start = mpc.warm_start.every(scenario.tick);
+        self.tracker.build(robot, mpc)
     }
 }
 
@@ -425,7 +451,7 @@ pub fn run_episode(
     observer: &mut dyn Observer,
 ) -> Result<EpisodeReport, SimError> {
     let robot = Arc::new(Humanoid::new());
-    let tracker = stack.tracker.build(robot.clone(), stack.mpc.clone())?;
+    let tracker = stack.build_tracker(scenario, robot.clone())?;
     run_with_tracker(
         scenario,
         stack,

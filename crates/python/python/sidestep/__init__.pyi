@@ -174,15 +174,17 @@ class Tracker:
         u_max: Optional[Sequence[float]] = None,
         obstacle_range: float = 3.0,
         max_obstacles: int = 8,
-        warm_start: Literal["shift", "keep", "off"] = "shift",
+        warm_start: Union[Literal["shift", "keep", "off"], float] = "shift",
         tolerance: Optional[float] = None,
         max_iter: Optional[int] = None,
         time_limit: Optional[float] = None,
     ) -> None:
         """A tracker of ``backend``'s preset (SPEC §6 names) for ``model``.
 
-        ``warm_start``: the last solution shifted one step (a loop), kept
-        (re-solving one tick) or none. ``tolerance``, ``max_iter`` and
+        ``warm_start``: the last solution shifted one step (a loop that
+        solves every ``dt``), moved forward by a number of seconds (a loop
+        that solves more often: ``0.02`` at 50 Hz, interpolated between
+        steps), kept (re-solving one tick) or none. ``tolerance``, ``max_iter`` and
         ``time_limit`` (s) replace the backend's solver settings (QP
         tolerances and iterations for the LMPC, outer iterations for the NMPC).
         """
