@@ -11,12 +11,13 @@
 use nalgebra::Matrix3;
 
 /// Sensitivities `S_k`, k = 1..N, each 3 × (m·N) row-major; `S_k` is zero
-/// beyond column `m·k`.
+/// beyond column `m·k`. The state Jacobians `A_k` are kept for the Hessian.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Sensitivities {
     n: usize,
     m: usize,
     s: Vec<f64>,
+    a: Vec<Matrix3<f64>>,
 }
 
 impl Sensitivities {
@@ -25,6 +26,7 @@ impl Sensitivities {
             n,
             m,
             s: vec![0.0; 3 * m * n * n],
+            a: vec![Matrix3::zeros(); n],
         }
     }
 
@@ -49,6 +51,7 @@ impl Sensitivities {
         let nu = m * n;
         for k in 0..n {
             let (a, b) = jacobians(k);
+            self.a[k] = a;
             let (prev, cur) = self.s.split_at_mut(3 * nu * k);
             let cur = &mut cur[..3 * nu];
             cur.fill(0.0);
@@ -81,34 +84,36 @@ impl Sensitivities {
 
     /// The upper triangle of `2 Σ_k S_kᵀ Q S_k + 2 diag(r…)`, column by column
     /// (`(row, col)` for `col` in `0..m·N`, `row` in `0..=col`), into `out`.
+    ///
+    /// In O(N²) rather than O(N³): with `P_N = Q` and
+    /// `P_j = Q + A_jᵀ P_{j+1} A_j` (the cost-to-go of a state perturbation
+    /// at step j), the entries of input `u_j`'s columns are
+    /// `2 S_{j+1}ᵀ P_{j+1} B_j`, since every later state's sensitivity to
+    /// an earlier input passes through `X_{j+1}`.
     pub(crate) fn gauss_newton(&self, q: &[f64; 3], r: &[f64], out: &mut [f64]) {
-        self.weighted(|_| *q, r, out);
-    }
-
-    /// As [`Sensitivities::gauss_newton`] with a diagonal state weight per
-    /// step: `2 Σ_k S_kᵀ diag(q_k) S_k + 2 diag(r…)`.
-    pub(crate) fn weighted(&self, q: impl Fn(usize) -> [f64; 3], r: &[f64], out: &mut [f64]) {
         let (n, m) = (self.n, self.m);
         let nu = m * n;
-        out[..nu * (nu + 1) / 2].fill(0.0);
-        for k in 1..=n {
-            let sk = self.at(k);
-            let width = m * k;
-            for (i, &qi) in q(k).iter().enumerate() {
-                if qi == 0.0 {
-                    continue;
+        let qm = Matrix3::from_diagonal(&nalgebra::Vector3::new(q[0], q[1], q[2]));
+        let mut p = qm;
+        for j in (0..n).rev() {
+            // p = P_{j+1}; S_{j+1}'s block j is B_j.
+            let s = self.at(j + 1);
+            for c in 0..m {
+                let col = j * m + c;
+                let b = [s[col], s[nu + col], s[2 * nu + col]];
+                let mut g = [0.0; 3];
+                for (r, gr) in g.iter_mut().enumerate() {
+                    *gr = 2.0 * (p[(r, 0)] * b[0] + p[(r, 1)] * b[1] + p[(r, 2)] * b[2]);
                 }
-                let row = &sk[i * nu..i * nu + width];
-                for col in 0..width {
-                    let f = 2.0 * qi * row[col];
-                    if f == 0.0 {
-                        continue;
-                    }
-                    let base = col * (col + 1) / 2;
-                    for (o, s) in out[base..=base + col].iter_mut().zip(&row[..=col]) {
-                        *o += f * s;
-                    }
+                let base = col * (col + 1) / 2;
+                let (s0, s1, s2) = (&s[..=col], &s[nu..=nu + col], &s[2 * nu..=2 * nu + col]);
+                for (row, o) in out[base..=base + col].iter_mut().enumerate() {
+                    *o = s0[row] * g[0] + s1[row] * g[1] + s2[row] * g[2];
                 }
+            }
+            if j >= 1 {
+                let a = &self.a[j];
+                p = qm + a.transpose() * p * a;
             }
         }
         for col in 0..nu {
@@ -188,5 +193,47 @@ mod tests {
         // Σ_k k·S_k[0,·] = 1·[1 0 0 0 0 0] + 2·[2 0 1 0 0 0] + 3·[4 0 2 0 1 0].
         assert_eq!(g, vec![17.0, 0.0, 8.0, 0.0, 3.0, 0.0]);
         assert_eq!(s.apply(2, &[1.0, 0.0, 1.0, 0.0, 5.0, 5.0]), [3.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn the_hessian_recursion_matches_the_sum_over_steps() {
+        // Jacobians that vary by step, nothing zero: the O(N²) recursion
+        // against 2 Σ_k S_kᵀ Q S_k + 2R summed directly.
+        let (n, m) = (6, 3);
+        let mut s = Sensitivities::new(n, m);
+        s.fill(|k| {
+            let f = k as f64;
+            let a = Matrix3::from_fn(|i, j| {
+                if i == j {
+                    1.0
+                } else {
+                    0.1 * (f + 1.0) / (1.0 + (i + 2 * j) as f64)
+                }
+            });
+            let b = Matrix3::from_fn(|i, j| {
+                0.25 * (1.0 + 0.3 * f).cos() * (1.0 + i as f64 - 0.5 * j as f64)
+            });
+            (a, b)
+        });
+        let (q, r) = ([10.0, 7.0, 1.5], [0.1, 0.2, 0.3]);
+        let nu = n * m;
+        let mut h = vec![0.0; nu * (nu + 1) / 2];
+        s.gauss_newton(&q, &r, &mut h);
+        for col in 0..nu {
+            for row in 0..=col {
+                let mut want = if row == col { 2.0 * r[col % m] } else { 0.0 };
+                for k in 1..=n {
+                    let sk = s.at(k);
+                    want += (0..3)
+                        .map(|i| 2.0 * q[i] * sk[i * nu + row] * sk[i * nu + col])
+                        .sum::<f64>();
+                }
+                let got = h[col * (col + 1) / 2 + row];
+                assert!(
+                    (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                    "({row}, {col}): {got} vs {want}"
+                );
+            }
+        }
     }
 }

@@ -25,9 +25,14 @@ enum Guess {
     Optimal,
     /// Some inequality multiplier is below the threshold.
     NegativeDual(f64),
-    /// A constraint outside the set is violated, or the set is degenerate.
-    Infeasible,
+    /// A constraint outside the set is violated.
+    Violated,
+    /// The set is degenerate (dependent normals, or more than `n`).
+    Degenerate,
 }
+
+/// Attempts of [`DenseQp::solve_guess`] before the dual method starts cold.
+const GUESS_ROUNDS: u32 = 4;
 
 /// One inequality `s·a_rowᵀx ≥ s·bound` (or an equality when `eq`).
 #[derive(Clone, Copy)]
@@ -76,6 +81,8 @@ pub struct DenseQp {
     g_m: Vec<f64>,
     g_s: Vec<f64>,
     g_rhs: Vec<f64>,
+    /// The unconstrained minimum `−H⁻¹q` of the guessed solve.
+    g_x0: Vec<f64>,
     l: Vec<f64>,
     u: Vec<f64>,
     setup_l: Vec<f64>,
@@ -202,9 +209,15 @@ impl DenseQp {
 
     /// `v ← L⁻¹ v` (forward substitution with the row-major factor).
     fn forward(&self, v: &mut [f64]) {
+        self.forward_from(v, 0);
+    }
+
+    /// As [`DenseQp::forward`] for a `v` that is zero before `start` (a
+    /// bound's normal): the result is too, so those rows are skipped.
+    fn forward_from(&self, v: &mut [f64], start: usize) {
         let (n, l) = (self.n, &self.r);
-        for i in 0..n {
-            let lo = self.first[i];
+        for i in start..n {
+            let lo = self.first[i].max(start);
             let s = v[i] - dot(&l[i * n + lo..i * n + i], &v[lo..i]);
             v[i] = s / l[i * n + i];
         }
@@ -305,11 +318,15 @@ impl DenseQp {
         self.is_active[con] = false;
     }
 
-    /// The guessed active set, tried directly ([`DenseQp::solve_active`]);
-    /// when only some multipliers come out negative — the guess held a row
-    /// that is no longer active, as a shifted guess often does — those rows
-    /// are dropped and the rest tried once more.
-    fn solve_guess(&mut self, x: &mut [f64], tol: f64) -> bool {
+    /// The guessed active set, tried directly ([`DenseQp::solve_active`]),
+    /// and repaired up to [`GUESS_ROUNDS`] times: rows whose multipliers
+    /// come out negative — the guess held a row that is no longer active,
+    /// as a shifted guess often does — are dropped, and constraints the
+    /// solution violates are added (a primal active-set step on many rows
+    /// at once). Each round is one direct solve; only a KKT point is
+    /// accepted, so a guess that does not settle costs the rounds and then
+    /// the cold start. Returns the rounds it took, `None` when it did not.
+    fn solve_guess(&mut self, x: &mut [f64], tol: f64) -> Result<u32, u32> {
         // Map the guessed rows onto constraints.
         self.active.clear();
         for gi in 0..self.guess.len() {
@@ -322,7 +339,7 @@ impl DenseQp {
                 upper
             };
             if ci == usize::MAX {
-                return false;
+                return Err(0);
             }
             if self.is_active[ci] {
                 continue;
@@ -330,44 +347,78 @@ impl DenseQp {
             self.is_active[ci] = true;
             self.active.push(ci);
         }
-        match self.solve_active(x, tol) {
-            Guess::Optimal => true,
-            Guess::Infeasible => false,
-            Guess::NegativeDual(threshold) => {
-                let (mut a, rhs, cons) = (0, &self.g_rhs, &self.cons);
-                let is_active = &mut self.is_active;
-                self.active.retain(|&ci| {
-                    let keep = cons[ci].eq || rhs[a] >= threshold;
-                    a += 1;
-                    is_active[ci] = keep;
-                    keep
-                });
-                self.solve_active(x, tol) == Guess::Optimal
+        // x₀ = −H⁻¹q = −L⁻ᵀL⁻¹q, the same in every round.
+        for (xi, &qi) in self.g_x0.iter_mut().zip(&self.q) {
+            *xi = -qi;
+        }
+        let mut x0 = std::mem::take(&mut self.g_x0);
+        self.forward(&mut x0);
+        self.backward(&mut x0);
+        self.g_x0 = x0;
+        // Columns of M = L⁻¹N already computed, for `active[..known]`.
+        let mut known = 0;
+        // Each round counts as an iteration of the budget.
+        let rounds = GUESS_ROUNDS.min(self.settings.max_iter);
+        for round in 1..=rounds {
+            match self.solve_active(x, tol, known) {
+                Guess::Optimal => return Ok(round),
+                Guess::Degenerate => return Err(round),
+                Guess::NegativeDual(threshold) => {
+                    // Drop those rows, and their columns of M.
+                    let n = self.n;
+                    let mut kept = 0;
+                    for a in 0..self.active.len() {
+                        let ci = self.active[a];
+                        if self.cons[ci].eq || self.g_rhs[a] >= threshold {
+                            self.active[kept] = ci;
+                            self.g_m.copy_within(a * n..(a + 1) * n, kept * n);
+                            kept += 1;
+                        } else {
+                            self.is_active[ci] = false;
+                        }
+                    }
+                    self.active.truncate(kept);
+                    known = kept;
+                }
+                Guess::Violated => {
+                    known = self.active.len();
+                    for ci in 0..self.cons.len() {
+                        if !self.is_active[ci] && self.violated(self.cons[ci], x, tol) {
+                            self.is_active[ci] = true;
+                            self.active.push(ci);
+                        }
+                    }
+                }
             }
         }
+        Err(rounds)
+    }
+
+    /// The constraint fails at `x` by more than the tolerance (an equality
+    /// on either side).
+    fn violated(&self, con: Con, x: &[f64], tol: f64) -> bool {
+        let (s, scale) = (self.slack(con, x), tol * (1.0 + self.bound(con).abs()));
+        s < -scale || (con.eq && s > scale)
     }
 
     /// One direct solve with the active set as equalities, from the
-    /// Cholesky factor alone: `x₀ = −H⁻¹q`, `M = L⁻¹N`,
+    /// Cholesky factor alone: `x₀ = −H⁻¹q` (in `g_x0`), `M = L⁻¹N` (its
+    /// first `known` columns already in `g_m`),
     /// `(MᵀM) λ = b − Nᵀx₀`, `x = x₀ + L⁻ᵀMλ`. Optimal, and left as the
     /// active set with its multipliers, when every inequality multiplier is
     /// non-negative and every other constraint holds (KKT).
-    fn solve_active(&mut self, x: &mut [f64], tol: f64) -> Guess {
+    fn solve_active(&mut self, x: &mut [f64], tol: f64, known: usize) -> Guess {
         let (n, q) = (self.n, self.active.len());
-        if q == 0 || q > n {
-            return Guess::Infeasible;
+        if q > n {
+            return Guess::Degenerate;
         }
-        // x₀ = −H⁻¹q = −L⁻ᵀL⁻¹q.
-        for (xi, &qi) in x.iter_mut().zip(&self.q) {
-            *xi = -qi;
-        }
-        self.forward(x);
-        self.backward(x);
-        // M = L⁻¹ N (= JᵀN), column by column.
+        x.copy_from_slice(&self.g_x0);
+        // M = L⁻¹ N (= JᵀN), column by column; the first `known` are kept
+        // from the last round.
         let mut m_buf = std::mem::take(&mut self.g_m);
-        m_buf.clear();
+        // Every new entry is written below.
         m_buf.resize(n * q, 0.0);
-        for (a, &ci) in self.active.iter().enumerate() {
+        for (a, &ci) in self.active.iter().enumerate().skip(known) {
             let con = self.cons[ci];
             let col = &mut m_buf[a * n..(a + 1) * n];
             for (dst, &v) in col
@@ -376,7 +427,8 @@ impl DenseQp {
             {
                 *dst = con.sign * v;
             }
-            self.forward(col);
+            let start = col.iter().position(|&v| v != 0.0).unwrap_or(n);
+            self.forward_from(col, start);
         }
         self.g_m = m_buf;
         // S = MᵀM (lower triangle, row-major q × q), factor in place.
@@ -394,7 +446,7 @@ impl DenseQp {
                     - dot(&self.g_s[i * q..i * q + c], &self.g_s[c * q..c * q + c]);
                 if c == i {
                     if v.is_nan() || v <= 1e-12 * (1.0 + self.g_s[i * q + i].abs()) {
-                        return Guess::Infeasible;
+                        return Guess::Degenerate;
                     }
                     self.g_s[i * q + i] = v.sqrt();
                 } else {
@@ -443,12 +495,8 @@ impl DenseQp {
             return Guess::NegativeDual(threshold);
         }
         for ci in 0..self.cons.len() {
-            if self.is_active[ci] {
-                continue;
-            }
-            let con = self.cons[ci];
-            if self.slack(con, x) < -tol * (1.0 + self.bound(con).abs()) {
-                return Guess::Infeasible;
+            if !self.is_active[ci] && self.violated(self.cons[ci], x, tol) {
+                return Guess::Violated;
             }
         }
         self.mult.clear();
@@ -468,11 +516,14 @@ impl DenseQp {
         self.mult.clear();
         self.is_active.iter_mut().for_each(|a| *a = false);
         let tol = self.settings.eps_abs;
-        let guessed = !self.guess.is_empty() && self.solve_guess(x, tol);
+        // An empty guess is tried too: the unconstrained minimum, when
+        // feasible, needs no inverse.
+        let guessed = self.solve_guess(x, tol);
         self.guess.clear();
-        if guessed {
-            return (SolveStatus::Solved, 1);
-        }
+        let spent = match guessed {
+            Ok(rounds) => return (SolveStatus::Solved, rounds),
+            Err(rounds) => rounds,
+        };
         self.active.clear();
         self.mult.clear();
         self.is_active.iter_mut().for_each(|a| *a = false);
@@ -487,7 +538,7 @@ impl DenseQp {
         for c in 0..n {
             axpy(-self.d[c], &self.j[c * n..(c + 1) * n], x);
         }
-        let mut iters = 0u32;
+        let mut iters = spent;
         loop {
             // Most violated constraint (relative to its size); equalities
             // are taken in order until all are active.
@@ -662,6 +713,7 @@ impl QpSolver for DenseQp {
             g_m: Vec::with_capacity(n * n),
             g_s: Vec::with_capacity(n * n),
             g_rhs: Vec::with_capacity(n),
+            g_x0: vec![0.0; n],
             settings: *settings,
             p_pattern,
             a_pattern,
@@ -709,11 +761,8 @@ impl QpSolver for DenseQp {
         check_update("P values", values, self.p_pattern.len())?;
         self.factored = false;
         let n = self.n;
-        // A complete upper triangle overwrites every entry; otherwise the
-        // entries outside the pattern are zero.
-        if self.p_pattern.len() != n * (n + 1) / 2 {
-            self.h.fill(0.0);
-        }
+        // The entries outside the pattern are zero from setup on and never
+        // written.
         for (&(r, c), &v) in self.p_pattern.iter().zip(values) {
             self.h[c * n + r] = v;
             self.h[r * n + c] = v;

@@ -305,9 +305,9 @@ fn bad_problems_are_typed_errors() {
 
 /// A guess holding a row that is no longer active (as a shifted warm start
 /// often does) is repaired: the row with the negative multiplier is dropped
-/// and the rest solved directly — one step, where the full method adds the
-/// two active rows one at a time. min ½|x|² − Σx, x₁ ≤ ½, x₂ ≤ ½, x₃ ≤ 5:
-/// x = (½, ½, 1).
+/// and the rest solved directly — two direct solves. Without a guess the
+/// unconstrained minimum violates two rows, which are added at once: two
+/// solves as well. min ½|x|² − Σx, x₁ ≤ ½, x₂ ≤ ½, x₃ ≤ 5: x = (½, ½, 1).
 #[test]
 fn a_guess_with_a_stale_row_is_repaired() {
     let eye = || CscMatrix::new(3, 3, vec![0, 1, 2, 3], vec![0, 1, 2], vec![1.0; 3]);
@@ -327,9 +327,31 @@ fn a_guess_with_a_stale_row_is_repaired() {
     d.warm_start(&cold.x, &[1.0, 1.0, 1.0]);
     let hot = d.solve().unwrap().clone();
     assert_eq!(hot.status, SolveStatus::Solved);
-    assert_eq!(hot.iterations, 1, "taken from the repaired guess");
+    assert_eq!(hot.iterations, 2, "the guess, then its repair");
     for (got, want) in hot.x.iter().zip([0.5, 0.5, 1.0]) {
         assert!((got - want).abs() < 1e-12, "{:?}", hot.x);
     }
     assert!(hot.y[2].abs() < 1e-12 && (hot.y[0] - 0.5).abs() < 1e-12);
+}
+
+/// An equality that the unconstrained minimum misses on its upper side is
+/// still enforced: min ½|x|² with x₁ + x₂ = −1 gives x = (−½, −½), y = −½
+/// (the first try, the unconstrained minimum 0, has x₁ + x₂ above −1).
+#[test]
+fn an_equality_above_the_unconstrained_minimum_is_enforced() {
+    let qp = QpProblem::new(
+        CscMatrix::new(2, 2, vec![0, 1, 2], vec![0, 1], vec![1.0; 2]),
+        vec![0.0; 2],
+        CscMatrix::new(1, 2, vec![0, 1, 2], vec![0, 0], vec![1.0; 2]),
+        vec![-1.0],
+        vec![-1.0],
+    )
+    .unwrap();
+    let mut d = DenseQp::setup(&qp, &QpSettings::default()).unwrap();
+    let sol = d.solve().unwrap();
+    assert_eq!(sol.status, SolveStatus::Solved);
+    for v in &sol.x {
+        assert!((v + 0.5).abs() < 1e-12, "{:?}", sol.x);
+    }
+    assert!((sol.y[0].abs() - 0.5).abs() < 1e-12, "{:?}", sol.y);
 }
