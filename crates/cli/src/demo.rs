@@ -75,11 +75,30 @@ pub fn run(out: &FsPath, mcap: Option<&FsPath>) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The unit of the default stack's slack (SPEC §5: m² in the NMPC, m in
+/// the LMPC).
+fn slack_unit() -> &'static str {
+    match Stack::default().tracker.form() {
+        sidestep::mpc::Form::Linear => "m",
+        sidestep::mpc::Form::Nonlinear => "m²",
+    }
+}
+
+/// The default stack's tracker: its form and backend, `NMPC (sqp-dense)`.
+fn tracker_label() -> String {
+    let b = Stack::default().tracker;
+    let form = match b.form() {
+        sidestep::mpc::Form::Linear => "LMPC",
+        sidestep::mpc::Form::Nonlinear => "NMPC",
+    };
+    format!("{form} ({b})")
+}
+
 fn print_summary(r: &EpisodeReport) {
     let us = |d: std::time::Duration| d.as_secs_f64() * 1e6;
     println!(
-        "ARTEMIS vs four opponents (two interceptors), DAVG + LMPC ({}), σ = 5 cm, FOV 120°",
-        Stack::default().tracker
+        "ARTEMIS vs four opponents (two interceptors), DAVG + {}, σ = 5 cm, FOV 120°",
+        tracker_label()
     );
     // The closed-loop table decides the shape (docs/DESIGN.md, "Exact
     // discs in the loop"): tuned on seeds 1, 1000, 2000, reported on
@@ -229,8 +248,8 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
         10.0,
         20.0,
         &format!(
-            "DAVG + LMPC ({}): {} in {:.1} s, {} collisions, min clearance {:.2} m",
-            Stack::default().tracker,
+            "DAVG + {}: {} in {:.1} s, {} collisions, min clearance {:.2} m",
+            tracker_label(),
             if report.reached {
                 "reached the ball"
             } else {
@@ -285,9 +304,10 @@ fn svg(s: &Scenario, rec: &Recorder, report: &EpisodeReport) -> String {
     // Time series panel: three plots with axis ticks and labels.
     let top = field_px + 10.0;
     let (left, w) = (60.0, svg.width_px() - 80.0);
+    let slack_label = format!("max slack ({})", slack_unit());
     let series: [(&str, &[f64], &str); 3] = [
         ("tracking error (m)", &rec.tracking_error, "#1565c0"),
-        ("max slack (m)", &rec.slack, "#d32f2f"),
+        (&slack_label, &rec.slack, "#d32f2f"),
         ("plan + solve (µs)", &rec.compute_us, "#2e7d32"),
     ];
     let h = PANEL / 3.0 - 24.0;
@@ -401,7 +421,7 @@ fn html(s: &Scenario, rec: &Recorder) -> String {
         })
         .collect();
     let data = json!({
-        "title": format!("sidestep demo: ARTEMIS vs four opponents (DAVG + LMPC {})", Stack::default().tracker),
+        "title": format!("sidestep demo: ARTEMIS vs four opponents (DAVG + {})", tracker_label()),
         "field": {"min": xy(s.field.min), "max": xy(s.field.max)},
         "zones": s.zones.iter().map(|z| z.vertices().iter().map(|&p| xy(p)).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "start": [s.start.position.x, s.start.position.y, s.start.theta],
@@ -409,6 +429,7 @@ fn html(s: &Scenario, rec: &Recorder) -> String {
         "robot_radius": sidestep::robot::Humanoid::new().radius(),
         "frame_dt": s.tick * FRAME_EVERY as f64,
         "frames": frames,
+        "slack_unit": slack_unit(),
         "series": {
             "t": rec.t,
             "tracking_error": rec.tracking_error,

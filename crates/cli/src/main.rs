@@ -94,9 +94,9 @@ enum Command {
         /// What the planner goes round: polygon (10 sides) or disc (exact).
         #[arg(long)]
         shape: Option<String>,
-        /// Tracker form: lmpc or nmpc.
-        #[arg(long, default_value = "lmpc")]
-        tracker: String,
+        /// Tracker form: nmpc (the stack's default) or lmpc.
+        #[arg(long)]
+        tracker: Option<String>,
         /// Backend: dense (default), clarabel, osqp, riccati (LMPC); sqp-dense (default), sqp, sqp-rti, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc, ipopt (NMPC).
         #[arg(long)]
         solver: Option<String>,
@@ -241,7 +241,7 @@ fn main() -> ExitCode {
             seed,
             planner: planner.as_deref(),
             shape: shape.as_deref(),
-            tracker: &tracker,
+            tracker: tracker.as_deref(),
             solver: solver.as_deref(),
             opponents,
             json,

@@ -17,7 +17,7 @@ pub struct SimArgs<'a> {
     pub seed: u64,
     pub planner: Option<&'a str>,
     pub shape: Option<&'a str>,
-    pub tracker: &'a str,
+    pub tracker: Option<&'a str>,
     pub solver: Option<&'a str>,
     pub opponents: usize,
     pub fast: bool,
@@ -55,16 +55,24 @@ fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
             .parse::<Shape>()
             .map_err(|e| CliError::input(format!("--shape: {e}")))?;
     }
+    // `--solver` alone picks its own form; `--tracker` alone its form's
+    // default backend; neither keeps the stack's.
     let form = match a.tracker {
-        "lmpc" => Form::Linear,
-        "nmpc" => Form::Nonlinear,
-        other => {
+        None => a
+            .solver
+            .and_then(|name| name.parse::<sidestep::mpc::Backend>().ok())
+            .map_or(s.tracker.form(), sidestep::mpc::Backend::form),
+        Some("lmpc") => Form::Linear,
+        Some("nmpc") => Form::Nonlinear,
+        Some(other) => {
             return Err(CliError::input(format!(
                 "--tracker: unknown tracker {other:?} (expected lmpc or nmpc)"
             )));
         }
     };
-    s.tracker = sidestep::files::backend_for(form, "--solver", a.solver)?;
+    if a.tracker.is_some() || a.solver.is_some() {
+        s.tracker = sidestep::files::backend_for(form, "--solver", a.solver)?;
+    }
     Ok(s)
 }
 
@@ -248,6 +256,18 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
                 },
             ));
         }
+        // The other form, on its default backend.
+        let (label, form) = match ours.tracker.form() {
+            Form::Nonlinear => ("(k) LMPC", Form::Linear),
+            Form::Linear => ("(k) NMPC", Form::Nonlinear),
+        };
+        runs.push((
+            format!("{label} ({})", form.default_backend()),
+            Stack {
+                tracker: form.default_backend(),
+                ..ours.clone()
+            },
+        ));
     }
     if let Some(path) = a.mcap {
         let first = match &scenario {

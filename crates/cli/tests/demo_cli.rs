@@ -95,7 +95,7 @@ fn sim_prints_a_table_and_json_records() {
         assert!(out.contains(text), "{out}");
     }
     for label in [
-        "davg + dense",
+        "davg + sqp-dense",
         "(a) no planner",
         "(b) no MPC obstacles",
         "(c) vg",
@@ -106,6 +106,7 @@ fn sim_prints_a_table_and_json_records() {
         "(g) no field",
         "(i) no outrunning",
         "(j) no track filter",
+        "(k) LMPC (dense)",
     ] {
         assert!(out.contains(label), "{out}");
     }
@@ -135,6 +136,10 @@ fn sim_prints_a_table_and_json_records() {
     assert_eq!(code, Some(2));
     let (code, _) = run(&["sim", "--tracker", "lmpc", "--solver", "sqp"]);
     assert_eq!(code, Some(2));
+    // `--solver` alone picks its form: the LMPC.
+    let (code, out) = run(&["sim", "--episodes", "1", "--solver", "dense"]);
+    assert_eq!(code, Some(0));
+    assert!(out.contains("davg + dense"), "{out}");
 }
 
 /// `demo --mcap` and `sim --mcap` write logs the `mcap` crate reads back,

@@ -781,11 +781,17 @@ impl Tracker {
     }
 }
 
-fn stack(py: Python<'_>, planner: &str, backend: &str) -> PyResult<Stack> {
+/// The simulator's default stack with `planner` and `backend` (the
+/// stack's, `sqp-dense`, when `None`).
+fn stack(py: Python<'_>, planner: &str, backend: Option<&str>) -> PyResult<Stack> {
+    let default = Stack::default();
     Ok(Stack {
         planner: Some(planner.parse().map_err(|e| bad(py, "planner", e))?),
-        tracker: backend.parse().map_err(|e| bad(py, "backend", e))?,
-        ..Stack::default()
+        tracker: match backend {
+            Some(name) => name.parse().map_err(|e| bad(py, "backend", e))?,
+            None => default.tracker,
+        },
+        ..default
     })
 }
 
@@ -796,13 +802,13 @@ fn sim_error(py: Python<'_>, e: &sidestep::sim::SimError) -> PyErr {
 /// One seeded random match (the `sidestep sim` episode of `seed`) as a
 /// record (dict of scalars).
 #[pyfunction]
-#[pyo3(signature = (seed = 1, *, opponents = 4, planner = "davg", backend = "dense"))]
+#[pyo3(signature = (seed = 1, *, opponents = 4, planner = "davg", backend = None))]
 fn run_episode<'py>(
     py: Python<'py>,
     seed: u64,
     opponents: usize,
     planner: &str,
-    backend: &str,
+    backend: Option<&str>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let stack = stack(py, planner, backend)?;
     let report = py
@@ -822,14 +828,14 @@ fn run_episode<'py>(
 /// `episodes` random matches from `seed` in parallel, as a list of records
 /// (`pandas.DataFrame(records)` takes it).
 #[pyfunction]
-#[pyo3(signature = (episodes = 100, seed = 1, *, opponents = 4, planner = "davg", backend = "dense"))]
+#[pyo3(signature = (episodes = 100, seed = 1, *, opponents = 4, planner = "davg", backend = None))]
 fn monte_carlo<'py>(
     py: Python<'py>,
     episodes: u64,
     seed: u64,
     opponents: usize,
     planner: &str,
-    backend: &str,
+    backend: Option<&str>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let stack = stack(py, planner, backend)?;
     let reports = py

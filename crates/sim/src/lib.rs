@@ -216,8 +216,10 @@ impl Default for Squeeze {
 }
 
 impl Default for Stack {
-    /// DAVG (10 sides, turn weight 0.3) + condensed LMPC on the dense
-    /// solver (the LMPC default backend), paper defaults,
+    /// DAVG (10 sides, turn weight 0.3) + the NMPC on the condensed SQP
+    /// (`sqp-dense`, the NMPC default backend: exact discs, where the
+    /// LMPC's tangent half-planes crowd a field of opponents; chosen on
+    /// the tuning seeds, docs/DESIGN.md), paper defaults,
     /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s, tracks
     /// filtered with gain 0.3, the default [`Squeeze`] feedback and the
     /// default [`Outrun`].
@@ -233,7 +235,7 @@ impl Default for Stack {
                 hysteresis: 0.3,
                 prediction: None,
             },
-            tracker: Backend::DENSE,
+            tracker: Backend::SQP_DENSE,
             mpc: MpcSettings::defaults_for(&robot),
             constraints: true,
             v_nom: 1.0,

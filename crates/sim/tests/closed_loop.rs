@@ -329,7 +329,7 @@ fn mpc_constraints_keep_the_margin() {
 }
 
 /// Slack feedback: the five random matches among seeds 1–500 where the
-/// stack without it collides (an interceptor closing the gap the plan goes
+/// LMPC stack without it collides (an interceptor closing the gap the plan goes
 /// through, found with `sidestep sim --episodes 500 --compare --json`);
 /// with it, the planner goes round the squeezing opponent and none collide.
 #[test]
@@ -341,10 +341,11 @@ fn slack_feedback_stops_threading_closing_gaps() {
             .map(|&s| episodes_with_a_collision(stack, s..s + 1))
             .sum::<u32>()
     };
-    // The seeds were found with unfiltered tracks (the filter alone saves
-    // two of them), so both stacks keep those.
+    // The seeds were found with the LMPC and unfiltered tracks (the filter
+    // alone saves two of them), so both stacks keep those.
     let base = Stack {
         track_gain: 1.0,
+        tracker: Backend::DENSE,
         ..Stack::default()
     };
     let without = hits(&Stack {

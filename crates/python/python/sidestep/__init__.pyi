@@ -197,9 +197,10 @@ class Tracker:
     def backend(self) -> BackendName: ...
 
 def run_episode(
-    seed: int = 1, *, opponents: int = 4, planner: PlannerName = "davg", backend: BackendName = "dense"
+    seed: int = 1, *, opponents: int = 4, planner: PlannerName = "davg", backend: Optional[BackendName] = None
 ) -> dict[str, Any]:
-    """One seeded random match of ``sidestep sim``, as a record."""
+    """One seeded random match of ``sidestep sim``, as a record (``backend``:
+    the simulator's stack's, ``sqp-dense``, when ``None``)."""
 
 def monte_carlo(
     episodes: int = 100,
@@ -207,6 +208,6 @@ def monte_carlo(
     *,
     opponents: int = 4,
     planner: PlannerName = "davg",
-    backend: BackendName = "dense",
+    backend: Optional[BackendName] = None,
 ) -> list[dict[str, Any]]:
     """Random matches of seeds seed..seed + episodes, in parallel; records for pandas."""
