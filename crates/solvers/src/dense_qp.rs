@@ -31,8 +31,10 @@ enum Guess {
     Degenerate,
 }
 
-/// Attempts of [`DenseQp::solve_guess`] before the dual method starts cold.
-const GUESS_ROUNDS: u32 = 4;
+/// Attempts of [`DenseQp::solve_guess`] before the dual method starts cold
+/// (profile ticks N = 20: every tick settles within 16; 4 rounds left four
+/// of 24 to the cold start).
+const GUESS_ROUNDS: u32 = 16;
 
 /// One inequality `s·a_rowᵀx ≥ s·bound` (or an equality when `eq`).
 #[derive(Clone, Copy)]
