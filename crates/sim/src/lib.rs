@@ -154,6 +154,13 @@ pub struct Stack {
     /// robot's radius) and round the scenario's no-go zones; `false` plans
     /// unbounded and ignores the zones (ablation).
     pub field: bool,
+    /// A solve stopped by its iteration or time limit (`MaxIterations`,
+    /// `MaxTime`) hands over its iterate, and the robot applies it instead
+    /// of the SPEC §5 fallback: with a work budget on the tracker
+    /// ([`Backend::with_limits`]) this bounds a tick without dropping to
+    /// the last good plan. The tick still counts as a solver failure, not
+    /// as a fallback. Off by default (the SPEC's fallback).
+    pub accept_overruns: bool,
 }
 
 /// Slack feedback: when the MPC has to relax an opponent's constraint by
@@ -246,6 +253,7 @@ impl Default for Stack {
             squeeze: Some(Squeeze::default()),
             outrun: Some(Outrun::default()),
             field: true,
+            accept_overruns: false,
         }
     }
 }

@@ -13,6 +13,7 @@ use sidestep_geometry::{Obstacle, Path, Point2, Pose, Rect, Vector2, side_of, wr
 use sidestep_graph::{Planner, PlannerSettings, Query};
 use sidestep_mpc::{Fallback, Reference, Tracker};
 use sidestep_robot::RobotModel;
+use sidestep_solvers::SolveStatus;
 use std::time::{Duration, Instant};
 
 /// When and where an opponent was last seen: time, position, velocity.
@@ -436,8 +437,21 @@ impl<'a> Pipeline<'a> {
             plan_time,
             solve_time,
         };
+        let usable = |sol: &sidestep_mpc::MpcSolution| {
+            sol.status.is_success()
+                || (self.stack.accept_overruns
+                    && matches!(
+                        sol.status,
+                        SolveStatus::MaxIterations | SolveStatus::MaxTime
+                    )
+                    && sol.u.len() >= m
+                    && sol.u.iter().all(|v| v.is_finite()))
+        };
         match result {
-            Ok(sol) if sol.status.is_success() => {
+            Ok(sol) if usable(sol) => {
+                if !sol.status.is_success() {
+                    self.report.solver_failures += 1;
+                }
                 if let Some(sq) = self.stack.squeeze.filter(|_| self.stack.constraints) {
                     for (&d, &(id, _)) in sol.slack.iter().zip(&self.seen_of) {
                         if d > sq.threshold {

@@ -160,6 +160,65 @@ fn injected_solver_failures_are_survived_by_the_fallback() {
     assert!(r.reached && r.collisions == 0, "{r:?}");
 }
 
+/// With `accept_overruns`, a solve stopped by its iteration limit hands
+/// its iterate to the robot: the same flaky tracker, no fallback at all,
+/// and the iterate's first input is what the robot applies on those ticks.
+#[test]
+fn accepted_overruns_apply_the_iterate() {
+    struct Inputs(Vec<[f64; 3]>);
+    impl sidestep_sim::Observer for Inputs {
+        fn tick(&mut self, r: &sidestep_sim::TickRecord<'_>) {
+            self.0.push(*r.state);
+        }
+    }
+    let stack = Stack {
+        accept_overruns: true,
+        ..Stack::default()
+    };
+    let run = |stack: &Stack, failed: MpcSolution| {
+        let inner = Backend::CLARABEL
+            .build(Arc::new(Humanoid::new()), stack.mpc.clone())
+            .unwrap();
+        let flaky = Box::new(Flaky {
+            inner,
+            calls: 0,
+            failed,
+        });
+        let scenario = Scenario::crossing(vec![Opponent::fixed(0.0, 0.1, 0.3)]);
+        let mut states = Inputs(Vec::new());
+        let r = run_with_tracker(
+            &scenario,
+            stack,
+            &Perception::perfect(),
+            5,
+            &Humanoid::new(),
+            flaky,
+            &mut states,
+        )
+        .unwrap();
+        (r, states.0)
+    };
+    let mut overrun = a_solution();
+    overrun.status = sidestep_solvers::SolveStatus::MaxIterations;
+    let (r, states) = run(&stack, overrun.clone());
+    assert!(r.solver_failures > 100, "{r:?}");
+    assert_eq!(r.fallbacks, 0);
+    assert!(r.reached && r.collisions == 0, "{r:?}");
+    // The third tick (the first overrun) moves the robot by the iterate's first
+    // input for one tick.
+    let u = &overrun.u[..3];
+    let want = sidestep_robot::RobotModel::step(&Humanoid::new(), &states[2], u, 0.02);
+    for (a, b) in states[3].iter().zip(want) {
+        assert!((a - b).abs() < 1e-12, "{:?} vs {want:?}", states[3]);
+    }
+    // A status that is no overrun still falls back.
+    let mut broken = overrun;
+    broken.status = sidestep_solvers::SolveStatus::NumericalError;
+    let (r, _) = run(&stack, broken);
+    assert_eq!(r.fallbacks, r.solver_failures);
+    assert!(r.fallbacks > 100);
+}
+
 /// Some real solution, to turn into a failed one.
 fn a_solution() -> MpcSolution {
     let stack = Stack::default();
