@@ -203,8 +203,8 @@ impl StagewiseLinearMpc {
             &mut self.active,
             sol,
         );
-        // The next guess: these inputs (shifted by a step unless the
-        // settings keep them) and slacks.
+        // The next guess: these inputs (moved forward as
+        // `MpcSettings::warm_start` says) and slacks.
         let steps = self.settings.warm_start.steps(self.settings.dt);
         self.warm = sol.status.is_success() && steps.is_some();
         if let Some(steps) = steps.filter(|_| self.warm) {
@@ -389,7 +389,8 @@ impl StagewiseNonlinearMpc {
             &mut self.active,
             sol,
         );
-        // The next tick starts from these inputs, shifted a step.
+        // The next tick starts from these inputs, moved forward as
+        // `MpcSettings::warm_start` says.
         let steps = self.settings.warm_start.steps(self.settings.dt);
         self.warm = sol.status.is_success() && steps.is_some();
         if let Some(steps) = steps.filter(|_| self.warm) {

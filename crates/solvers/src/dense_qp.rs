@@ -46,9 +46,11 @@ struct Con {
 
 /// Goldfarb–Idnani dual active set behind [`QpSolver`]; needs `P ≻ 0`
 /// (a Cholesky failure returns [`SolveStatus::NumericalError`]). Dense
-/// storage: meant for up to a few hundred variables. No warm start (each
-/// solve starts from the unconstrained minimum, so its cost does not depend
-/// on the previous tick).
+/// storage: meant for up to a few hundred variables. A solve first tries
+/// the guessed active set (the last solution's, from
+/// [`QpSolver::warm_start`]; none: the unconstrained minimum) by direct
+/// solves, repairing it in rounds, and runs the dual method from scratch
+/// only when that does not settle.
 pub struct DenseQp {
     n: usize,
     m: usize,
@@ -327,7 +329,8 @@ impl DenseQp {
     /// solution violates are added (a primal active-set step on many rows
     /// at once). Each round is one direct solve; only a KKT point is
     /// accepted, so a guess that does not settle costs the rounds and then
-    /// the cold start. Returns the rounds it took, `None` when it did not.
+    /// the cold start. Returns the rounds it took, or the rounds spent when
+    /// it did not settle.
     fn solve_guess(&mut self, x: &mut [f64], tol: f64) -> Result<u32, u32> {
         // Map the guessed rows onto constraints.
         self.active.clear();
@@ -786,15 +789,15 @@ impl QpSolver for DenseQp {
         Ok(())
     }
 
-    /// Takes the rows with non-zero duals in `y` as a guess of the active
-    /// set: the next solve first tries them directly (one factorisation of
-    /// their q × q Schur complement) and keeps the result if it satisfies
-    /// the KKT conditions, else runs the dual active-set method from
-    /// scratch. `x` is not needed.
     fn set_time_limit(&mut self, limit: Option<std::time::Duration>) {
         self.settings.time_limit = limit;
     }
 
+    /// Takes the rows with non-zero duals in `y` as a guess of the active
+    /// set: the next solve first tries them directly (one factorisation of
+    /// their q × q Schur complement), repairs the guess in rounds and keeps
+    /// the result once it satisfies the KKT conditions, else runs the dual
+    /// active-set method from scratch. `x` is not needed.
     fn warm_start(&mut self, _x: &[f64], y: &[f64]) {
         self.guess.clear();
         for (row, &v) in y.iter().enumerate().take(self.m) {
