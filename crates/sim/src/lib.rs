@@ -210,7 +210,9 @@ impl Default for Outrun {
 }
 
 impl Default for Squeeze {
-    /// 5 cm of LMPC slack, 0.4 m extra, held 1 s (chosen on seeds 1–500,
+    /// A slack of 0.05 (5 cm in the LMPC; 0.05 m² in the NMPC, about 4 cm
+    /// into a 0.6 m disc), 0.4 m extra, held 1 s (chosen with the LMPC on
+    /// seeds 1–500,
     /// 1000–1499, 2000–2499 and checked on 5000–5499, 6000–6499,
     /// 7000–7499: docs/DESIGN.md, closed loop).
     fn default() -> Self {
