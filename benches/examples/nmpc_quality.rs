@@ -30,10 +30,7 @@ impl Observer for Collect {
 }
 
 fn main() {
-    let args: Vec<u64> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let args = sidestep_benches::numeric_args();
     let episodes = args.first().copied().unwrap_or(10);
     let every = args.get(1).copied().unwrap_or(25) as usize;
     let seed = args.get(2).copied().unwrap_or(1);

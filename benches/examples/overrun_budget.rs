@@ -6,16 +6,7 @@ use sidestep_mpc::Backend;
 use sidestep_sim::{MatchFamily, Perception, Stack, Summary, monte_carlo_in};
 
 fn main() {
-    let args: Vec<u64> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    let episodes = args.first().copied().unwrap_or(200);
-    let seeds = if args.len() > 1 {
-        args[1..].to_vec()
-    } else {
-        vec![1]
-    };
+    let (episodes, seeds) = sidestep_benches::episodes_and_seeds(200, &[1]);
     let mut variants = vec![("unbounded".to_string(), Stack::default())];
     for k in [2, 3, 5, 10] {
         for accept in [true, false] {
@@ -29,9 +20,7 @@ fn main() {
         }
     }
     // `ONLY=K=3,unb` keeps the variants whose labels start so.
-    if let Ok(only) = std::env::var("ONLY") {
-        variants.retain(|(l, _)| only.split(',').any(|o| l.starts_with(o)));
-    }
+    sidestep_benches::keep_only(&mut variants);
     for (name, family) in [
         ("default", MatchFamily::new(4)),
         ("8 opp.", MatchFamily::new(8)),

@@ -6,10 +6,7 @@ use sidestep_graph::Prediction;
 use sidestep_sim::{Perception, Stack, Summary, monte_carlo};
 
 fn main() {
-    let args: Vec<u64> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let args = sidestep_benches::numeric_args();
     let (episodes, seed, opponents) = (
         args.first().copied().unwrap_or(100),
         args.get(1).copied().unwrap_or(1),

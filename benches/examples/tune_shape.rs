@@ -7,10 +7,7 @@ use sidestep_graph::Shape;
 use sidestep_sim::{Perception, Stack, Summary, monte_carlo};
 
 fn main() {
-    let args: Vec<u64> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let args = sidestep_benches::numeric_args();
     let (episodes, seed) = (
         args.first().copied().unwrap_or(100),
         args.get(1).copied().unwrap_or(1),

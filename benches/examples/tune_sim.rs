@@ -3,10 +3,7 @@
 use sidestep_sim::{Perception, Stack, Summary, monte_carlo};
 
 fn main() {
-    let args: Vec<u64> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
+    let args = sidestep_benches::numeric_args();
     let (episodes, opponents) = (
         args.first().copied().unwrap_or(60),
         args.get(1).copied().unwrap_or(2) as usize,

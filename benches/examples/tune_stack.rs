@@ -5,16 +5,7 @@
 use sidestep_sim::{MatchFamily, Stack, Summary, monte_carlo_in};
 
 fn main() {
-    let args: Vec<u64> = std::env::args()
-        .skip(1)
-        .filter_map(|a| a.parse().ok())
-        .collect();
-    let episodes = args.first().copied().unwrap_or(500);
-    let seeds = if args.len() > 1 {
-        args[1..].to_vec()
-    } else {
-        vec![1, 1000, 2000]
-    };
+    let (episodes, seeds) = sidestep_benches::episodes_and_seeds(500, &[1, 1000, 2000]);
     let base = Stack::default();
     let mut variants: Vec<(String, Stack)> = vec![("default".into(), base.clone())];
     for k in [6, 8] {
@@ -57,18 +48,13 @@ fn main() {
             },
         ));
     }
-    let only = std::env::var("ONLY").ok();
+    // `ONLY=default,gain` keeps the variants whose labels start so.
+    sidestep_benches::keep_only(&mut variants);
     for (name, family) in [
         ("default", MatchFamily::new(4)),
         ("8 opp.", MatchFamily::new(8)),
     ] {
         for (label, s) in &variants {
-            if only
-                .as_ref()
-                .is_some_and(|o| !o.split(',').any(|x| label.starts_with(x)))
-            {
-                continue;
-            }
             let cols: Vec<String> = seeds
                 .iter()
                 .map(|&seed| {

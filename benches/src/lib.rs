@@ -86,3 +86,36 @@ pub fn perception_from_env() -> sidestep_sim::Perception {
         _ => Perception::default(),
     }
 }
+
+/// The example's command-line arguments that parse as numbers, in order
+/// (the others skipped).
+#[must_use]
+pub fn numeric_args() -> Vec<u64> {
+    std::env::args()
+        .skip(1)
+        .filter_map(|a| a.parse().ok())
+        .collect()
+}
+
+/// `EPISODES SEED...` from the command line: the episodes of each block
+/// and the blocks' first seeds, `episodes` and `seeds` when not given.
+#[must_use]
+pub fn episodes_and_seeds(episodes: u64, seeds: &[u64]) -> (u64, Vec<u64>) {
+    let args = numeric_args();
+    let episodes = args.first().copied().unwrap_or(episodes);
+    let seeds = if args.len() > 1 {
+        args[1..].to_vec()
+    } else {
+        seeds.to_vec()
+    };
+    (episodes, seeds)
+}
+
+/// Keeps the labelled variants whose labels start with one of the
+/// comma-separated prefixes in the `ONLY` environment variable (all when
+/// it is unset).
+pub fn keep_only<T>(variants: &mut Vec<(String, T)>) {
+    if let Ok(only) = std::env::var("ONLY") {
+        variants.retain(|(l, _)| only.split(',').any(|o| l.starts_with(o)));
+    }
+}
