@@ -1,8 +1,12 @@
-//! Stack settings against the default and eight-opponent families (issue
-//! 13's session-8 search: track gain, MPC obstacle slots, margin, a forward
-//! speed cap). `tune_stack EPISODES SEED...`; `ONLY=default,gain` keeps the
-//! variants whose labels start so. Tune on one seed range, report on another.
-use sidestep_sim::{MatchFamily, Stack, Summary, monte_carlo_in};
+//! Stack settings against the default, eight-opponent and fast families
+//! (issue 13's session-8 search: track gain, MPC obstacle slots, margin, a
+//! forward speed cap; session 11's with the NMPC: hysteresis, planner
+//! shape, slack feedback). `tune_stack EPISODES SEED...`;
+//! `ONLY=default,gain` keeps the variants whose labels start so and
+//! `FAMILIES=8,fast` the families. Tune on one seed range, report on
+//! another.
+use sidestep_graph::Shape;
+use sidestep_sim::{MatchFamily, Squeeze, Stack, Summary, monte_carlo_in};
 
 fn main() {
     let (episodes, seeds) = sidestep_benches::episodes_and_seeds(500, &[1, 1000, 2000]);
@@ -39,7 +43,29 @@ fn main() {
             sidestep_robot::Bounds::new(s.mpc.bounds.min().to_vec(), hi).expect("ordered bounds");
         variants.push((format!("vx <= {vmax}"), s));
     }
-    for m in [0.15, 0.2] {
+    for h in [0.0, 0.15, 0.5] {
+        let mut s = base.clone();
+        s.planner_settings.hysteresis = h;
+        variants.push((format!("hyst {h}"), s));
+    }
+    let mut s = base.clone();
+    s.planner_settings.shape = Shape::Disc;
+    variants.push(("exact discs".into(), s));
+    for (threshold, extra) in [(0.02, 0.4), (0.1, 0.4), (0.05, 0.25), (0.05, 0.6)] {
+        let squeeze = Some(Squeeze {
+            threshold,
+            extra,
+            ..Squeeze::default()
+        });
+        variants.push((
+            format!("squeeze {threshold}+{extra}"),
+            Stack {
+                squeeze,
+                ..base.clone()
+            },
+        ));
+    }
+    for m in [0.05, 0.15, 0.2] {
         variants.push((
             format!("margin {m}"),
             Stack {
@@ -50,16 +76,19 @@ fn main() {
     }
     // `ONLY=default,gain` keeps the variants whose labels start so.
     sidestep_benches::keep_only(&mut variants);
-    for (name, family) in [
-        ("default", MatchFamily::new(4)),
-        ("8 opp.", MatchFamily::new(8)),
-    ] {
+    let mut families = vec![
+        ("default".to_string(), MatchFamily::new(4)),
+        ("8 opp.".to_string(), MatchFamily::new(8)),
+        ("fast".to_string(), MatchFamily::new(4).fast()),
+    ];
+    sidestep_benches::keep_labelled("FAMILIES", &mut families);
+    for (name, family) in &families {
         for (label, s) in &variants {
             let cols: Vec<String> = seeds
                 .iter()
                 .map(|&seed| {
                     let perception = sidestep_benches::perception_from_env();
-                    let r = monte_carlo_in(s, &perception, episodes, seed, &family, &|| {})
+                    let r = monte_carlo_in(s, &perception, episodes, seed, family, &|| {})
                         .expect("valid");
                     let sum = Summary::of(&r);
                     format!(

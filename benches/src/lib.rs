@@ -115,7 +115,14 @@ pub fn episodes_and_seeds(episodes: u64, seeds: &[u64]) -> (u64, Vec<u64>) {
 /// comma-separated prefixes in the `ONLY` environment variable (all when
 /// it is unset).
 pub fn keep_only<T>(variants: &mut Vec<(String, T)>) {
-    if let Ok(only) = std::env::var("ONLY") {
-        variants.retain(|(l, _)| only.split(',').any(|o| l.starts_with(o)));
+    keep_labelled("ONLY", variants);
+}
+
+/// Keeps the labelled entries whose labels start with one of the
+/// comma-separated prefixes in the environment variable `var` (all when it
+/// is unset).
+pub fn keep_labelled<T>(var: &str, entries: &mut Vec<(String, T)>) {
+    if let Ok(only) = std::env::var(var) {
+        entries.retain(|(l, _)| only.split(',').any(|o| l.starts_with(o)));
     }
 }
