@@ -57,7 +57,8 @@ pub struct DenseQp {
     settings: QpSettings,
     /// Upper-triangle pattern of P: (row, column) per non-zero.
     p_pattern: Vec<(usize, usize)>,
-    /// Column of each non-zero of A (row in `a_rows`), and its row.
+    /// Each non-zero of A: its place in `a_rows` (`row·n + column`) and
+    /// its row.
     a_pattern: Vec<(usize, usize)>,
     /// P, dense column-major n × n (both triangles).
     h: Vec<f64>,
@@ -163,24 +164,68 @@ impl DenseQp {
 
     /// Cholesky `H = LLᵀ` (L row-major in `r`). Returns false unless P is
     /// positive definite.
+    ///
+    /// Left-looking, in 4 × 4 tiles: a tile of L is its block of H less the
+    /// product of the two strips of L to its left, summed in sixteen
+    /// registers (each loaded entry used four times), then finished by the
+    /// triangular solve within the tile. Each row of L starts where the row
+    /// of H does (the envelope is kept, and zero-filled before it), so a
+    /// block-diagonal part costs nothing: a tile left of every one of its
+    /// rows' envelopes is skipped. Rows past the last whole tile go one by
+    /// one.
     fn factor(&mut self) -> bool {
         let n = self.n;
         let (h, l) = (&self.h, &mut self.r);
-        // Each row of L starts where the row of H does (the envelope is
-        // kept), so a block-diagonal part costs nothing.
         let first = &mut self.first;
         for i in 0..n {
             first[i] = (0..i).find(|&c| h[i * n + c] != 0.0).unwrap_or(i);
             l[i * n..i * n + first[i]].fill(0.0);
+        }
+        // H is symmetric: `h[i·n + c]` is H's (i, c) entry either way.
+        let pivot = |v: f64, i: usize| {
+            (!v.is_nan() && v > 1e-14 * (1.0 + h[i * n + i].abs())).then(|| v.sqrt())
+        };
+        let tiled = n / 4 * 4;
+        for i0 in (0..tiled).step_by(4) {
+            let row_lo = first[i0..i0 + 4].iter().copied().min().unwrap_or(i0);
+            for c0 in (0..=i0).step_by(4) {
+                if row_lo >= c0 + 4 {
+                    continue;
+                }
+                let col_lo = first[c0..c0 + 4].iter().copied().min().unwrap_or(c0);
+                let acc = tile_products(l, n, i0, c0, row_lo.max(col_lo), c0);
+                for b in 0..4 {
+                    let c = c0 + b;
+                    for a in 0..4 {
+                        let i = i0 + a;
+                        if c > i {
+                            continue;
+                        }
+                        let mut v = h[i * n + c] - acc[a][b];
+                        for k in c0..c {
+                            v -= l[i * n + k] * l[c * n + k];
+                        }
+                        if c == i {
+                            match pivot(v, i) {
+                                Some(d) => l[i * n + i] = d,
+                                None => return false,
+                            }
+                        } else {
+                            l[i * n + c] = v / l[c * n + c];
+                        }
+                    }
+                }
+            }
+        }
+        for i in tiled..n {
             for c in first[i]..=i {
                 let lo = first[i].max(first[c]);
-                let (li, lc) = (&l[i * n + lo..i * n + c], &l[c * n + lo..c * n + c]);
-                let v = h[i * n + c] - dot(li, lc);
+                let v = h[i * n + c] - dot(&l[i * n + lo..i * n + c], &l[c * n + lo..c * n + c]);
                 if c == i {
-                    if v.is_nan() || v <= 1e-14 * (1.0 + h[i * n + i].abs()) {
-                        return false;
+                    match pivot(v, i) {
+                        Some(d) => l[i * n + i] = d,
+                        None => return false,
                     }
-                    l[i * n + i] = v.sqrt();
                 } else {
                     l[i * n + c] = v / l[c * n + c];
                 }
@@ -224,6 +269,39 @@ impl DenseQp {
             let lo = self.first[i].max(start);
             let s = v[i] - dot(&l[i * n + lo..i * n + i], &v[lo..i]);
             v[i] = s / l[i * n + i];
+        }
+    }
+
+    /// [`DenseQp::forward_from`] on the four columns of `cols` (column-major,
+    /// `n` rows) at once: each row of L is read once for all four. Entries
+    /// above a column's first non-zero stay zero.
+    fn forward4(&self, cols: &mut [f64]) {
+        let (n, l) = (self.n, &self.r);
+        let start = cols
+            .chunks_exact(n)
+            .map(|c| c.iter().position(|&v| v != 0.0).unwrap_or(n))
+            .min()
+            .unwrap_or(n);
+        let (v0, rest) = cols.split_at_mut(n);
+        let (v1, rest) = rest.split_at_mut(n);
+        let (v2, v3) = rest.split_at_mut(n);
+        for i in start..n {
+            let lo = self.first[i].max(start);
+            let row = &l[i * n + lo..i * n + i];
+            let (c0, c1, c2, c3) = (&v0[lo..i], &v1[lo..i], &v2[lo..i], &v3[lo..i]);
+            let mut acc = [0.0; 4];
+            for k in 0..row.len() {
+                let f = row[k];
+                acc[0] += f * c0[k];
+                acc[1] += f * c1[k];
+                acc[2] += f * c2[k];
+                acc[3] += f * c3[k];
+            }
+            let d = l[i * n + i];
+            v0[i] = (v0[i] - acc[0]) / d;
+            v1[i] = (v1[i] - acc[1]) / d;
+            v2[i] = (v2[i] - acc[2]) / d;
+            v3[i] = (v3[i] - acc[3]) / d;
         }
     }
 
@@ -432,6 +510,14 @@ impl DenseQp {
             {
                 *dst = con.sign * v;
             }
+        }
+        // Four columns at a time share the passes over L.
+        let mut a = known;
+        while a + 4 <= q {
+            self.forward4(&mut m_buf[a * n..(a + 4) * n]);
+            a += 4;
+        }
+        for col in m_buf[a * n..q * n].chunks_exact_mut(n) {
             let start = col.iter().position(|&v| v != 0.0).unwrap_or(n);
             self.forward_from(col, start);
         }
@@ -652,6 +738,29 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
+/// `acc[a][b] = Σ_{lo ≤ k < hi} m[(i0 + a)·n + k] · m[(c0 + b)·n + k]`: the
+/// products of rows `i0..i0 + 4` and `c0..c0 + 4` of the row-major `m`
+/// over columns `lo..hi`, in sixteen accumulators.
+fn tile_products(m: &[f64], n: usize, i0: usize, c0: usize, lo: usize, hi: usize) -> [[f64; 4]; 4] {
+    let mut acc = [[0.0; 4]; 4];
+    if lo >= hi {
+        return acc;
+    }
+    let row = |r: usize| &m[r * n + lo..r * n + hi];
+    let (r0, r1, r2, r3) = (row(i0), row(i0 + 1), row(i0 + 2), row(i0 + 3));
+    let (s0, s1, s2, s3) = (row(c0), row(c0 + 1), row(c0 + 2), row(c0 + 3));
+    for k in 0..hi - lo {
+        let a = [r0[k], r1[k], r2[k], r3[k]];
+        let b = [s0[k], s1[k], s2[k], s3[k]];
+        for (acc_a, &a) in acc.iter_mut().zip(&a) {
+            for (v, &b) in acc_a.iter_mut().zip(&b) {
+                *v += a * b;
+            }
+        }
+    }
+    acc
+}
+
 fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     for (y, x) in y.iter_mut().zip(x) {
         *y += alpha * x;
@@ -701,6 +810,7 @@ impl QpSolver for DenseQp {
             count[r] += 1;
             single[r] = c;
         }
+        let a_pattern = a_pattern.into_iter().map(|(r, c)| (r * n + c, r)).collect();
         for (s, &k) in single.iter_mut().zip(&count) {
             if k != 1 {
                 *s = usize::MAX;
@@ -777,10 +887,9 @@ impl QpSolver for DenseQp {
 
     fn update_a(&mut self, values: &[f64]) -> Result<(), SolverError> {
         check_update("A values", values, self.a_pattern.len())?;
-        let n = self.n;
         self.zero.fill(true);
-        for (&(r, c), &v) in self.a_pattern.iter().zip(values) {
-            self.a_rows[r * n + c] = v;
+        for (&(at, r), &v) in self.a_pattern.iter().zip(values) {
+            self.a_rows[at] = v;
             if v != 0.0 {
                 self.zero[r] = false;
             }
@@ -838,5 +947,97 @@ impl QpSolver for DenseQp {
         };
         sol.solve_time = t0.elapsed();
         Ok(&self.solution)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::CscMatrix;
+
+    /// A solver over `H = MᵀM + I` (n × n) whose rows `split..` couple only
+    /// with their neighbour (an envelope), and one dense constraint row.
+    fn solver(n: usize, split: usize, seed: u64) -> DenseQp {
+        let mut state = seed;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let m: Vec<f64> = (0..n * n).map(|_| next()).collect();
+        let h = |r: usize, c: usize| {
+            let coupled = (r < split && c < split) || r.abs_diff(c) <= 1;
+            let v: f64 = (0..n).map(|k| m[k * n + r] * m[k * n + c]).sum();
+            if r == c {
+                v + 1.0
+            } else if coupled {
+                v
+            } else {
+                0.0
+            }
+        };
+        let (mut colptr, mut rowval, mut nz) = (vec![0], Vec::new(), Vec::new());
+        for c in 0..n {
+            for r in 0..=c {
+                rowval.push(r);
+                nz.push(h(r, c));
+            }
+            colptr.push(rowval.len());
+        }
+        let p = CscMatrix::new(n, n, colptr, rowval, nz);
+        let a = CscMatrix::new(1, n, (0..=n).collect(), vec![0; n], vec![1.0; n]);
+        let qp = QpProblem::new(p, vec![0.0; n], a, vec![-1.0], vec![1.0]).expect("valid");
+        DenseQp::setup(&qp, &QpSettings::default()).expect("valid")
+    }
+
+    #[test]
+    fn the_tiled_factor_reproduces_the_matrix() {
+        for (n, split) in [(4, 4), (7, 5), (13, 9), (20, 20), (22, 12)] {
+            let mut s = solver(n, split, n as u64);
+            assert!(s.factor());
+            let l = &s.r;
+            for i in 0..n {
+                for c in 0..n {
+                    let llt: f64 = (0..n).map(|k| l[i * n + k] * l[c * n + k]).sum();
+                    let want = s.h[i * n + c];
+                    assert!(
+                        (llt - want).abs() < 1e-12,
+                        "n {n} ({i}, {c}): {llt} vs {want}"
+                    );
+                    if c > i {
+                        assert_eq!(l[i * n + c], 0.0, "upper part not zero");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn four_columns_at_once_match_one_at_a_time() {
+        let n = 14;
+        let mut s = solver(n, 10, 7);
+        assert!(s.factor());
+        // Columns starting at rows 0, 3, 9 and 13.
+        let mut cols = vec![0.0; 4 * n];
+        for (j, start) in [0, 3, 9, 13].into_iter().enumerate() {
+            for i in start..n {
+                cols[j * n + i] = 1.0 + (i * (j + 1)) as f64 * 0.1;
+            }
+        }
+        let mut one = cols.clone();
+        for (j, start) in [0, 3, 9, 13].into_iter().enumerate() {
+            s.forward_from(&mut one[j * n..(j + 1) * n], start);
+        }
+        s.forward4(&mut cols);
+        for (a, b) in cols.iter().zip(&one) {
+            assert!((a - b).abs() < 1e-13, "{a} vs {b}");
+        }
+        // And L · (L⁻¹v) = v for the first.
+        let l = &s.r;
+        for i in 0..n {
+            let lv: f64 = (0..=i).map(|k| l[i * n + k] * cols[k]).sum();
+            assert!((lv - (1.0 + i as f64 * 0.1)).abs() < 1e-12);
+        }
     }
 }
