@@ -81,10 +81,15 @@ pub struct DenseQp {
     /// Active rows guessed by `warm_start`: (row, sign), sign +1 for the
     /// lower bound or an equality, −1 for the upper.
     guess: Vec<(usize, f64)>,
-    /// Scratch of the guessed solve: `M = Jᵀ N` (n × q, column-major),
-    /// `S = MᵀM` (q × q) and its factor, right-hand side and multipliers.
+    /// Scratch of the guessed solve: `M = Jᵀ N` (n × q, column-major), the
+    /// Cholesky factor of `MᵀM` (lower, row-major with stride n), right-hand
+    /// side and multipliers.
     g_m: Vec<f64>,
     g_s: Vec<f64>,
+    /// The Gram matrix `MᵀM` (lower triangle, row-major with stride n),
+    /// kept between rounds, and where a round's kept rows were.
+    g_gram: Vec<f64>,
+    g_map: Vec<usize>,
     g_rhs: Vec<f64>,
     /// The unconstrained minimum `−H⁻¹q` of the guessed solve.
     g_x0: Vec<f64>,
@@ -438,33 +443,46 @@ impl DenseQp {
         self.forward(&mut x0);
         self.backward(&mut x0);
         self.g_x0 = x0;
-        // Columns of M = L⁻¹N already computed, for `active[..known]`.
-        let mut known = 0;
+        // Columns of M = L⁻¹N and rows of the Gram matrix MᵀM already
+        // computed, for `active[..known]`; rows of its factor still valid
+        // (its leading block is unchanged), for `active[..fixed]`.
+        let (mut known, mut fixed) = (0, 0);
         // Each round counts as an iteration of the budget.
         let rounds = GUESS_ROUNDS.min(self.settings.max_iter);
         for round in 1..=rounds {
-            match self.solve_active(x, tol, known) {
+            match self.solve_active(x, tol, known, fixed) {
                 Guess::Optimal => return Ok(round),
                 Guess::Degenerate => return Err(round),
                 Guess::NegativeDual(threshold) => {
-                    // Drop those rows, and their columns of M.
+                    // Drop those rows, their columns of M and their rows and
+                    // columns of the Gram matrix (in place: every entry
+                    // moves to a place at or before its own).
                     let n = self.n;
                     let mut kept = 0;
+                    fixed = usize::MAX;
+                    self.g_map.clear();
                     for a in 0..self.active.len() {
                         let ci = self.active[a];
                         if self.cons[ci].eq || self.g_rhs[a] >= threshold {
                             self.active[kept] = ci;
                             self.g_m.copy_within(a * n..(a + 1) * n, kept * n);
+                            self.g_map.push(a);
+                            for (b, &old) in self.g_map.iter().enumerate() {
+                                self.g_gram[kept * n + b] = self.g_gram[a * n + old];
+                            }
                             kept += 1;
                         } else {
                             self.is_active[ci] = false;
+                            fixed = fixed.min(kept);
                         }
                     }
                     self.active.truncate(kept);
                     known = kept;
+                    fixed = fixed.min(kept);
                 }
                 Guess::Violated => {
                     known = self.active.len();
+                    fixed = known;
                     for ci in 0..self.cons.len() {
                         if !self.is_active[ci] && self.violated(self.cons[ci], x, tol) {
                             self.is_active[ci] = true;
@@ -490,7 +508,7 @@ impl DenseQp {
     /// `(MᵀM) λ = b − Nᵀx₀`, `x = x₀ + L⁻ᵀMλ`. Optimal, and left as the
     /// active set with its multipliers, when every inequality multiplier is
     /// non-negative and every other constraint holds (KKT).
-    fn solve_active(&mut self, x: &mut [f64], tol: f64, known: usize) -> Guess {
+    fn solve_active(&mut self, x: &mut [f64], tol: f64, known: usize, fixed: usize) -> Guess {
         let (n, q) = (self.n, self.active.len());
         if q > n {
             return Guess::Degenerate;
@@ -522,26 +540,25 @@ impl DenseQp {
             self.forward_from(col, start);
         }
         self.g_m = m_buf;
-        // S = MᵀM (lower triangle, row-major q × q), factor in place.
-        self.g_s.clear();
-        self.g_s.resize(q * q, 0.0);
-        for a in 0..q {
+        // The Gram matrix MᵀM's new rows (lower triangle, row-major with
+        // stride n), then its factor S from row `fixed` on, in `g_s`.
+        for a in known..q {
             for b in 0..=a {
-                self.g_s[a * q + b] =
+                self.g_gram[a * n + b] =
                     dot(&self.g_m[a * n..(a + 1) * n], &self.g_m[b * n..(b + 1) * n]);
             }
         }
-        for i in 0..q {
+        let s = &mut self.g_s;
+        for i in fixed.min(q)..q {
             for c in 0..=i {
-                let v = self.g_s[i * q + c]
-                    - dot(&self.g_s[i * q..i * q + c], &self.g_s[c * q..c * q + c]);
+                let v = self.g_gram[i * n + c] - dot(&s[i * n..i * n + c], &s[c * n..c * n + c]);
                 if c == i {
-                    if v.is_nan() || v <= 1e-12 * (1.0 + self.g_s[i * q + i].abs()) {
+                    if v.is_nan() || v <= 1e-12 * (1.0 + self.g_gram[i * n + i].abs()) {
                         return Guess::Degenerate;
                     }
-                    self.g_s[i * q + i] = v.sqrt();
+                    s[i * n + i] = v.sqrt();
                 } else {
-                    self.g_s[i * q + c] = v / self.g_s[c * q + c];
+                    s[i * n + c] = v / s[c * n + c];
                 }
             }
         }
@@ -551,16 +568,17 @@ impl DenseQp {
             let con = self.cons[ci];
             self.g_rhs.push(-self.slack(con, x));
         }
+        let s = &self.g_s;
         for i in 0..q {
-            let v = self.g_rhs[i] - dot(&self.g_s[i * q..i * q + i], &self.g_rhs[..i]);
-            self.g_rhs[i] = v / self.g_s[i * q + i];
+            let v = self.g_rhs[i] - dot(&s[i * n..i * n + i], &self.g_rhs[..i]);
+            self.g_rhs[i] = v / s[i * n + i];
         }
         for i in (0..q).rev() {
             let mut v = self.g_rhs[i];
             for k in i + 1..q {
-                v -= self.g_s[k * q + i] * self.g_rhs[k];
+                v -= s[k * n + i] * self.g_rhs[k];
             }
-            self.g_rhs[i] = v / self.g_s[i * q + i];
+            self.g_rhs[i] = v / s[i * n + i];
         }
         // x = x₀ + L⁻ᵀ (M λ).
         let mut w = std::mem::take(&mut self.z);
@@ -826,7 +844,9 @@ impl QpSolver for DenseQp {
             factored: false,
             guess: Vec::with_capacity(n),
             g_m: Vec::with_capacity(n * n),
-            g_s: Vec::with_capacity(n * n),
+            g_s: vec![0.0; n * n],
+            g_gram: vec![0.0; n * n],
+            g_map: Vec::with_capacity(n),
             g_rhs: Vec::with_capacity(n),
             g_x0: vec![0.0; n],
             settings: *settings,
