@@ -65,7 +65,20 @@ fn main() {
             },
         ));
     }
-    for m in [0.05, 0.15, 0.2] {
+    for (m, extra) in [(0.2, 0.25), (0.25, 0.25)] {
+        variants.push((
+            format!("m{m} squeeze+{extra}"),
+            Stack {
+                margin: m,
+                squeeze: Some(Squeeze {
+                    extra,
+                    ..Squeeze::default()
+                }),
+                ..base.clone()
+            },
+        ));
+    }
+    for m in [0.05, 0.15, 0.2, 0.25, 0.3] {
         variants.push((
             format!("margin {m}"),
             Stack {

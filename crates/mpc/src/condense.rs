@@ -8,7 +8,7 @@
 //! inputs and of size `m·N`: tens of variables, where a dense solver beats
 //! a sparse one.
 
-use nalgebra::Matrix3;
+use nalgebra::{Matrix3, Matrix6};
 
 /// Sensitivities `S_k`, k = 1..N, each 3 × (m·N) row-major; `S_k` is zero
 /// beyond column `m·k`. The state Jacobians `A_k` are kept for the Hessian.
@@ -121,6 +121,62 @@ impl Sensitivities {
         }
     }
 
+    /// The upper triangle of `Σ_k T_kᵀ W_k T_k`, column by column as in
+    /// [`Sensitivities::gauss_newton`], where `W_k` (from `w(k)`, k = 0..N)
+    /// is step k's symmetric Hessian block over its local variables
+    /// `(X_k, u_k)` — states in rows and columns 0..3, inputs in 3..3 + m,
+    /// the cross terms `C_k` (inputs × states) below the state block;
+    /// `X_0`'s and `u_N`'s parts are ignored — and `T_k = (S_k, E_k)` maps
+    /// the inputs to them.
+    ///
+    /// In O(N²) by the same cost-to-go: with `P_N = Q_N` and
+    /// `P_j = Q_j + A_jᵀ P_{j+1} A_j`, input `u_j`'s columns are
+    /// `S_{j+1}ᵀ P_{j+1} B_j` plus `R_j` on its own rows and `S_jᵀ C_jᵀ` on
+    /// the earlier inputs' rows.
+    pub(crate) fn stage_hessian(&self, mut w: impl FnMut(usize) -> Matrix6<f64>, out: &mut [f64]) {
+        let (n, m) = (self.n, self.m);
+        let nu = m * n;
+        let mut p = w(n).fixed_view::<3, 3>(0, 0).into_owned();
+        for j in (0..n).rev() {
+            let wj = w(j);
+            // p = P_{j+1}; S_{j+1}'s block j is B_j.
+            let s = self.at(j + 1);
+            let prev = (j >= 1).then(|| self.at(j));
+            for c in 0..m {
+                let col = j * m + c;
+                let b = [s[col], s[nu + col], s[2 * nu + col]];
+                let mut g = [0.0; 3];
+                for (r, gr) in g.iter_mut().enumerate() {
+                    *gr = p[(r, 0)] * b[0] + p[(r, 1)] * b[1] + p[(r, 2)] * b[2];
+                }
+                let base = col * (col + 1) / 2;
+                let (s0, s1, s2) = (&s[..=col], &s[nu..=nu + col], &s[2 * nu..=2 * nu + col]);
+                let column = &mut out[base..=base + col];
+                for (row, o) in column.iter_mut().enumerate() {
+                    *o = s0[row] * g[0] + s1[row] * g[1] + s2[row] * g[2];
+                }
+                for a in 0..=c {
+                    column[j * m + a] += wj[(3 + a, 3 + c)];
+                }
+                if let Some(sp) = prev {
+                    let cross = [wj[(3 + c, 0)], wj[(3 + c, 1)], wj[(3 + c, 2)]];
+                    let (p0, p1, p2) = (
+                        &sp[..j * m],
+                        &sp[nu..nu + j * m],
+                        &sp[2 * nu..2 * nu + j * m],
+                    );
+                    for (row, o) in column[..j * m].iter_mut().enumerate() {
+                        *o += p0[row] * cross[0] + p1[row] * cross[1] + p2[row] * cross[2];
+                    }
+                }
+            }
+            if j >= 1 {
+                let a = &self.a[j];
+                p = wj.fixed_view::<3, 3>(0, 0) + a.transpose() * p * a;
+            }
+        }
+    }
+
     /// `out += Σ_k S_kᵀ w_k` for per-step state weights `w_k` (k = 1..N).
     pub(crate) fn transpose_apply(&self, w: impl Fn(usize) -> [f64; 3], out: &mut [f64]) {
         let nu = self.inputs();
@@ -193,6 +249,62 @@ mod tests {
         // Σ_k k·S_k[0,·] = 1·[1 0 0 0 0 0] + 2·[2 0 1 0 0 0] + 3·[4 0 2 0 1 0].
         assert_eq!(g, vec![17.0, 0.0, 8.0, 0.0, 3.0, 0.0]);
         assert_eq!(s.apply(2, &[1.0, 0.0, 1.0, 0.0, 5.0, 5.0]), [3.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn the_stage_block_recursion_matches_the_sum_over_steps() {
+        // Varying Jacobians and full, varying stage blocks with cross
+        // terms: Σ_k T_kᵀ W_k T_k summed directly against the recursion.
+        let (n, m) = (5, 3);
+        let mut s = Sensitivities::new(n, m);
+        s.fill(|k| {
+            let f = k as f64;
+            let a = Matrix3::from_fn(|i, j| {
+                if i == j {
+                    1.0
+                } else {
+                    0.2 * (f + 1.0) / (1.0 + (2 * i + j) as f64)
+                }
+            });
+            let b =
+                Matrix3::from_fn(|i, j| 0.3 * (0.7 + f).sin() * (1.0 + j as f64 - 0.4 * i as f64));
+            (a, b)
+        });
+        let w = |k: usize| {
+            let g =
+                Matrix6::from_fn(|i, j| ((k + 1) as f64 * 0.37 + (i * 6 + j) as f64 * 0.11).sin());
+            g * g.transpose() + Matrix6::identity()
+        };
+        let nu = n * m;
+        let mut h = vec![0.0; nu * (nu + 1) / 2];
+        s.stage_hessian(w, &mut h);
+        // T_k as a (3 + m) × nu matrix: S_k on top (none for k = 0), E_k
+        // below (none for k = N).
+        let t = |k: usize, i: usize, col: usize| -> f64 {
+            if i < 3 {
+                if k == 0 { 0.0 } else { s.at(k)[i * nu + col] }
+            } else {
+                f64::from(u8::from(k < n && col == k * m + i - 3))
+            }
+        };
+        for col in 0..nu {
+            for row in 0..=col {
+                let mut want = 0.0;
+                for k in 0..=n {
+                    let wk = w(k);
+                    for a in 0..3 + m {
+                        for b in 0..3 + m {
+                            want += t(k, a, row) * wk[(a, b)] * t(k, b, col);
+                        }
+                    }
+                }
+                let got = h[col * (col + 1) / 2 + row];
+                assert!(
+                    (got - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                    "({row}, {col}): {got} vs {want}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -580,15 +580,14 @@ fn stage_vars(lay: Layout, k: usize) -> Vec<usize> {
     v
 }
 
-/// A factor `F` with `F Fᵀ` the nearest positive semi-definite matrix to
-/// the symmetric `d × d` block of `h` at `(lo, lo)` (Cholesky when the block
-/// is definite, else eigenvalues clipped at zero), without allocating: the
-/// block is embedded in a 6 × 6 matrix (`d ≤ 3 + MAX_INPUTS`)
-/// padded with the identity for the Cholesky factor (definite exactly when
-/// the block is) and with −I for the eigenvalues (clipped to zero, so the
-/// padding contributes nothing). The factor's first `d` rows hold the block's
-/// factor; its columns are those of the 6 × 6 factor.
-fn psd_factor6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
+/// The symmetric `d × d` block of `h` at `(lo, lo)` made positive
+/// semi-definite (kept as it is when it is definite, else its eigenvalues
+/// clipped at zero), in place in a 6 × 6 matrix that is zero elsewhere,
+/// without allocating: the block is embedded in a 6 × 6 matrix
+/// (`d ≤ 3 + MAX_INPUTS`) padded with the identity for the Cholesky test
+/// (definite exactly when the block is) and with −I for the eigenvalues
+/// (clipped to zero, so the padding contributes nothing).
+fn psd_block6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
     let embed = |pad: f64| {
         let mut a = Matrix6::<f64>::identity() * pad;
         for i in 0..d {
@@ -598,16 +597,20 @@ fn psd_factor6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
         }
         a
     };
-    if let Some(c) = embed(1.0).cholesky() {
-        return c.unpack();
+    let mut out = Matrix6::zeros();
+    let block = if embed(1.0).cholesky().is_some() {
+        embed(0.0)
+    } else {
+        let eig = embed(-1.0).symmetric_eigen();
+        let clipped = eig.eigenvalues.map(|l| l.max(0.0));
+        eig.eigenvectors * Matrix6::from_diagonal(&clipped) * eig.eigenvectors.transpose()
+    };
+    for i in 0..d {
+        for j in 0..d {
+            out[(lo + i, lo + j)] = block[(i, j)];
+        }
     }
-    let eig = embed(-1.0).symmetric_eigen();
-    let mut f = eig.eigenvectors;
-    for (j, &l) in eig.eigenvalues.iter().enumerate() {
-        let s = l.max(0.0).sqrt();
-        f.column_mut(j).iter_mut().for_each(|x| *x *= s);
-    }
-    f
+    out
 }
 
 /// The nearest positive semi-definite matrix to the symmetric `d × d`
@@ -642,8 +645,6 @@ struct CondensedWork {
     sens: Sensitivities,
     /// Costates μ_k (3 per step) of the last Hessian.
     mu: Vec<f64>,
-    /// Scratch of the Hessian: one factor column through `T_k`.
-    t: Vec<f64>,
     /// `sens` belongs to the rollout in `z`.
     sens_valid: bool,
 }
@@ -832,7 +833,7 @@ impl NlpProblem for Condensed<'_, '_> {
         let settings = self.full.settings;
         let (model, dt, x0, table) = (self.full.model, settings.dt, self.full.x0, self.full.table);
         let mut work = self.linearised(w);
-        let CondensedWork { z, sens, mu, t, .. } = &mut *work;
+        let CondensedWork { z, sens, mu, .. } = &mut *work;
         // ∇_X_k of f + yᵀc and the disc curvature Σ_j 2 y_kj, k = 1..N.
         let grad = |k: usize| -> ([f64; 3], f64) {
             let i = lay.x(k);
@@ -862,13 +863,11 @@ impl NlpProblem for Condensed<'_, '_> {
                 mu[3 * k + i] = g[i] + (0..3).map(|r| a[(r, i)] * mu[3 * (k + 1) + r]).sum::<f64>();
             }
         }
-        v[..nu * (nu + 1) / 2].fill(0.0);
         let nv = 3 + m;
-        let mut block = Matrix6::<f64>::zeros();
-        t.clear();
-        t.resize(nu, 0.0);
-        for k in 0..=n {
-            block.fill(0.0);
+        // Step k's block of the Lagrangian's Hessian over (X_k, u_k),
+        // projected onto the PSD cone, condensed by the cost-to-go.
+        let block_at = |k: usize| {
+            let mut block = Matrix6::<f64>::zeros();
             if k >= 1 {
                 let (_, curv) = grad(k);
                 for i in 0..3 {
@@ -893,44 +892,9 @@ impl NlpProblem for Condensed<'_, '_> {
             // Rows of T_k that exist: X_k for k ≥ 1, u_k for k < N.
             let lo = if k == 0 { 3 } else { 0 };
             let hi = if k == n { 3 } else { nv };
-            let d = hi - lo;
-            let factor = psd_factor6(&block, lo, d);
-            let width = (m * (k + 1)).min(nu);
-            let sk = (k >= 1).then(|| sens.at(k));
-            for f in factor.column_iter() {
-                if f.rows(0, d).iter().all(|&x| x == 0.0) {
-                    continue;
-                }
-                t[..width].fill(0.0);
-                for (r, &fr) in f.rows(0, d).iter().enumerate() {
-                    let row = lo + r;
-                    if fr == 0.0 {
-                        continue;
-                    }
-                    if row < 3 {
-                        if let Some(sk) = sk {
-                            for (tc, s) in
-                                t[..m * k].iter_mut().zip(&sk[row * nu..row * nu + m * k])
-                            {
-                                *tc += fr * s;
-                            }
-                        }
-                    } else {
-                        t[m * k + row - 3] += fr;
-                    }
-                }
-                for col in 0..width {
-                    let tc = t[col];
-                    if tc == 0.0 {
-                        continue;
-                    }
-                    let base = col * (col + 1) / 2;
-                    for (o, tr) in v[base..=base + col].iter_mut().zip(&t[..=col]) {
-                        *o += tc * tr;
-                    }
-                }
-            }
-        }
+            psd_block6(&block, lo, hi - lo)
+        };
+        sens.stage_hessian(block_at, &mut v[..nu * (nu + 1) / 2]);
         v[nu * (nu + 1) / 2..].fill(2.0 * self.full.settings.rho);
     }
 }
