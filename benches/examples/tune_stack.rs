@@ -1,10 +1,10 @@
-//! Stack settings against the default, eight-opponent and fast families
-//! (issue 13's session-8 search: track gain, MPC obstacle slots, margin, a
-//! forward speed cap; session 11's with the NMPC: hysteresis, planner
-//! shape, slack feedback). `tune_stack EPISODES SEED...`;
-//! `ONLY=default,gain` keeps the variants whose labels start so and
-//! `FAMILIES=8,fast` the families. Tune on one seed range, report on
-//! another.
+//! Stack settings against the default, eight-opponent, fast, stopper and
+//! ambush families (issue 13's session-8 search: track gain, MPC obstacle
+//! slots, margin, a forward speed cap; session 11's with the NMPC:
+//! hysteresis, planner shape, slack feedback, margin).
+//! `tune_stack EPISODES SEED...`; `ONLY=default,gain` keeps the variants
+//! whose labels start so and `FAMILIES=8,fast` the families (all five
+//! without it). Tune on one seed range, report on another.
 use sidestep_graph::Shape;
 use sidestep_sim::{MatchFamily, Squeeze, Stack, Summary, monte_carlo_in};
 
@@ -93,6 +93,20 @@ fn main() {
         ("default".to_string(), MatchFamily::new(4)),
         ("8 opp.".to_string(), MatchFamily::new(8)),
         ("fast".to_string(), MatchFamily::new(4).fast()),
+        (
+            "stopper".to_string(),
+            MatchFamily {
+                stopper: true,
+                ..MatchFamily::new(4)
+            },
+        ),
+        (
+            "ambush".to_string(),
+            MatchFamily {
+                ambush: true,
+                ..MatchFamily::new(4)
+            },
+        ),
     ];
     sidestep_benches::keep_labelled("FAMILIES", &mut families);
     for (name, family) in &families {

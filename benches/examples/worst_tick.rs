@@ -54,10 +54,7 @@ fn main() {
         .parse()
         .expect("backend");
     let repeat: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(10);
-    let stack = Stack {
-        tracker: backend,
-        ..Stack::default()
-    };
+    let stack = Stack::default().with_tracker(backend);
     let robot = Arc::new(Humanoid::new());
     let family = MatchFamily::new(4);
     let mut worst: Option<(u32, u64, usize, Vec<Problem>)> = None;

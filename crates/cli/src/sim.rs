@@ -71,7 +71,7 @@ fn stack(a: &SimArgs<'_>) -> Result<Stack, CliError> {
         }
     };
     if a.tracker.is_some() || a.solver.is_some() {
-        s.tracker = sidestep::files::backend_for(form, "--solver", a.solver)?;
+        s = s.with_tracker(sidestep::files::backend_for(form, "--solver", a.solver)?);
     }
     Ok(s)
 }
@@ -263,10 +263,7 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
         };
         runs.push((
             format!("{label} ({})", form.default_backend()),
-            Stack {
-                tracker: form.default_backend(),
-                ..ours.clone()
-            },
+            ours.clone().with_tracker(form.default_backend()),
         ));
     }
     if let Some(path) = a.mcap {

@@ -305,10 +305,9 @@ pub fn play_match(request: &Value) -> Result<(sim::Scenario, Stack, Model, f64),
             hysteresis: defaults.planner_settings.hysteresis,
             ..sc.settings
         },
-        tracker: backend,
         mpc: MpcSettings::defaults_for(robot.as_ref()),
         field: sc.field.is_some(),
-        ..defaults
+        ..defaults.with_tracker(backend)
     };
     Ok((scenario, stack, sc.model, sc.settings.robot_radius))
 }

@@ -782,16 +782,17 @@ impl Tracker {
 }
 
 /// The simulator's default stack with `planner` and `backend` (the
-/// stack's, `sqp-dense`, when `None`).
+/// stack's, `sqp-dense`, when `None`) and the margin tuned for the
+/// backend's form.
 fn stack(py: Python<'_>, planner: &str, backend: Option<&str>) -> PyResult<Stack> {
     let default = Stack::default();
+    let tracker = match backend {
+        Some(name) => name.parse().map_err(|e| bad(py, "backend", e))?,
+        None => default.tracker,
+    };
     Ok(Stack {
         planner: Some(planner.parse().map_err(|e| bad(py, "planner", e))?),
-        tracker: match backend {
-            Some(name) => name.parse().map_err(|e| bad(py, "backend", e))?,
-            None => default.tracker,
-        },
-        ..default
+        ..default.with_tracker(tracker)
     })
 }
 

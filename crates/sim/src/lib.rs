@@ -41,7 +41,7 @@ pub use record::{Frame, OpponentFrame, Recorder};
 
 use sidestep_geometry::{Obstacle, Path, Point2, Pose, Zone};
 use sidestep_graph::{PlannerKind, PlannerSettings, Shape};
-use sidestep_mpc::{Backend, MpcSettings, Reference, Tracker};
+use sidestep_mpc::{Backend, Form, MpcSettings, Reference, Tracker};
 use sidestep_robot::{Humanoid, RobotModel};
 use std::sync::Arc;
 use std::time::Duration;
@@ -128,7 +128,8 @@ pub struct Stack {
     pub v_nom: f64,
     /// Safety margin added to every perceived opponent radius (m): the plan
     /// touches inflated discs and the MPC checks them only at its samples,
-    /// so without a margin the robot grazes opponents.
+    /// so without a margin the robot grazes opponents. Tuned per tracker
+    /// form ([`Stack::margin_for`]; [`Stack::with_tracker`] sets both).
     pub margin: f64,
     /// How long (s) an opponent that leaves the field of view (or drops out,
     /// or vanishes) is still handed to the planner and the MPC, predicted
@@ -229,7 +230,8 @@ impl Default for Stack {
     /// (`sqp-dense`, the NMPC default backend: exact discs, where the
     /// LMPC's tangent half-planes crowd a field of opponents; chosen on
     /// the tuning seeds, docs/DESIGN.md), paper defaults,
-    /// a 0.1 m safety margin, a 3 s obstacle memory growing 0.1 m/s, tracks
+    /// the NMPC's safety margin ([`Stack::margin_for`]), a 3 s obstacle
+    /// memory growing 0.1 m/s, tracks
     /// filtered with gain 0.3, the default [`Squeeze`] feedback and the
     /// default [`Outrun`].
     fn default() -> Self {
@@ -248,7 +250,7 @@ impl Default for Stack {
             mpc: MpcSettings::defaults_for(&robot),
             constraints: true,
             v_nom: 1.0,
-            margin: 0.1,
+            margin: Self::margin_for(Form::Nonlinear),
             memory: 3.0,
             memory_growth: 0.1,
             track_gain: 0.3,
@@ -261,6 +263,44 @@ impl Default for Stack {
 }
 
 impl Stack {
+    /// The safety margin (m) tuned for a tracker of `form`: 0.1 m for the
+    /// LMPC (session 8: its tangent half-planes crowd a field of opponents
+    /// when the discs grow) and 0.2 m for the NMPC, which keeps the discs
+    /// themselves. The NMPC's was chosen on the tuning seeds 1, 1000 and
+    /// 2000 (500 matches each) among 0.05 / 0.1 / 0.15 / 0.2 / 0.25 m —
+    /// eight opponents 23.2 / 5.8 / 4.2 / 2.6 / 2.8 % summed over the
+    /// three blocks; at 0.1 / 0.2 / 0.25 m fast interceptors 6.4 / 3.0 /
+    /// 2.2 %, a stopper 2.0 / 1.4 / 3.6 %, the default family 0.8 / 0.0 /
+    /// 0.0 % — and checked on 50000–51999 (docs/DESIGN.md).
+    pub fn margin_for(form: Form) -> f64 {
+        match form {
+            Form::Linear => 0.1,
+            Form::Nonlinear => 0.2,
+        }
+    }
+
+    /// This stack with `tracker`, and the margin tuned for its form
+    /// ([`Stack::margin_for`]); every other setting is kept.
+    ///
+    /// ```
+    /// use sidestep_mpc::Backend;
+    /// use sidestep_sim::Stack;
+    ///
+    /// let lmpc = Stack::default().with_tracker(Backend::DENSE);
+    /// assert_eq!((lmpc.tracker, lmpc.margin), (Backend::DENSE, 0.1));
+    /// let nmpc = lmpc.with_tracker(Backend::SQP_RTI_DENSE);
+    /// assert_eq!(nmpc.margin, Stack::default().margin);
+    /// assert_eq!(nmpc.margin, 0.2);
+    /// ```
+    #[must_use]
+    pub fn with_tracker(self, tracker: Backend) -> Self {
+        Self {
+            tracker,
+            margin: Self::margin_for(tracker.form()),
+            ..self
+        }
+    }
+
     /// The stack's tracker for `robot` in `scenario`: its backend with its
     /// MPC settings, the warm start [`WarmStart::Shift`] replaced by
     /// [`WarmStart::Advance`] of the scenario's tick (the loop solves every

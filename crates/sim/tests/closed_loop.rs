@@ -293,17 +293,17 @@ fn interceptor_hits_the_ablation_without_constraints_but_not_ours() {
             0.3,
             Behaviour::Interceptor { max_speed: 0.35 },
         )]);
-        let ours = run_episode(
-            &scenario,
-            &Stack::default(),
-            &Perception::perfect(),
-            1,
-            &mut (),
-        )
-        .unwrap();
+        // At the LMPC's 0.1 m margin: the NMPC's 0.2 m lets the plan alone
+        // clear this interceptor by 3 cm (the held-out `--compare` has the
+        // ablation at the default margin).
+        let stack = Stack {
+            margin: 0.1,
+            ..Stack::default()
+        };
+        let ours = run_episode(&scenario, &stack, &Perception::perfect(), 1, &mut ()).unwrap();
         let ablation = Stack {
             constraints: false,
-            ..Stack::default()
+            ..stack.clone()
         };
         let theirs = run_episode(&scenario, &ablation, &Perception::perfect(), 1, &mut ()).unwrap();
         assert!(ours.reached && ours.collisions == 0, "{ours:?}");
@@ -378,10 +378,17 @@ fn memory_of_unseen_opponents_avoids_collisions() {
 #[test]
 fn mpc_constraints_keep_the_margin() {
     let hits = |stack: &Stack| episodes_with_a_collision(stack, 100..140);
-    let ours = hits(&Stack::default());
+    // At the LMPC's 0.1 m margin, as the seeds were chosen: with the NMPC's
+    // 0.2 m the plan alone keeps these 40 matches clear but one (the
+    // held-out `--compare` has the ablation at the default margin).
+    let stack = Stack {
+        margin: 0.1,
+        ..Stack::default()
+    };
+    let ours = hits(&stack);
     let unconstrained = hits(&Stack {
         constraints: false,
-        ..Stack::default()
+        ..stack.clone()
     });
     println!("episodes with a collision: {ours} with MPC obstacles, {unconstrained} without");
     assert!(ours + 2 <= unconstrained, "{ours} vs {unconstrained}");
@@ -404,8 +411,7 @@ fn slack_feedback_stops_threading_closing_gaps() {
     // alone saves two of them), so both stacks keep those.
     let base = Stack {
         track_gain: 1.0,
-        tracker: Backend::DENSE,
-        ..Stack::default()
+        ..Stack::default().with_tracker(Backend::DENSE)
     };
     let without = hits(&Stack {
         squeeze: None,
@@ -768,10 +774,7 @@ fn bad_stack_settings_are_typed_errors() {
 fn degenerate_ticks_do_not_stall_the_riccati_interior_point() {
     use sidestep_sim::{MatchFamily, random_match_in};
     for (seed, backend) in [(60741, Backend::RICCATI), (60253, Backend::SQP_RTI_RICCATI)] {
-        let stack = Stack {
-            tracker: backend,
-            ..Stack::default()
-        };
+        let stack = Stack::default().with_tracker(backend);
         let scenario = random_match_in(seed, &MatchFamily::new(4));
         let r = run_episode(&scenario, &stack, &Perception::default(), seed, &mut ()).unwrap();
         assert!(
