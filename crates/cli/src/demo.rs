@@ -105,7 +105,7 @@ fn print_summary(r: &EpisodeReport) {
     // 20000 and 30000.
     let settings = Stack::default().planner_settings;
     println!(
-        "{:<22} {} (chosen with the LMPC, where exact discs collided more: 0.5 % against 0.3 % of held-out matches; with the NMPC both 0.1 %)",
+        "{:<22} {} (exact discs collide more on the tuning matches: 8.4 % against 7.2 % summed over five families)",
         "planner shape",
         match settings.shape {
             sidestep::graph::Shape::Polygon => format!("{}-gons", settings.sides),
