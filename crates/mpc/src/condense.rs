@@ -85,40 +85,19 @@ impl Sensitivities {
     /// The upper triangle of `2 Σ_k S_kᵀ Q S_k + 2 diag(r…)`, column by column
     /// (`(row, col)` for `col` in `0..m·N`, `row` in `0..=col`), into `out`.
     ///
-    /// In O(N²) rather than O(N³): with `P_N = Q` and
-    /// `P_j = Q + A_jᵀ P_{j+1} A_j` (the cost-to-go of a state perturbation
-    /// at step j), the entries of input `u_j`'s columns are
-    /// `2 S_{j+1}ᵀ P_{j+1} B_j`, since every later state's sensitivity to
-    /// an earlier input passes through `X_{j+1}`.
+    /// [`Sensitivities::stage_hessian`] with the blocks `diag(2Q, 2R)`: in
+    /// O(N²) rather than O(N³), since every later state's sensitivity to an
+    /// earlier input passes through `X_{j+1}`.
     pub(crate) fn gauss_newton(&self, q: &[f64; 3], r: &[f64], out: &mut [f64]) {
-        let (n, m) = (self.n, self.m);
-        let nu = m * n;
-        let qm = Matrix3::from_diagonal(&nalgebra::Vector3::new(q[0], q[1], q[2]));
-        let mut p = qm;
-        for j in (0..n).rev() {
-            // p = P_{j+1}; S_{j+1}'s block j is B_j.
-            let s = self.at(j + 1);
-            for c in 0..m {
-                let col = j * m + c;
-                let b = [s[col], s[nu + col], s[2 * nu + col]];
-                let mut g = [0.0; 3];
-                for (r, gr) in g.iter_mut().enumerate() {
-                    *gr = 2.0 * (p[(r, 0)] * b[0] + p[(r, 1)] * b[1] + p[(r, 2)] * b[2]);
-                }
-                let base = col * (col + 1) / 2;
-                let (s0, s1, s2) = (&s[..=col], &s[nu..=nu + col], &s[2 * nu..=2 * nu + col]);
-                for (row, o) in out[base..=base + col].iter_mut().enumerate() {
-                    *o = s0[row] * g[0] + s1[row] * g[1] + s2[row] * g[2];
-                }
-            }
-            if j >= 1 {
-                let a = &self.a[j];
-                p = qm + a.transpose() * p * a;
-            }
+        let m = self.m;
+        let mut w = Matrix6::zeros();
+        for i in 0..3 {
+            w[(i, i)] = 2.0 * q[i];
         }
-        for col in 0..nu {
-            out[col * (col + 1) / 2 + col] += 2.0 * r[col % m];
+        for i in 0..m {
+            w[(3 + i, 3 + i)] = 2.0 * r[i];
         }
+        self.stage_hessian(|_| w, out);
     }
 
     /// The upper triangle of `Σ_k T_kᵀ W_k T_k`, column by column as in
@@ -158,8 +137,8 @@ impl Sensitivities {
                 for a in 0..=c {
                     column[j * m + a] += wj[(3 + a, 3 + c)];
                 }
-                if let Some(sp) = prev {
-                    let cross = [wj[(3 + c, 0)], wj[(3 + c, 1)], wj[(3 + c, 2)]];
+                let cross = [wj[(3 + c, 0)], wj[(3 + c, 1)], wj[(3 + c, 2)]];
+                if let Some(sp) = prev.filter(|_| cross != [0.0; 3]) {
                     let (p0, p1, p2) = (
                         &sp[..j * m],
                         &sp[nu..nu + j * m],
@@ -251,11 +230,10 @@ mod tests {
         assert_eq!(s.apply(2, &[1.0, 0.0, 1.0, 0.0, 5.0, 5.0]), [3.0, 0.0, 0.0]);
     }
 
-    #[test]
-    fn the_stage_block_recursion_matches_the_sum_over_steps() {
-        // Varying Jacobians and full, varying stage blocks with cross
-        // terms: Σ_k T_kᵀ W_k T_k summed directly against the recursion.
-        let (n, m) = (5, 3);
+    /// Sensitivities of Jacobians that vary by step, nothing zero: off the
+    /// identity `A` grows with the step by `coupling`, `B` turns with it
+    /// from `phase`.
+    fn varying(n: usize, m: usize, coupling: f64, phase: f64) -> Sensitivities {
         let mut s = Sensitivities::new(n, m);
         s.fill(|k| {
             let f = k as f64;
@@ -263,13 +241,22 @@ mod tests {
                 if i == j {
                     1.0
                 } else {
-                    0.2 * (f + 1.0) / (1.0 + (2 * i + j) as f64)
+                    coupling * (f + 1.0) / (1.0 + (2 * i + j) as f64)
                 }
             });
-            let b =
-                Matrix3::from_fn(|i, j| 0.3 * (0.7 + f).sin() * (1.0 + j as f64 - 0.4 * i as f64));
+            let b = Matrix3::from_fn(|i, j| {
+                0.25 * (phase + 1.0 + 0.3 * f).cos() * (1.0 + i as f64 - 0.5 * j as f64)
+            });
             (a, b)
         });
+        s
+    }
+    #[test]
+    fn the_stage_block_recursion_matches_the_sum_over_steps() {
+        // Varying Jacobians and full, varying stage blocks with cross
+        // terms: Σ_k T_kᵀ W_k T_k summed directly against the recursion.
+        let (n, m) = (5, 3);
+        let s = varying(n, m, 0.2, 0.7);
         let w = |k: usize| {
             let g =
                 Matrix6::from_fn(|i, j| ((k + 1) as f64 * 0.37 + (i * 6 + j) as f64 * 0.11).sin());
@@ -312,21 +299,7 @@ mod tests {
         // Jacobians that vary by step, nothing zero: the O(N²) recursion
         // against 2 Σ_k S_kᵀ Q S_k + 2R summed directly.
         let (n, m) = (6, 3);
-        let mut s = Sensitivities::new(n, m);
-        s.fill(|k| {
-            let f = k as f64;
-            let a = Matrix3::from_fn(|i, j| {
-                if i == j {
-                    1.0
-                } else {
-                    0.1 * (f + 1.0) / (1.0 + (i + 2 * j) as f64)
-                }
-            });
-            let b = Matrix3::from_fn(|i, j| {
-                0.25 * (1.0 + 0.3 * f).cos() * (1.0 + i as f64 - 0.5 * j as f64)
-            });
-            (a, b)
-        });
+        let s = varying(n, m, 0.1, 0.0);
         let (q, r) = ([10.0, 7.0, 1.5], [0.1, 0.2, 0.3]);
         let nu = n * m;
         let mut h = vec![0.0; nu * (nu + 1) / 2];

@@ -186,9 +186,19 @@ impl DenseQp {
             first[i] = (0..i).find(|&c| h[i * n + c] != 0.0).unwrap_or(i);
             l[i * n..i * n + first[i]].fill(0.0);
         }
-        // H is symmetric: `h[i·n + c]` is H's (i, c) entry either way.
-        let pivot = |v: f64, i: usize| {
-            (!v.is_nan() && v > 1e-14 * (1.0 + h[i * n + i].abs())).then(|| v.sqrt())
+        // Entry (i, c) of L from its Schur complement `v`: the pivot's root
+        // on the diagonal (false when it is not positive), else divided by
+        // the pivot. H is symmetric: `h[i·n + c]` is its (i, c) entry.
+        let set = |l: &mut [f64], i: usize, c: usize, v: f64| {
+            if c < i {
+                l[i * n + c] = v / l[c * n + c];
+                true
+            } else if !v.is_nan() && v > 1e-14 * (1.0 + h[i * n + i].abs()) {
+                l[i * n + i] = v.sqrt();
+                true
+            } else {
+                false
+            }
         };
         let tiled = n / 4 * 4;
         for i0 in (0..tiled).step_by(4) {
@@ -210,13 +220,8 @@ impl DenseQp {
                         for k in c0..c {
                             v -= l[i * n + k] * l[c * n + k];
                         }
-                        if c == i {
-                            match pivot(v, i) {
-                                Some(d) => l[i * n + i] = d,
-                                None => return false,
-                            }
-                        } else {
-                            l[i * n + c] = v / l[c * n + c];
+                        if !set(l, i, c, v) {
+                            return false;
                         }
                     }
                 }
@@ -226,13 +231,8 @@ impl DenseQp {
             for c in first[i]..=i {
                 let lo = first[i].max(first[c]);
                 let v = h[i * n + c] - dot(&l[i * n + lo..i * n + c], &l[c * n + lo..c * n + c]);
-                if c == i {
-                    match pivot(v, i) {
-                        Some(d) => l[i * n + i] = d,
-                        None => return false,
-                    }
-                } else {
-                    l[i * n + c] = v / l[c * n + c];
+                if !set(l, i, c, v) {
+                    return false;
                 }
             }
         }
