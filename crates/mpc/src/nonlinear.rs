@@ -588,23 +588,14 @@ fn stage_vars(lay: Layout, k: usize) -> Vec<usize> {
 /// (definite exactly when the block is) and with −I for the eigenvalues
 /// (clipped to zero, so the padding contributes nothing).
 fn psd_block6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
-    let embed = |pad: f64| {
-        let mut a = Matrix6::<f64>::identity() * pad;
-        for i in 0..d {
-            for j in 0..d {
-                a[(i, j)] = h[(lo + i, lo + j)];
-            }
-        }
-        a
-    };
-    let mut out = Matrix6::zeros();
-    let block = if embed(1.0).cholesky().is_some() {
-        embed(0.0)
+    let block = if embed6(h, lo, d, 1.0).cholesky().is_some() {
+        embed6(h, lo, d, 0.0)
     } else {
-        let eig = embed(-1.0).symmetric_eigen();
+        let eig = embed6(h, lo, d, -1.0).symmetric_eigen();
         let clipped = eig.eigenvalues.map(|l| l.max(0.0));
         eig.eigenvectors * Matrix6::from_diagonal(&clipped) * eig.eigenvectors.transpose()
     };
+    let mut out = Matrix6::zeros();
     for i in 0..d {
         for j in 0..d {
             out[(lo + i, lo + j)] = block[(i, j)];
@@ -620,18 +611,24 @@ fn psd_block6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
 /// padding, whose eigenvalue 1 is above the floor and kept.
 fn project_psd6(h: &Matrix6<f64>, lo: usize, d: usize) -> Matrix6<f64> {
     let floor = 1e-9;
-    let mut a = Matrix6::<f64>::identity();
-    for i in 0..d {
-        for j in 0..d {
-            a[(i, j)] = h[(lo + i, lo + j)];
-        }
-    }
+    let a = embed6(h, lo, d, 1.0);
     let eig = a.symmetric_eigen();
     if eig.eigenvalues.iter().all(|&l| l >= floor) {
         return a;
     }
     let clipped = eig.eigenvalues.map(|l| l.max(floor));
     eig.eigenvectors * Matrix6::from_diagonal(&clipped) * eig.eigenvectors.transpose()
+}
+
+/// The `d × d` block of `h` at `(lo, lo)` in the top-left of `pad · I₆`.
+fn embed6(h: &Matrix6<f64>, lo: usize, d: usize, pad: f64) -> Matrix6<f64> {
+    let mut a = Matrix6::<f64>::identity() * pad;
+    for i in 0..d {
+        for j in 0..d {
+            a[(i, j)] = h[(lo + i, lo + j)];
+        }
+    }
+    a
 }
 
 /// Buffers of the condensed form, kept between ticks: the rollout `z` of the
