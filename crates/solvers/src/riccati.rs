@@ -245,12 +245,15 @@ pub struct RiccatiQp {
     dims: OcpDims,
     settings: QpSettings,
     /// Constraint expressions e (rows, inputs, globals: ne of them) and
-    /// their bounds; the lower and the upper sides with a finite bound,
-    /// packed, with their slacks and multipliers.
+    /// their bounds; per expression its lower and upper side, each with a
+    /// slack and a multiplier (masked off where the bound is infinite, so
+    /// the loops over them run straight, without indices), and how many
+    /// sides have a finite bound.
     e: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
-    sides: [Side; 2],
+    sides: Vec<[Side; 2]>,
+    finite_sides: usize,
     /// Combined Σ = λ/s per expression and a combined vector ν.
     sigma: Vec<f64>,
     nu: Vec<f64>,
@@ -288,8 +291,6 @@ pub struct RiccatiQp {
     /// Per global its place among the used ones; the Schur right-hand side.
     pos: Vec<usize>,
     rhs_q: Vec<f64>,
-    /// The expressions with a finite bound (the others take no part).
-    live: Vec<usize>,
     /// The rows that take part, ascending, with their stage, and per stage
     /// `k` its rows at `rows[stage_rows[k]..stage_rows[k + 1]]` (an MPC
     /// reserves obstacle slots it does not fill: those rows cost nothing).
@@ -337,7 +338,8 @@ impl RiccatiQp {
             e: z(ne),
             lo: z(ne),
             hi: z(ne),
-            sides: [Side::new(1.0, ne), Side::new(-1.0, ne)],
+            sides: vec![[Side::default(); 2]; ne],
+            finite_sides: 0,
             sigma: z(ne),
             nu: z(ne),
             de: z(ne),
@@ -363,7 +365,6 @@ impl RiccatiQp {
             enz_v: Vec::with_capacity(n * ng * np),
             pos: vec![0; np],
             rhs_q: vec![0.0; np],
-            live: Vec::with_capacity(ne),
             rows: Vec::with_capacity(n * ng),
             row_k: Vec::with_capacity(n * ng),
             stage_rows: vec![0; n + 1],
@@ -415,18 +416,19 @@ impl RiccatiQp {
         }
         qp.check()?;
         let (status, iterations) = self.run(qp, guess, t0);
-        let OcpDims {
-            horizon: n, nu, ng, ..
-        } = self.dims;
+        let OcpDims { horizon: n, nu, .. } = self.dims;
         // y = λ_lo − λ_hi per expression.
         self.signed_multipliers();
         let sol = &mut self.solution;
         sol.x.copy_from_slice(&self.x);
         sol.u.copy_from_slice(&self.u);
         sol.p.copy_from_slice(&self.p);
-        let (rows, rest) = self.nu.split_at(n * ng);
+        let (rows, rest) = self.nu.split_at(self.rows.len());
         let (inputs, globals) = rest.split_at(n * nu);
-        sol.y_g.copy_from_slice(rows);
+        sol.y_g.iter_mut().for_each(|v| *v = 0.0);
+        for (&row, &y) in self.rows.iter().zip(rows) {
+            sol.y_g[row] = y;
+        }
         sol.y_u.copy_from_slice(inputs);
         sol.y_p.copy_from_slice(globals);
         sol.objective = qp.objective(&self.x, &self.u, &self.p);
@@ -455,36 +457,27 @@ impl RiccatiQp {
         }
         self.kernel.load(qp);
         self.kernel.rollout(&qp.x0, &qp.c, &self.u, &mut self.x);
-        // Bounds of every expression, and a centred start of the slacks.
-        for k in 0..n * ng {
-            self.lo[k] = qp.g_lo[k];
-            self.hi[k] = qp.g_hi[k];
-        }
-        for k in 0..n * nu {
-            self.lo[n * ng + k] = qp.u_lo[k];
-            self.hi[n * ng + k] = qp.u_hi[k];
-        }
-        for j in 0..np {
-            self.lo[n * ng + n * nu + j] = qp.p_lo[j];
-            self.hi[n * ng + n * nu + j] = qp.p_hi[j];
-        }
-        // E's non-zeros on the rows that take part, and the globals some
-        // row uses (the others decouple).
+        // The rows that take part (a finite bound), E's non-zeros on them,
+        // and the globals some row uses (the others decouple).
         self.enz_j.clear();
         self.enz_v.clear();
         self.used.iter_mut().for_each(|u| *u = false);
         self.rows.clear();
         self.row_k.clear();
+        self.lo.clear();
+        self.hi.clear();
         for row in 0..n * ng {
-            self.enz_start[row] = self.enz_j.len();
             if row % ng == 0 {
                 self.stage_rows[row / ng] = self.rows.len();
             }
-            if self.free_row(row) {
+            if !finite(qp.g_lo[row]) && !finite(qp.g_hi[row]) {
                 continue;
             }
+            self.enz_start[self.rows.len()] = self.enz_j.len();
             self.rows.push(row);
             self.row_k.push(row / ng);
+            self.lo.push(qp.g_lo[row]);
+            self.hi.push(qp.g_hi[row]);
             for j in 0..np {
                 let v = qp.eg[row * np + j];
                 if v != 0.0 {
@@ -494,7 +487,17 @@ impl RiccatiQp {
                 }
             }
         }
-        self.enz_start[n * ng] = self.enz_j.len();
+        // The expressions: those rows, the inputs, the globals.
+        self.lo.extend_from_slice(&qp.u_lo);
+        self.hi.extend_from_slice(&qp.u_hi);
+        self.lo.extend_from_slice(&qp.p_lo);
+        self.hi.extend_from_slice(&qp.p_hi);
+        let ne = self.lo.len();
+        for v in [&mut self.e, &mut self.de, &mut self.nu, &mut self.sigma] {
+            v.resize(ne, 0.0);
+        }
+        self.sides.resize(ne, [Side::default(); 2]);
+        self.enz_start[self.rows.len()] = self.enz_j.len();
         self.stage_rows[n] = self.rows.len();
         self.used_list.clear();
         self.used_list.extend((0..np).filter(|&j| self.used[j]));
@@ -502,34 +505,20 @@ impl RiccatiQp {
             self.pos[j] = a;
         }
         self.expressions(qp);
-        self.live.clear();
-        self.sides.iter_mut().for_each(Side::clear);
-        self.sigma.iter_mut().for_each(|v| *v = 0.0);
-        self.nu.iter_mut().for_each(|v| *v = 0.0);
-        for i in 0..self.e.len() {
-            let (lo, hi) = (self.lo[i], self.hi[i]);
-            if finite(lo) || finite(hi) {
-                self.live.push(i);
-            }
-            if finite(lo) {
-                self.sides[0].push(i, lo, self.e[i]);
-            }
-            if finite(hi) {
-                self.sides[1].push(i, hi, self.e[i]);
-            }
+        self.finite_sides = 0;
+        for (t, [lower, upper]) in self.sides.iter_mut().enumerate() {
+            *lower = Side::start(SIGN[0], self.lo[t], self.e[t]);
+            *upper = Side::start(SIGN[1], self.hi[t], self.e[t]);
+            self.finite_sides += (lower.on + upper.on) as usize;
         }
-        let sides = self.sides[0].idx.len() + self.sides[1].idx.len();
+        let sides = self.finite_sides;
         let eps = self.settings.eps_abs;
         let mut iters = 0u32;
         loop {
             self.expressions(qp);
             self.gradients(qp);
-            let mu = if sides == 0 {
-                0.0
-            } else {
-                self.sides.iter().map(|d| dot(&d.s, &d.l)).sum::<f64>() / sides as f64
-            };
-            let (primal, dual, scale) = self.residuals(qp);
+            // The residuals also leave Σ and the multipliers for the step.
+            let (primal, dual, scale, mu) = self.residuals(qp);
             let eps_dual = eps + self.settings.eps_rel * scale;
             if primal <= eps && dual <= eps_dual && mu <= eps {
                 return (SolveStatus::Solved, iters);
@@ -543,17 +532,8 @@ impl RiccatiQp {
                 }
             }
             iters += 1;
-            // Σ per expression, then the Riccati factorisation of the
-            // Hessian with the barrier terms, and the responses to the
-            // global variables.
-            for &i in &self.live {
-                self.sigma[i] = 0.0;
-            }
-            for side in &self.sides {
-                for ((&i, &l), &s) in side.idx.iter().zip(&side.l).zip(&side.s) {
-                    self.sigma[i] += l / s;
-                }
-            }
+            // The Riccati factorisation of the Hessian with the barrier
+            // terms, and the responses to the global variables.
             if !self.factor(qp) {
                 // Barrier terms of 1e12 and more can break the factor
                 // down near the end: close enough is AlmostSolved.
@@ -567,14 +547,13 @@ impl RiccatiQp {
             }
             // Predictor (affine: target 0), then the corrector with
             // Mehrotra's centring σ = (μ_aff/μ)³ and second-order term.
-            self.direction(qp, 0.0, false);
-            let alpha = self.step_length().min(1.0);
-            let mut mu_aff = 0.0;
-            for d in &self.sides {
-                for t in 0..d.idx.len() {
-                    mu_aff += (d.s[t] + alpha * d.ds[t]) * (d.l[t] + alpha * d.dl[t]);
-                }
-            }
+            let alpha = self.direction(qp, 0.0, false).max.min(1.0);
+            let mu_aff: f64 = self
+                .sides
+                .iter()
+                .flatten()
+                .map(|d| d.on * (d.s + alpha * d.ds) * (d.l + alpha * d.dl))
+                .sum();
             let sigma = if sides == 0 {
                 0.0
             } else {
@@ -582,8 +561,8 @@ impl RiccatiQp {
                     .clamp(0.0, 1.0)
                     .powi(3)
             };
-            self.direction(qp, sigma * mu, true);
-            let mut alpha = (0.995 * self.step_length()).min(1.0);
+            let step = self.direction(qp, sigma * mu, true);
+            let mut alpha = (0.995 * step.max).min(1.0);
             // μ along the step is a quadratic, (A + αB + α²C)/m. Once the
             // primal and dual residuals have converged only μ is left to
             // reduce, and a step that would raise it is cut to its
@@ -591,13 +570,7 @@ impl RiccatiQp {
             // can outgrow the decrease and make the iteration cycle).
             // Before that, μ may rise while the residuals fall.
             let feasible = primal <= eps && dual <= eps_dual;
-            let (mut b, mut c) = (0.0, 0.0);
-            for d in &self.sides {
-                for t in 0..d.idx.len() {
-                    b += d.s[t] * d.dl[t] + d.l[t] * d.ds[t];
-                    c += d.ds[t] * d.dl[t];
-                }
-            }
+            let (b, c) = (step.b, step.c);
             if feasible && c > 0.0 && b < 0.0 && alpha * (b + alpha * c) > 0.0 {
                 alpha = alpha.min(-b / (2.0 * c));
             }
@@ -610,41 +583,28 @@ impl RiccatiQp {
             for (v, dv) in self.p.iter_mut().zip(&self.dp) {
                 *v += alpha * dv;
             }
-            for d in &mut self.sides {
-                for (s, ds) in d.s.iter_mut().zip(&d.ds) {
-                    *s = (*s + alpha * ds).max(1e-300);
-                }
-                for (l, dl) in d.l.iter_mut().zip(&d.dl) {
-                    *l = (*l + alpha * dl).max(1e-300);
-                }
+            for d in self.sides.iter_mut().flatten() {
+                d.s = (d.s + alpha * d.ds).max(1e-300);
+                d.l = (d.l + alpha * d.dl).max(1e-300);
             }
         }
-    }
-
-    /// A row with no finite bound takes no part.
-    fn free_row(&self, i: usize) -> bool {
-        !finite(self.lo[i]) && !finite(self.hi[i])
     }
 
     /// e = (rows, inputs, globals) at the iterate.
     fn expressions(&mut self, qp: &OcpQp) {
-        let OcpDims {
-            horizon: n,
-            nx,
-            nu,
-            ng,
-            ..
-        } = self.dims;
-        for (&row, &k) in self.rows.iter().zip(&self.row_k) {
+        let nx = self.dims.nx;
+        let nr = self.rows.len();
+        for (a, (&row, &k)) in self.rows.iter().zip(&self.row_k).enumerate() {
             let xk = &self.x[k * nx..(k + 1) * nx];
             let mut v = dot(&qp.cg[row * nx..(row + 1) * nx], xk);
-            for t in self.enz_start[row]..self.enz_start[row + 1] {
+            for t in self.enz_start[a]..self.enz_start[a + 1] {
                 v += self.enz_v[t] * self.p[self.enz_j[t]];
             }
-            self.e[row] = v;
+            self.e[a] = v;
         }
-        self.e[n * ng..n * ng + n * nu].copy_from_slice(&self.u);
-        self.e[n * ng + n * nu..].copy_from_slice(&self.p);
+        let (inputs, globals) = self.e[nr..].split_at_mut(self.u.len());
+        inputs.copy_from_slice(&self.u);
+        globals.copy_from_slice(&self.p);
     }
 
     /// ∇f at the iterate, in gx, gu, gp.
@@ -662,28 +622,39 @@ impl RiccatiQp {
     }
 
     /// The largest primal (dynamics, bounds) and dual (stationarity)
-    /// residuals, with the costate from the states' stationarity, and the
-    /// scale the dual one is relative to (gradients and multipliers).
-    fn residuals(&mut self, qp: &OcpQp) -> (f64, f64, f64) {
+    /// residuals, with the costate from the states' stationarity, the
+    /// scale the dual one is relative to (gradients and multipliers), and
+    /// μ; on the way each side's residual, ν = λ_lo − λ_hi and Σ = Σ λ/s
+    /// per expression.
+    fn residuals(&mut self, qp: &OcpQp) -> (f64, f64, f64, f64) {
         let at = Iterate {
             x0: &qp.x0,
             x: &self.x,
             u: &self.u,
         };
         let mut primal = self.kernel.dynamics_residual(at, &qp.c, &mut self.rdyn);
-        for d in &self.sides {
-            for t in 0..d.idx.len() {
-                primal = primal.max(d.residual(t, &self.e).abs());
+        let (mut scale, mut complementarity) = (1.0f64, 0.0);
+        for (t, pair) in self.sides.iter_mut().enumerate() {
+            let (mut nu, mut sigma) = (0.0, 0.0);
+            for (d, sign) in pair.iter_mut().zip(SIGN) {
+                d.r = d.on * (sign * (self.e[t] - d.bound) - d.s);
+                primal = primal.max(d.r.abs());
+                nu += sign * d.on * d.l;
+                sigma += d.on * d.l / d.s;
+                complementarity += d.on * d.s * d.l;
             }
+            self.nu[t] = nu;
+            self.sigma[t] = sigma;
+            scale = scale.max(nu.abs());
         }
+        let mu = if self.finite_sides == 0 {
+            0.0
+        } else {
+            complementarity / self.finite_sides as f64
+        };
         // Stationarity: ∇f − Jeᵀ(λ_lo − λ_hi) + the dynamics' terms. With
         // the costate π_N = ∂/∂x_N, π_k = ∂/∂x_k + A_kᵀ π_{k+1} the states'
         // rows hold exactly; the inputs' and the globals' are the residual.
-        let mut scale = 1.0f64;
-        self.signed_multipliers();
-        for &i in &self.live {
-            scale = scale.max(self.nu[i].abs());
-        }
         for v in self.gu.iter().chain(&self.gp) {
             scale = scale.max(v.abs());
         }
@@ -692,57 +663,54 @@ impl RiccatiQp {
         for &v in &self.lp {
             dual = dual.max(v.abs());
         }
-        (primal, dual, scale)
+        (primal, dual, scale, mu)
     }
 
     /// ν = λ_lo − λ_hi per expression (0 where no bound is finite).
     fn signed_multipliers(&mut self) {
-        for &i in &self.live {
-            self.nu[i] = 0.0;
-        }
-        for d in &self.sides {
-            for (&i, &l) in d.idx.iter().zip(&d.l) {
-                self.nu[i] += d.sign * l;
-            }
+        for (v, [lower, upper]) in self.nu.iter_mut().zip(&self.sides) {
+            *v = lower.on * lower.l - upper.on * upper.l;
         }
     }
 
     /// (lx, lu, lp) = ∇f − Jeᵀ ν.
     fn lagrangian_gradient(&mut self, qp: &OcpQp) {
-        let (n, nx, nu, ng, np) = self.dims.sizes();
+        let nx = self.dims.nx;
         self.lx.copy_from_slice(&self.gx);
         self.lu.copy_from_slice(&self.gu);
         self.lp.copy_from_slice(&self.gp);
-        for (&row, &k) in self.rows.iter().zip(&self.row_k) {
-            let v = self.nu[row];
+        let (rows, rest) = self.nu.split_at(self.rows.len());
+        let (inputs, globals) = rest.split_at(self.lu.len());
+        for (a, ((&row, &k), &v)) in self.rows.iter().zip(&self.row_k).zip(rows).enumerate() {
             if v == 0.0 {
                 continue;
             }
             for i in 0..nx {
                 self.lx[k * nx + i] -= v * qp.cg[row * nx + i];
             }
-            for t in self.enz_start[row]..self.enz_start[row + 1] {
+            for t in self.enz_start[a]..self.enz_start[a + 1] {
                 self.lp[self.enz_j[t]] -= v * self.enz_v[t];
             }
         }
-        for i in 0..n * nu {
-            self.lu[i] -= self.nu[n * ng + i];
+        for (l, v) in self.lu.iter_mut().zip(inputs) {
+            *l -= v;
         }
-        for j in 0..np {
-            self.lp[j] -= self.nu[n * ng + n * nu + j];
+        for (l, v) in self.lp.iter_mut().zip(globals) {
+            *l -= v;
         }
     }
 
     /// Riccati factorisation with the barrier Hessian, and the coupling
     /// of the states to the global variables; false on a breakdown.
     fn factor(&mut self, qp: &OcpQp) -> bool {
-        let (n, nx, nu, ng, _) = self.dims.sizes();
+        let (n, nx, nu, ..) = self.dims.sizes();
+        let nr = self.rows.len();
         let barrier = Barrier {
             rows: &self.rows,
             stage_rows: &self.stage_rows,
-            sigma: &self.sigma,
+            sigma: &self.sigma[..nr],
             cg: &qp.cg,
-            sigma_u: &self.sigma[n * ng..n * ng + n * nu],
+            sigma_u: &self.sigma[nr..nr + n * nu],
         };
         if !self.kernel.factor(&barrier) {
             return false;
@@ -750,12 +718,12 @@ impl RiccatiQp {
         // The coupling G = Cᵀ Σ E of the states and the used globals, from
         // E's non-zeros (rows of block k are on the state at block k).
         self.gcoup.iter_mut().for_each(|v| *v = 0.0);
-        for (&row, &k) in self.rows.iter().zip(&self.row_k) {
-            let sg = self.sigma[row];
+        for (a, (&row, &k)) in self.rows.iter().zip(&self.row_k).enumerate() {
+            let sg = self.sigma[a];
             if sg == 0.0 {
                 continue;
             }
-            for t in self.enz_start[row]..self.enz_start[row + 1] {
+            for t in self.enz_start[a]..self.enz_start[a + 1] {
                 let (j, v) = (self.enz_j[t], self.enz_v[t]);
                 for i in 0..nx {
                     self.gcoup[(j * n + k) * nx + i] += qp.cg[row * nx + i] * sg * v;
@@ -766,19 +734,17 @@ impl RiccatiQp {
     }
 
     /// The Newton direction for complementarity target `target` (σμ), with
-    /// the second-order term of the last predictor when `corrector`.
-    fn direction(&mut self, qp: &OcpQp, target: f64, corrector: bool) {
-        let (n, nx, nu, ng, np) = self.dims.sizes();
+    /// the second-order term of the last predictor when `corrector`, and
+    /// the longest step it can take.
+    fn direction(&mut self, qp: &OcpQp, target: f64, corrector: bool) -> Step {
+        let (n, nx, nu, _, np) = self.dims.sizes();
         // ν per expression: (τ − λ r)/s of the lower side minus the upper's.
         let second = if corrector { 1.0 } else { 0.0 };
-        for &i in &self.live {
-            self.nu[i] = 0.0;
-        }
-        for d in &self.sides {
-            for t in 0..d.idx.len() {
-                let r = d.residual(t, &self.e);
-                let tau = target - second * (d.ds[t] * d.dl[t]);
-                self.nu[d.idx[t]] += d.sign * ((tau - d.l[t] * r) / d.s[t]);
+        for (v, pair) in self.nu.iter_mut().zip(&self.sides) {
+            *v = 0.0;
+            for (d, sign) in pair.iter().zip(SIGN) {
+                let tau = target - second * (d.ds * d.dl);
+                *v += sign * d.on * ((tau - d.l * d.r) / d.s);
             }
         }
         // The LQ problem's linear terms ∇f − Jeᵀν; the base solve with the
@@ -839,12 +805,12 @@ impl RiccatiQp {
             self.rhs_q[a] = -self.lp[ja] - dot(ga, &dx);
         }
         // Σ EᵀΣE from the rows' non-zeros.
-        for &row in &self.rows {
-            let sg = self.sigma[row];
+        for a in 0..self.rows.len() {
+            let sg = self.sigma[a];
             if sg == 0.0 {
                 continue;
             }
-            let (t0, t1) = (self.enz_start[row], self.enz_start[row + 1]);
+            let (t0, t1) = (self.enz_start[a], self.enz_start[a + 1]);
             for ta in t0..t1 {
                 for tb in t0..t1 {
                     let (a, b) = (self.pos[self.enz_j[ta]], self.pos[self.enz_j[tb]]);
@@ -875,99 +841,91 @@ impl RiccatiQp {
             }
         }
         // de = Je (dx, du, dp); then ds and dλ per side.
-        for (&row, &k) in self.rows.iter().zip(&self.row_k) {
+        let nr = self.rows.len();
+        for (a, (&row, &k)) in self.rows.iter().zip(&self.row_k).enumerate() {
             let mut v = dot(&qp.cg[row * nx..(row + 1) * nx], &dx[k * nx..(k + 1) * nx]);
-            for t in self.enz_start[row]..self.enz_start[row + 1] {
+            for t in self.enz_start[a]..self.enz_start[a + 1] {
                 v += self.enz_v[t] * self.dp[self.enz_j[t]];
             }
-            self.de[row] = v;
+            self.de[a] = v;
         }
-        self.de[n * ng..n * ng + n * nu].copy_from_slice(&du);
-        self.de[n * ng + n * nu..].copy_from_slice(&self.dp);
+        let (inputs, globals) = self.de[nr..].split_at_mut(du.len());
+        inputs.copy_from_slice(&du);
+        globals.copy_from_slice(&self.dp);
         (self.dx, self.du) = (dx, du);
-        for d in &mut self.sides {
-            for t in 0..d.idx.len() {
-                let r = d.residual(t, &self.e);
-                let tau = target - second * (d.ds[t] * d.dl[t]);
-                let ds = d.sign * self.de[d.idx[t]] + r;
-                d.dl[t] = (tau - d.l[t] * ds) / d.s[t] - d.l[t];
-                d.ds[t] = ds;
-            }
-        }
-    }
-
-    /// The largest step keeping every slack and multiplier positive (∞
-    /// when nothing limits it).
-    fn step_length(&self) -> f64 {
-        let mut alpha = f64::INFINITY;
-        for d in &self.sides {
-            for (v, dv) in d.s.iter().zip(&d.ds).chain(d.l.iter().zip(&d.dl)) {
-                if *dv < 0.0 {
-                    alpha = alpha.min(-v / dv);
+        // ds and dλ per side, the longest step keeping every slack and
+        // multiplier positive, and the terms of μ along the step.
+        let mut step = Step {
+            max: f64::INFINITY,
+            b: 0.0,
+            c: 0.0,
+        };
+        for (&de, pair) in self.de.iter().zip(&mut self.sides) {
+            for (d, sign) in pair.iter_mut().zip(SIGN) {
+                let tau = target - second * (d.ds * d.dl);
+                d.ds = d.on * (sign * de + d.r);
+                d.dl = d.on * ((tau - d.l * d.ds) / d.s - d.l);
+                if d.ds < 0.0 {
+                    step.max = step.max.min(-d.s / d.ds);
                 }
+                if d.dl < 0.0 {
+                    step.max = step.max.min(-d.l / d.dl);
+                }
+                step.b += d.s * d.dl + d.l * d.ds;
+                step.c += d.ds * d.dl;
             }
         }
-        alpha
+        step
     }
 }
 
-/// One side of the bounds, packed: the expressions with a finite bound on
-/// it, the bound, and the slack s = sign·(e − bound) at a solution, its
-/// multiplier λ and their steps (`sign` 1 for the lower side, −1 for the
-/// upper).
-#[derive(Debug, Clone)]
+/// What a direction allows: the longest step keeping the slacks and
+/// multipliers positive (∞ when nothing limits it), and μ along the step
+/// as `(A + α b + α² c)/m`.
+struct Step {
+    max: f64,
+    b: f64,
+    c: f64,
+}
+
+/// The lower (sign 1) and the upper (sign −1) side of an expression.
+const SIGN: [f64; 2] = [1.0, -1.0];
+
+/// One side of an expression's bounds: the bound, whether it is finite
+/// (`on`, 1 or 0), the slack s = sign·(e − bound) at a solution, its
+/// multiplier λ, their steps, and the primal residual sign·(e − bound) − s
+/// at the iterate. Where the bound is infinite s = 1 and λ, the steps and
+/// the residual are 0 (multiplied by `on`), so the side adds nothing to
+/// Σ, ν, μ or the step length.
+#[derive(Debug, Clone, Copy, Default)]
 struct Side {
-    sign: f64,
-    idx: Vec<usize>,
-    bound: Vec<f64>,
-    s: Vec<f64>,
-    l: Vec<f64>,
-    ds: Vec<f64>,
-    dl: Vec<f64>,
+    bound: f64,
+    on: f64,
+    s: f64,
+    l: f64,
+    ds: f64,
+    dl: f64,
+    r: f64,
 }
 
 impl Side {
-    fn new(sign: f64, capacity: usize) -> Self {
-        let v = || Vec::with_capacity(capacity);
-        Self {
-            sign,
-            idx: Vec::with_capacity(capacity),
-            bound: v(),
-            s: v(),
-            l: v(),
-            ds: v(),
-            dl: v(),
+    /// The side of `bound` (`sign` as [`SIGN`]) for an expression at `e`,
+    /// started at slack max(gap, 1) and multiplier 1.
+    fn start(sign: f64, bound: f64, e: f64) -> Self {
+        if finite(bound) {
+            Self {
+                bound,
+                on: 1.0,
+                s: (sign * (e - bound)).max(1.0),
+                l: 1.0,
+                ..Self::default()
+            }
+        } else {
+            Self {
+                s: 1.0,
+                ..Self::default()
+            }
         }
-    }
-
-    fn clear(&mut self) {
-        self.idx.clear();
-        for v in [
-            &mut self.bound,
-            &mut self.s,
-            &mut self.l,
-            &mut self.ds,
-            &mut self.dl,
-        ] {
-            v.clear();
-        }
-    }
-
-    /// Adds expression `i` with `bound`, started at slack max(gap, 1) and
-    /// multiplier 1 from its value `e`.
-    fn push(&mut self, i: usize, bound: f64, e: f64) {
-        self.idx.push(i);
-        self.bound.push(bound);
-        self.s.push((self.sign * (e - bound)).max(1.0));
-        self.l.push(1.0);
-        self.ds.push(0.0);
-        self.dl.push(0.0);
-    }
-
-    /// The primal residual sign·(e − bound) − s of entry `t`.
-    #[inline(always)]
-    fn residual(&self, t: usize, e: &[f64]) -> f64 {
-        self.sign * (e[self.idx[t]] - self.bound[t]) - self.s[t]
     }
 }
 

@@ -47,8 +47,10 @@ pub(crate) enum Kernel {
 pub(crate) const MAX_STAGE: usize = 8;
 
 /// What the barrier adds to a stage: the rows that take part on the
-/// state of each block, their Σ and their `C` (flat, nx per row), and Σ of
-/// the inputs' bounds (n · nu).
+/// state of each block (ascending; block `k`'s at
+/// `stage_rows[k]..stage_rows[k + 1]`), their Σ (one per row that takes
+/// part) and every row's `C` (flat, nx per row), and Σ of the inputs'
+/// bounds (n · nu).
 pub(crate) struct Barrier<'a> {
     pub rows: &'a [usize],
     pub stage_rows: &'a [usize],
@@ -146,15 +148,19 @@ pub(crate) struct Iterate<'a> {
     pub u: &'a [f64],
 }
 
-/// `v[..len]` from `src[at..at + len]`, the rest zero (a copy of constant
-/// length when the block is not padded: no call to `memcpy`).
+/// `v[..len]` from `src[at..at + len]`, the rest zero: a fixed-size copy
+/// when the block is not padded (`len` = `N`; a slice copy of `len`
+/// elements would be a call to `memcpy`).
 #[inline(always)]
 fn load<const N: usize>(src: &[f64], at: usize, len: usize) -> [f64; N] {
-    let mut v = [0.0; N];
     if len == N {
-        v.copy_from_slice(&src[at..at + N]);
-    } else {
-        v[..len].copy_from_slice(&src[at..at + len]);
+        if let Ok(v) = <[f64; N]>::try_from(&src[at..at + N]) {
+            return v;
+        }
+    }
+    let mut v = [0.0; N];
+    for (d, s) in v.iter_mut().zip(&src[at..at + len]) {
+        *d = *s;
     }
     v
 }
@@ -163,9 +169,13 @@ fn load<const N: usize>(src: &[f64], at: usize, len: usize) -> [f64; N] {
 #[inline(always)]
 fn store<const N: usize>(dst: &mut [f64], at: usize, len: usize, v: &[f64; N]) {
     if len == N {
-        dst[at..at + N].copy_from_slice(v);
-    } else {
-        dst[at..at + len].copy_from_slice(&v[..len]);
+        if let Ok(d) = <&mut [f64; N]>::try_from(&mut dst[at..at + N]) {
+            *d = *v;
+            return;
+        }
+    }
+    for (d, s) in dst[at..at + len].iter_mut().zip(v) {
+        *d = *s;
     }
 }
 
@@ -291,9 +301,11 @@ impl<const X: usize, const U: usize> Stages<X, U> {
     /// Adds C_bᵀ Σ C_b (the rows of block `block`) to `p`.
     #[inline(always)]
     fn add_rows(&self, p: &mut [[f64; X]; X], barrier: &Barrier<'_>, block: usize) {
-        let rows = &barrier.rows[barrier.stage_rows[block]..barrier.stage_rows[block + 1]];
-        for &row in rows {
-            let sg = barrier.sigma[row];
+        let range = barrier.stage_rows[block]..barrier.stage_rows[block + 1];
+        for (&row, &sg) in barrier.rows[range.clone()]
+            .iter()
+            .zip(&barrier.sigma[range])
+        {
             if sg == 0.0 {
                 continue;
             }
