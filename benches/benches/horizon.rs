@@ -10,8 +10,9 @@
 //! humanoid` the models.
 
 use criterion::{Criterion, criterion_group};
-use sidestep_geometry::{Obstacle, Path, Point2};
-use sidestep_mpc::{Backend, MpcSettings, Reference, Tracker};
+use sidestep_benches::{Tick, horizon_scene, horizon_ticks};
+use sidestep_geometry::Obstacle;
+use sidestep_mpc::{Backend, Tracker};
 use sidestep_robot::{Humanoid, RobotModel, Unicycle};
 use std::hint::black_box;
 use std::sync::Arc;
@@ -20,8 +21,6 @@ use std::time::{Duration, Instant};
 const HORIZONS: [usize; 5] = [10, 20, 40, 80, 100];
 const OBSTACLES: [usize; 3] = [0, 2, 8];
 const TICKS: usize = 16;
-
-type Tick = ([f64; 3], Reference);
 
 fn models() -> Vec<(&'static str, Arc<dyn RobotModel>)> {
     let all: Vec<(&'static str, Arc<dyn RobotModel>)> = vec![
@@ -49,56 +48,6 @@ fn backends() -> Vec<Backend> {
         .collect()
 }
 
-/// Settings, obstacles and path: `count` obstacles alternating 0.1 m
-/// either side of a straight 16 m path, 2 m apart from x = 2.
-fn scene(model: &dyn RobotModel, n: usize, count: usize) -> (MpcSettings, Vec<Obstacle>, Path) {
-    let mut s = MpcSettings::defaults_for(model);
-    s.horizon = n;
-    s.dt = 5.0 / n as f64;
-    let obstacles = (0..count)
-        .map(|j| {
-            let side = if j % 2 == 0 { 0.1 } else { -0.15 };
-            Obstacle::new(Point2::new(2.0 + 2.0 * j as f64, side), 0.3).expect("valid")
-        })
-        .collect();
-    let path = Path::from_points(
-        [Point2::new(0.0, 0.0), Point2::new(16.0, 0.0)],
-        0.0,
-        None,
-        0.0,
-    );
-    (s, obstacles, path)
-}
-
-/// `TICKS` consecutive ticks of a closed loop with a perfect model (run
-/// once on `riccati`, linear in N): each tick starts at the previous
-/// prediction's first state, the reference from its projection on the path.
-fn ticks(
-    model: &Arc<dyn RobotModel>,
-    s: &MpcSettings,
-    obstacles: &[Obstacle],
-    path: &Path,
-) -> Vec<Tick> {
-    let mut t = Backend::RICCATI
-        .build(model.clone(), s.clone())
-        .expect("valid settings");
-    let mut x = [0.0f64; 3];
-    let mut out = Vec::with_capacity(TICKS);
-    for _ in 0..TICKS {
-        let start = Point2::new(x[0].max(0.0), 0.0);
-        let rest = Path::from_points([start, path.points[1]], x[2], None, 0.0);
-        let reference =
-            Reference::along_path(&rest, None, x[2], &s.sampling(1.0, model.input_dim()));
-        let next = match t.solve(&x, &reference, obstacles) {
-            Ok(sol) if sol.status.is_success() => sol.x[0],
-            _ => x,
-        };
-        out.push((x, reference));
-        x = next;
-    }
-    out
-}
-
 struct Cell {
     tracker: Box<dyn Tracker>,
     ticks: Vec<Tick>,
@@ -108,8 +57,8 @@ struct Cell {
 
 impl Cell {
     fn new(model: &Arc<dyn RobotModel>, b: Backend, n: usize, count: usize) -> Self {
-        let (s, obstacles, path) = scene(model.as_ref(), n, count);
-        let ticks = ticks(model, &s, &obstacles, &path);
+        let (s, obstacles, path) = horizon_scene(model.as_ref(), n, count);
+        let ticks = horizon_ticks(model, &s, &obstacles, &path, TICKS);
         let mut tracker = b.build(model.clone(), s).expect("available backend");
         // Warm up along the loop once.
         for (x, r) in &ticks {

@@ -1,7 +1,10 @@
 //! Times one MPC backend over closed-loop ticks: `profile_mpc BACKEND N`.
-use sidestep_benches::{mpc_scene, mpc_ticks};
+//! The scene is the MPC bench's (`mpc_scene`), or with `HORIZON_SCENE=k`
+//! the horizon bench's with `k` obstacles (5 s horizon, 8 rows reserved).
+use sidestep_benches::{horizon_scene, horizon_ticks, mpc_scene, mpc_ticks};
 use sidestep_mpc::Backend;
 use sidestep_robot::Humanoid;
+use sidestep_robot::RobotModel;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -13,11 +16,23 @@ fn main() {
         .parse()
         .expect("backend");
     let n: usize = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(20);
-    let ticks = mpc_ticks(n, 24);
-    let (s, obstacles, _) = mpc_scene(n);
-    let mut t = backend
-        .build(Arc::new(Humanoid::new()), s)
-        .expect("available");
+    let model: Arc<dyn RobotModel> = Arc::new(Humanoid::new());
+    let (ticks, s, obstacles) = match std::env::var("HORIZON_SCENE") {
+        Ok(k) => {
+            let k = k.parse().expect("HORIZON_SCENE: an obstacle count");
+            let (s, obstacles, path) = horizon_scene(model.as_ref(), n, k);
+            (
+                horizon_ticks(&model, &s, &obstacles, &path, 24),
+                s,
+                obstacles,
+            )
+        }
+        Err(_) => {
+            let (s, obstacles, _) = mpc_scene(n);
+            (mpc_ticks(n, 24), s, obstacles)
+        }
+    };
+    let mut t = backend.build(model, s).expect("available");
     let mut times = Vec::new();
     let mut j = 0.0;
     let mut iters = 0u64;

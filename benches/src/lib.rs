@@ -2,7 +2,7 @@
 
 use sidestep_geometry::{Obstacle, Path, Point2};
 use sidestep_mpc::{Backend, MpcSettings, Reference, Sampling};
-use sidestep_robot::Humanoid;
+use sidestep_robot::{Humanoid, RobotModel};
 use std::sync::Arc;
 
 /// One MPC tick: the robot's state and the reference from there.
@@ -28,6 +28,61 @@ pub fn mpc_scene(n: usize) -> (MpcSettings, Vec<Obstacle>, Path) {
         0.0,
     );
     (s, obstacles, path)
+}
+
+/// The horizon bench's scene (`benches/horizon.rs`): settings, obstacles and path: `count` obstacles alternating 0.1 m
+/// either side of a straight 16 m path, 2 m apart from x = 2.
+pub fn horizon_scene(
+    model: &dyn RobotModel,
+    n: usize,
+    count: usize,
+) -> (MpcSettings, Vec<Obstacle>, Path) {
+    let mut s = MpcSettings::defaults_for(model);
+    s.horizon = n;
+    s.dt = 5.0 / n as f64;
+    let obstacles = (0..count)
+        .map(|j| {
+            let side = if j % 2 == 0 { 0.1 } else { -0.15 };
+            Obstacle::new(Point2::new(2.0 + 2.0 * j as f64, side), 0.3).expect("valid")
+        })
+        .collect();
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(16.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    (s, obstacles, path)
+}
+
+/// `count` consecutive ticks of a closed loop with a perfect model (run
+/// once on `riccati`, linear in N): each tick starts at the previous
+/// prediction's first state, the reference from its projection on the path.
+pub fn horizon_ticks(
+    model: &Arc<dyn RobotModel>,
+    s: &MpcSettings,
+    obstacles: &[Obstacle],
+    path: &Path,
+    count: usize,
+) -> Vec<Tick> {
+    let mut t = Backend::RICCATI
+        .build(model.clone(), s.clone())
+        .expect("valid settings");
+    let mut x = [0.0f64; 3];
+    let mut out = Vec::with_capacity(count);
+    for _ in 0..count {
+        let start = Point2::new(x[0].max(0.0), 0.0);
+        let rest = Path::from_points([start, path.points[1]], x[2], None, 0.0);
+        let reference =
+            Reference::along_path(&rest, None, x[2], &s.sampling(1.0, model.input_dim()));
+        let next = match t.solve(&x, &reference, obstacles) {
+            Ok(sol) if sol.status.is_success() => sol.x[0],
+            _ => x,
+        };
+        out.push((x, reference));
+        x = next;
+    }
+    out
 }
 
 /// `count` consecutive ticks of a closed loop with a perfect model, run once

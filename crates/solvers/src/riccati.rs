@@ -717,7 +717,12 @@ impl RiccatiQp {
         }
         // The coupling G = Cᵀ Σ E of the states and the used globals, from
         // E's non-zeros (rows of block k are on the state at block k).
-        self.gcoup.iter_mut().for_each(|v| *v = 0.0);
+        let m = n * nx;
+        for &j in &self.used_list {
+            self.gcoup[j * m..(j + 1) * m]
+                .iter_mut()
+                .for_each(|v| *v = 0.0);
+        }
         for (a, (&row, &k)) in self.rows.iter().zip(&self.row_k).enumerate() {
             let sg = self.sigma[a];
             if sg == 0.0 {

@@ -22,7 +22,7 @@ pub(crate) struct Stages<const X: usize, const U: usize> {
     s: Vec<[[f64; X]; U]>,
     r: Vec<[[f64; U]; U]>,
     /// P_k (k = 0 … N; P_0 unused), gains K_k (nu × nx), the Cholesky
-    /// factor of H_uu per stage, and one solve's vectors.
+    /// factor of H_uu per stage (see [`cholesky`]), and one solve's vectors.
     p: Vec<[[f64; X]; X]>,
     k: Vec<[[f64; X]; U]>,
     l: Vec<[[f64; U]; U]>,
@@ -210,7 +210,8 @@ fn mul_t<const R: usize, const C: usize>(m: &[[f64; C]; R], v: &[f64; R]) -> [f6
     out
 }
 
-/// In-place Cholesky (lower factor); false when not positive definite.
+/// In-place Cholesky (lower factor, its diagonal stored inverted: the
+/// solves multiply); false when not positive definite.
 #[inline(always)]
 fn cholesky<const N: usize>(m: &mut [[f64; N]; N]) -> bool {
     for j in 0..N {
@@ -221,20 +222,20 @@ fn cholesky<const N: usize>(m: &mut [[f64; N]; N]) -> bool {
         if d.is_nan() || d <= 0.0 {
             return false;
         }
-        let d = d.sqrt();
-        m[j][j] = d;
+        let inv = 1.0 / d.sqrt();
+        m[j][j] = inv;
         for i in j + 1..N {
             let mut v = m[i][j];
             for k in 0..j {
                 v -= m[i][k] * m[j][k];
             }
-            m[i][j] = v / d;
+            m[i][j] = v * inv;
         }
     }
     true
 }
 
-/// Solves L Lᵀ x = b in place.
+/// Solves L Lᵀ x = b in place with the factor of [`cholesky`].
 #[inline(always)]
 fn chol_solve<const N: usize>(l: &[[f64; N]; N], b: &mut [f64; N]) {
     for i in 0..N {
@@ -242,14 +243,14 @@ fn chol_solve<const N: usize>(l: &[[f64; N]; N], b: &mut [f64; N]) {
         for k in 0..i {
             v -= l[i][k] * b[k];
         }
-        b[i] = v / l[i][i];
+        b[i] = v * l[i][i];
     }
     for i in (0..N).rev() {
         let mut v = b[i];
         for k in i + 1..N {
             v -= l[k][i] * b[k];
         }
-        b[i] = v / l[i][i];
+        b[i] = v * l[i][i];
     }
 }
 
