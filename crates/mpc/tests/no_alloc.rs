@@ -110,11 +110,13 @@ fn sparse_forms_allocate_only_inside_clarabel() {
         Backend::SQP,
         Backend::PANOC,
     ] {
-        let counted: Vec<usize> = warm_ticks(backend, 20)
-            .into_iter()
-            .map(|(c, _)| c)
-            .collect();
-        println!("{}: allocations per warm tick {counted:?}", backend.name());
+        let ticks = warm_ticks(backend, 20);
+        let counted: Vec<usize> = ticks.iter().map(|t| t.0).collect();
+        let iterations: Vec<u32> = ticks.iter().map(|t| t.2).collect();
+        println!(
+            "{}: allocations per warm tick {counted:?}, iterations {iterations:?}",
+            backend.name()
+        );
         if matches!(backend, Backend::CLARABEL | Backend::SQP_RTI) {
             assert!(
                 counted.iter().all(|&c| c == 1),
@@ -125,9 +127,9 @@ fn sparse_forms_allocate_only_inside_clarabel() {
     }
 }
 
-/// Allocations and success of the warm ticks (after ten) of `ticks`
-/// closed-loop ticks of `backend` along [`scene`].
-fn warm_ticks(backend: sidestep_mpc::Backend, ticks: usize) -> Vec<(usize, bool)> {
+/// Allocations, success and solver iterations of the warm ticks (after
+/// ten) of `ticks` closed-loop ticks of `backend` along [`scene`].
+fn warm_ticks(backend: sidestep_mpc::Backend, ticks: usize) -> Vec<(usize, bool, u32)> {
     let robot = Arc::new(Humanoid::new());
     let settings = MpcSettings::defaults_for(robot.as_ref());
     let (obstacles, path) = scene();
@@ -142,7 +144,7 @@ fn warm_ticks(backend: sidestep_mpc::Backend, ticks: usize) -> Vec<(usize, bool)
         let allocated = allocs() - before;
         let u = [sol.u[0], sol.u[1], sol.u[2]];
         if tick >= 10 {
-            warm.push((allocated, sol.status.is_success()));
+            warm.push((allocated, sol.status.is_success(), sol.iterations));
         }
         x = Humanoid::new().step(&x, &u, 0.05);
     }
@@ -151,7 +153,7 @@ fn warm_ticks(backend: sidestep_mpc::Backend, ticks: usize) -> Vec<(usize, bool)
 
 /// Every warm tick of 40 succeeds and allocates nothing.
 fn assert_warm_ticks_allocate_nothing(backend: sidestep_mpc::Backend) {
-    for (allocated, ok) in warm_ticks(backend, 40) {
+    for (allocated, ok, _) in warm_ticks(backend, 40) {
         assert!(ok, "{}: a warm tick failed", backend.name());
         assert_eq!(
             allocated,

@@ -2,6 +2,9 @@
 
 #![allow(clippy::unwrap_used)]
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
 use sidestep_solvers::{
     ClarabelQp, DenseQp, NlpProblem, NlpSettings, NlpSolver, Panoc, SolveStatus, Sqp, SqpMode,
     SqpSettings,
@@ -39,6 +42,9 @@ impl NlpProblem for Disc {
     fn jacobian_pattern(&self) -> Vec<(usize, usize)> {
         vec![(0, 0), (0, 1)]
     }
+    fn jacobian_len(&self) -> usize {
+        2
+    }
     fn jacobian_values(&self, z: &[f64], v: &mut [f64]) {
         v[0] = 2.0 * z[0];
         v[1] = 2.0 * z[1];
@@ -52,6 +58,29 @@ impl NlpProblem for Disc {
         v[1] = 2.0 + 2.0 * y[0].max(0.0);
     }
 }
+
+struct Counting;
+thread_local! {
+    /// Allocations made by this thread (the harness's threads do not count).
+    static ALLOCS: Cell<usize> = const { Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator, only counting calls.
+#[allow(unsafe_code)]
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        let _ = ALLOCS.try_with(|c| c.set(c.get() + 1));
+        // SAFETY: same contract as the caller's.
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        // SAFETY: same contract as the caller's.
+        unsafe { System.dealloc(p, l) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
 
 fn check(solver: &mut dyn NlpSolver, tol: f64) {
     let name = solver.name();
@@ -84,6 +113,28 @@ fn panoc_solves_the_disc_problem() {
         .unwrap(),
         1e-5,
     );
+}
+
+/// A warm PANOC solve allocates nothing on our side; inside
+/// optimization_engine 0.12, where its API cannot reach, twice per solve
+/// and twice per outer (ALM) iteration: `PANOCCache::set_akkt_tolerance`
+/// builds a new `gradient_u_previous` (`panoc_cache.rs:137`; at the start
+/// and every outer iteration), `PANOCEngine::init` a `LipschitzEstimator`
+/// with a new workspace (`lipschitz_estimator.rs:122`; every inner solve),
+/// and the status a copy of the multipliers (`with_lagrange_multipliers`).
+#[test]
+fn a_warm_panoc_solve_allocates_only_inside_optimization_engine() {
+    let mut panoc = Panoc::new(NlpSettings {
+        tolerance: 1e-8,
+        ..NlpSettings::default()
+    })
+    .unwrap();
+    panoc.solve(&Disc, &[0.5, -0.5]).unwrap();
+    let before = ALLOCS.with(Cell::get);
+    let outer = panoc.solve(&Disc, &[0.5, -0.5]).unwrap().iterations;
+    let counted = ALLOCS.with(Cell::get) - before;
+    assert!(outer >= 2, "{outer} outer iterations");
+    assert_eq!(counted, 2 + 2 * outer as usize, "{outer} outer iterations");
 }
 
 /// The same answer on the dense backend, with a fresh Hessian each
