@@ -509,7 +509,7 @@ impl RiccatiQp {
         for (t, [lower, upper]) in self.sides.iter_mut().enumerate() {
             *lower = Side::start(SIGN[0], self.lo[t], self.e[t]);
             *upper = Side::start(SIGN[1], self.hi[t], self.e[t]);
-            self.finite_sides += (lower.on + upper.on) as usize;
+            self.finite_sides += usize::from(lower.finite) + usize::from(upper.finite);
         }
         let sides = self.finite_sides;
         let eps = self.settings.eps_abs;
@@ -534,9 +534,10 @@ impl RiccatiQp {
             iters += 1;
             // The Riccati factorisation of the Hessian with the barrier
             // terms, and the responses to the global variables.
-            if !self.factor(qp) {
+            if !self.factor_or_cap(qp) {
                 // Barrier terms of 1e12 and more can break the factor
-                // down near the end: close enough is AlmostSolved.
+                // down near the end even capped: close enough is
+                // AlmostSolved.
                 let close = primal <= 1e3 * eps && dual <= 1e3 * eps_dual && mu <= 1e3 * eps;
                 let status = if close {
                     SolveStatus::AlmostSolved
@@ -552,7 +553,7 @@ impl RiccatiQp {
                 .sides
                 .iter()
                 .flatten()
-                .map(|d| d.on * (d.s + alpha * d.ds) * (d.l + alpha * d.dl))
+                .map(|d| (d.s + alpha * d.ds) * (d.l + alpha * d.dl))
                 .sum();
             let sigma = if sides == 0 {
                 0.0
@@ -583,7 +584,7 @@ impl RiccatiQp {
             for (v, dv) in self.p.iter_mut().zip(&self.dp) {
                 *v += alpha * dv;
             }
-            for d in self.sides.iter_mut().flatten() {
+            for d in self.sides.iter_mut().flatten().filter(|d| d.finite) {
                 d.s = (d.s + alpha * d.ds).max(1e-300);
                 d.l = (d.l + alpha * d.dl).max(1e-300);
             }
@@ -637,11 +638,13 @@ impl RiccatiQp {
         for (t, pair) in self.sides.iter_mut().enumerate() {
             let (mut nu, mut sigma) = (0.0, 0.0);
             for (d, sign) in pair.iter_mut().zip(SIGN) {
-                d.r = d.on * (sign * (self.e[t] - d.bound) - d.s);
-                primal = primal.max(d.r.abs());
-                nu += sign * d.on * d.l;
-                sigma += d.on * d.l / d.s;
-                complementarity += d.on * d.s * d.l;
+                if d.finite {
+                    d.r = sign * (self.e[t] - d.bound) - d.s;
+                    primal = primal.max(d.r.abs());
+                }
+                nu += sign * d.l;
+                sigma += d.l / d.s;
+                complementarity += d.s * d.l;
             }
             self.nu[t] = nu;
             self.sigma[t] = sigma;
@@ -669,7 +672,7 @@ impl RiccatiQp {
     /// ν = λ_lo − λ_hi per expression (0 where no bound is finite).
     fn signed_multipliers(&mut self) {
         for (v, [lower, upper]) in self.nu.iter_mut().zip(&self.sides) {
-            *v = lower.on * lower.l - upper.on * upper.l;
+            *v = lower.l - upper.l;
         }
     }
 
@@ -698,6 +701,26 @@ impl RiccatiQp {
         for (l, v) in self.lp.iter_mut().zip(globals) {
             *l -= v;
         }
+    }
+
+    /// [`Self::factor`]; on a breakdown the barrier terms are capped (at
+    /// 1e12, then 1e10 and 1e8) and the factor tried again. Late in a
+    /// degenerate solve λ/s reaches 1e17 on the active sides, and P's
+    /// stiff directions cancel its soft ones to rounding noise (a negative
+    /// pivot); the capped matrix gives an inexact Newton step, which the
+    /// exact residuals and step rules still drive to the tolerance. Ticks
+    /// that factor at once are untouched. False if every cap fails.
+    fn factor_or_cap(&mut self, qp: &OcpQp) -> bool {
+        if self.factor(qp) {
+            return true;
+        }
+        for cap in [1e12, 1e10, 1e8] {
+            self.sigma.iter_mut().for_each(|s| *s = s.min(cap));
+            if self.factor(qp) {
+                return true;
+            }
+        }
+        false
     }
 
     /// Riccati factorisation with the barrier Hessian, and the coupling
@@ -748,8 +771,10 @@ impl RiccatiQp {
         for (v, pair) in self.nu.iter_mut().zip(&self.sides) {
             *v = 0.0;
             for (d, sign) in pair.iter().zip(SIGN) {
-                let tau = target - second * (d.ds * d.dl);
-                *v += sign * d.on * ((tau - d.l * d.r) / d.s);
+                if d.finite {
+                    let tau = target - second * (d.ds * d.dl);
+                    *v += sign * ((tau - d.l * d.r) / d.s);
+                }
             }
         }
         // The LQ problem's linear terms ∇f − Jeᵀν; the base solve with the
@@ -867,14 +892,24 @@ impl RiccatiQp {
         };
         for (&de, pair) in self.de.iter().zip(&mut self.sides) {
             for (d, sign) in pair.iter_mut().zip(SIGN) {
+                if !d.finite {
+                    continue;
+                }
                 let tau = target - second * (d.ds * d.dl);
-                d.ds = d.on * (sign * de + d.r);
-                d.dl = d.on * ((tau - d.l * d.ds) / d.s - d.l);
+                d.ds = sign * de + d.r;
+                d.dl = (tau - d.l * d.ds) / d.s - d.l;
+                // (A compare, not f64::min's NaN-aware sequence.)
                 if d.ds < 0.0 {
-                    step.max = step.max.min(-d.s / d.ds);
+                    let ratio = -d.s / d.ds;
+                    if ratio < step.max {
+                        step.max = ratio;
+                    }
                 }
                 if d.dl < 0.0 {
-                    step.max = step.max.min(-d.l / d.dl);
+                    let ratio = -d.l / d.dl;
+                    if ratio < step.max {
+                        step.max = ratio;
+                    }
                 }
                 step.b += d.s * d.dl + d.l * d.ds;
                 step.c += d.ds * d.dl;
@@ -896,16 +931,16 @@ struct Step {
 /// The lower (sign 1) and the upper (sign −1) side of an expression.
 const SIGN: [f64; 2] = [1.0, -1.0];
 
-/// One side of an expression's bounds: the bound, whether it is finite
-/// (`on`, 1 or 0), the slack s = sign·(e − bound) at a solution, its
-/// multiplier λ, their steps, and the primal residual sign·(e − bound) − s
-/// at the iterate. Where the bound is infinite s = 1 and λ, the steps and
-/// the residual are 0 (multiplied by `on`), so the side adds nothing to
-/// Σ, ν, μ or the step length.
+/// One side of an expression's bounds: the bound, whether it is finite,
+/// the slack s = sign·(e − bound) at a solution, its multiplier λ, their
+/// steps, and the primal residual sign·(e − bound) − s at the iterate.
+/// Where the bound is infinite s stays 1 and λ, the steps and the residual
+/// 0 (the loops skip it), so the side adds nothing to Σ, ν, μ or the step
+/// length.
 #[derive(Debug, Clone, Copy, Default)]
 struct Side {
     bound: f64,
-    on: f64,
+    finite: bool,
     s: f64,
     l: f64,
     ds: f64,
@@ -920,7 +955,7 @@ impl Side {
         if finite(bound) {
             Self {
                 bound,
-                on: 1.0,
+                finite: true,
                 s: (sign * (e - bound)).max(1.0),
                 l: 1.0,
                 ..Self::default()

@@ -475,3 +475,19 @@ proptest! {
         prop_assert!((ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()), "J {} vs {}", ours, clarabel);
     }
 }
+
+/// A case proptest found: at tolerance 1e-9 λ/s reaches 1e17 on the
+/// active sides and H_uu's factor breaks down (a pivot of −7e3 beside
+/// 1.5e17) on iteration 15. With the barrier terms capped on a breakdown
+/// the solve reaches the tolerance and Clarabel's optimum.
+#[test]
+fn a_late_breakdown_of_the_factor_is_capped_and_solved() {
+    let qp = random(677_545, dims(15, 4, 3));
+    let (ours, clarabel, diff, iterations) = agree(&qp);
+    assert!(
+        (ours - clarabel).abs() <= 1e-8,
+        "J {ours} against {clarabel}"
+    );
+    assert!(diff < 1e-4, "solutions differ by {diff}");
+    assert!(iterations > 15, "{iterations}: the breakdown came on 15");
+}
