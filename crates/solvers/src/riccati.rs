@@ -911,8 +911,10 @@ impl RiccatiQp {
                         step.max = ratio;
                     }
                 }
-                step.b += d.s * d.dl + d.l * d.ds;
-                step.c += d.ds * d.dl;
+                if corrector {
+                    step.b += d.s * d.dl + d.l * d.ds;
+                    step.c += d.ds * d.dl;
+                }
             }
         }
         step
@@ -920,8 +922,8 @@ impl RiccatiQp {
 }
 
 /// What a direction allows: the longest step keeping the slacks and
-/// multipliers positive (∞ when nothing limits it), and μ along the step
-/// as `(A + α b + α² c)/m`.
+/// multipliers positive (∞ when nothing limits it), and for the corrector
+/// μ along the step as `(A + α b + α² c)/m`.
 struct Step {
     max: f64,
     b: f64,
