@@ -17,7 +17,7 @@
 //! system, started cold from the inputs' guess (interior points do not
 //! warm-start usefully); statuses and limits as the other backends.
 
-use crate::stages::{Barrier, Iterate, Kernel, MAX_STAGE, Rhs};
+use crate::stages::{Barrier, Columns, Iterate, Kernel, MAX_STAGE};
 use crate::{QpSettings, SolveStatus, SolverError};
 use std::time::{Duration, Instant};
 
@@ -272,13 +272,15 @@ pub struct RiccatiQp {
     rdyn: Vec<f64>,
     /// The stage blocks and the Riccati factors, fixed-size.
     kernel: Kernel,
-    /// Homogeneous responses to each used global variable: dx and du per
-    /// global (np · N · nx, np · N · nu), the coupling G = Cᵀ Σ E of the
-    /// states and each global (np · N · nx, a column per global), the Schur
-    /// complement (np × np) and its factor.
-    zx: Vec<f64>,
-    zu: Vec<f64>,
-    gcoup: Vec<f64>,
+    /// The columns of one batch of LQ solves ([`Columns`]): column 0 the
+    /// Newton step's (the states' linear terms, the steps dx and du),
+    /// column `a + 1` the response Z to a unit change of the `a`-th used
+    /// global variable, with the coupling G = Cᵀ Σ E of the states and
+    /// that global as its linear terms ((np + 1) · N · nx and
+    /// (np + 1) · N · nu); the Schur complement (np × np) and its factor.
+    gcols: Vec<f64>,
+    xcols: Vec<f64>,
+    ucols: Vec<f64>,
     schur: Vec<f64>,
     used: Vec<bool>,
     /// The used globals in order, and the non-zeros of E of the rows that
@@ -297,12 +299,10 @@ pub struct RiccatiQp {
     rows: Vec<usize>,
     row_k: Vec<usize>,
     stage_rows: Vec<usize>,
-    /// The linear terms of one LQ solve (∇f − Jeᵀν), and the zero inputs'
-    /// terms of a homogeneous solve.
+    /// The linear terms of the Newton step's LQ solve (∇f − Jeᵀν).
     lx: Vec<f64>,
     lu: Vec<f64>,
     lp: Vec<f64>,
-    zero_u: Vec<f64>,
     solution: OcpSolution,
 }
 
@@ -353,10 +353,10 @@ impl RiccatiQp {
             gu: z(n * nu),
             gp: z(np),
             rdyn: z(n * nx),
-            kernel: Kernel::new(n, nx, nu),
-            zx: z(np * n * nx),
-            zu: z(np * n * nu),
-            gcoup: z(n * nx * np),
+            kernel: Kernel::new(n, nx, nu, np + 1),
+            gcols: z((np + 1) * n * nx),
+            xcols: z((np + 1) * n * nx),
+            ucols: z((np + 1) * n * nu),
             schur: z(np * np),
             used: vec![false; np],
             used_list: Vec::with_capacity(np),
@@ -371,7 +371,6 @@ impl RiccatiQp {
             lx: z(n * nx),
             lu: z(n * nu),
             lp: z(np),
-            zero_u: z(n * nu),
             solution: OcpSolution {
                 x: z(n * nx),
                 u: z(n * nu),
@@ -741,20 +740,19 @@ impl RiccatiQp {
         // The coupling G = Cᵀ Σ E of the states and the used globals, from
         // E's non-zeros (rows of block k are on the state at block k).
         let m = n * nx;
-        for &j in &self.used_list {
-            self.gcoup[j * m..(j + 1) * m]
-                .iter_mut()
-                .for_each(|v| *v = 0.0);
-        }
+        let nq = self.used_list.len();
+        self.gcols[m..(nq + 1) * m]
+            .iter_mut()
+            .for_each(|v| *v = 0.0);
         for (a, (&row, &k)) in self.rows.iter().zip(&self.row_k).enumerate() {
             let sg = self.sigma[a];
             if sg == 0.0 {
                 continue;
             }
             for t in self.enz_start[a]..self.enz_start[a + 1] {
-                let (j, v) = (self.enz_j[t], self.enz_v[t]);
+                let (col, v) = (self.pos[self.enz_j[t]] + 1, self.enz_v[t]);
                 for i in 0..nx {
-                    self.gcoup[(j * n + k) * nx + i] += qp.cg[row * nx + i] * sg * v;
+                    self.gcols[col * m + k * nx + i] += qp.cg[row * nx + i] * sg * v;
                 }
             }
         }
@@ -780,53 +778,38 @@ impl RiccatiQp {
         // The LQ problem's linear terms ∇f − Jeᵀν; the base solve with the
         // dynamics residuals as offsets.
         self.lagrangian_gradient(qp);
-        let (lx, lu, rdyn) = (
-            std::mem::take(&mut self.lx),
-            std::mem::take(&mut self.lu),
-            std::mem::take(&mut self.rdyn),
-        );
-        let (mut dx, mut du) = (std::mem::take(&mut self.dx), std::mem::take(&mut self.du));
-        let rhs = Rhs {
-            gx: &lx,
-            gu: &lu,
-            off: Some(&rdyn),
+        // The Newton step's solve, with the dynamics residuals as
+        // offsets, and with the predictor the responses Z to a unit change
+        // of each used global variable in the same passes (the corrector's
+        // Σ is the same: it keeps them).
+        let m = n * nx;
+        let nq = self.used_list.len();
+        self.gcols[..m].copy_from_slice(&self.lx);
+        let columns = Columns {
+            columns: if corrector { 1 } else { nq + 1 },
+            gx: &self.gcols,
+            gu0: &self.lu,
+            off0: Some(&self.rdyn),
         };
-        self.kernel.solve(&rhs, &mut dx, &mut du);
-        (self.lx, self.lu, self.rdyn) = (lx, lu, rdyn);
-        // The responses Z_j to a unit change of each used global variable
-        // (the predictor computes them; the corrector's Σ is the same).
-        if !corrector {
-            let m = n * nx;
-            for &j in &self.used_list {
-                let rhs = Rhs {
-                    gx: &self.gcoup[j * m..(j + 1) * m],
-                    gu: &self.zero_u,
-                    off: None,
-                };
-                self.kernel.solve(
-                    &rhs,
-                    &mut self.zx[j * m..(j + 1) * m],
-                    &mut self.zu[j * n * nu..(j + 1) * n * nu],
-                );
-            }
-        }
+        self.kernel
+            .solve(&columns, &mut self.xcols, &mut self.ucols);
+        let (mut dx, mut du) = (std::mem::take(&mut self.dx), std::mem::take(&mut self.du));
+        dx.copy_from_slice(&self.xcols[..m]);
+        du.copy_from_slice(&self.ucols[..n * nu]);
         // The Schur system over the used globals,
         // (W + Σ_p + Σ EᵀΣE + Gᵀ Z) dp = −l_p − Gᵀ dx₀; the unused ones
         // decouple: dp_j = −l_j / (w_j + Σ_j).
         let ne0 = self.e.len() - np;
-        let nq = self.used_list.len();
         for j in 0..np {
             if !self.used[j] {
                 self.dp[j] = -self.lp[j] / (qp.w[j] + self.sigma[ne0 + j]);
             }
         }
-        let m = n * nx;
         for a in 0..nq {
             let ja = self.used_list[a];
-            let ga = &self.gcoup[ja * m..(ja + 1) * m];
+            let ga = &self.gcols[(a + 1) * m..(a + 2) * m];
             for b in 0..nq {
-                let jb = self.used_list[b];
-                let mut v = dot(ga, &self.zx[jb * m..(jb + 1) * m]);
+                let mut v = dot(ga, &self.xcols[(b + 1) * m..(b + 2) * m]);
                 if a == b {
                     v += qp.w[ja] + self.sigma[ne0 + ja];
                 }
@@ -860,14 +843,16 @@ impl RiccatiQp {
                 self.dp[self.used_list[a]] = self.rhs_q[a];
             }
         }
+        let mu = n * nu;
         for a in 0..nq {
-            let j = self.used_list[a];
-            let dpj = self.dp[j];
-            for r in 0..n * nx {
-                dx[r] += dpj * self.zx[j * n * nx + r];
+            let dpj = self.dp[self.used_list[a]];
+            let zx = &self.xcols[(a + 1) * m..(a + 2) * m];
+            let zu = &self.ucols[(a + 1) * mu..(a + 2) * mu];
+            for (v, z) in dx.iter_mut().zip(zx) {
+                *v += dpj * z;
             }
-            for r in 0..n * nu {
-                du[r] += dpj * self.zu[j * n * nu + r];
+            for (v, z) in du.iter_mut().zip(zu) {
+                *v += dpj * z;
             }
         }
         // de = Je (dx, du, dp); then ds and dλ per side.

@@ -22,11 +22,13 @@ pub(crate) struct Stages<const X: usize, const U: usize> {
     s: Vec<[[f64; X]; U]>,
     r: Vec<[[f64; U]; U]>,
     /// P_k (k = 0 … N; P_0 unused), gains K_k (nu × nx), the Cholesky
-    /// factor of H_uu per stage (see [`cholesky`]), and one solve's vectors.
+    /// factor of H_uu per stage (see [`cholesky`]), and a solve's vectors:
+    /// per column its running costate (backward) or state step (forward),
+    /// and its feedforward terms, stage-major (`kff[k · columns + c]`).
     p: Vec<[[f64; X]; X]>,
     k: Vec<[[f64; X]; U]>,
     l: Vec<[[f64; U]; U]>,
-    pv: Vec<[f64; X]>,
+    run: Vec<[f64; X]>,
     kff: Vec<[f64; U]>,
 }
 
@@ -59,12 +61,17 @@ pub(crate) struct Barrier<'a> {
     pub sigma_u: &'a [f64],
 }
 
-/// The right-hand side of one LQ solve: linear terms of the states
-/// (x_1 … x_N) and the inputs, and the dynamics offsets (None: zero).
-pub(crate) struct Rhs<'a> {
+/// The right-hand sides of LQ solves on one factor, `columns` of them:
+/// linear terms of the states (x_1 … x_N) of column `c` at
+/// `gx[c · N · nx ..]`; column 0 also has the inputs' linear terms `gu0`
+/// and the dynamics offsets `off0` (None: zero), the other columns none
+/// (the responses to the global variables). The solutions go to
+/// `ox`, `ou` in the same layout (`ou` column `c` at `c · N · nu`).
+pub(crate) struct Columns<'a> {
+    pub columns: usize,
     pub gx: &'a [f64],
-    pub gu: &'a [f64],
-    pub off: Option<&'a [f64]>,
+    pub gu0: &'a [f64],
+    pub off0: Option<&'a [f64]>,
 }
 
 macro_rules! dispatch {
@@ -80,13 +87,14 @@ macro_rules! dispatch {
 
 impl Kernel {
     /// The kernel for horizon `n` and stage sizes `nx`, `nu` (at most
-    /// [`MAX_STAGE`] each; the caller checks).
-    pub(crate) fn new(n: usize, nx: usize, nu: usize) -> Self {
+    /// [`MAX_STAGE`] each; the caller checks), solving up to `columns`
+    /// right-hand sides at once.
+    pub(crate) fn new(n: usize, nx: usize, nu: usize, columns: usize) -> Self {
         match (nx, nu) {
-            (3, 2) => Self::S32(Stages::new(n, nx, nu)),
-            (3, 3) => Self::S33(Stages::new(n, nx, nu)),
-            _ if nx <= 4 && nu <= 4 => Self::S44(Stages::new(n, nx, nu)),
-            _ => Self::S88(Stages::new(n, nx, nu)),
+            (3, 2) => Self::S32(Stages::new(n, nx, nu, columns)),
+            (3, 3) => Self::S33(Stages::new(n, nx, nu, columns)),
+            _ if nx <= 4 && nu <= 4 => Self::S44(Stages::new(n, nx, nu, columns)),
+            _ => Self::S88(Stages::new(n, nx, nu, columns)),
         }
     }
 
@@ -100,9 +108,11 @@ impl Kernel {
         dispatch!(self, s => s.factor(barrier))
     }
 
-    /// One LQ solve: the steps of x_1 … x_N and of the inputs into
-    /// `(ox, ou)`.
-    pub(crate) fn solve(&mut self, rhs: &Rhs<'_>, ox: &mut [f64], ou: &mut [f64]) {
+    /// LQ solves on the factor, every column in one backward and one
+    /// forward pass (their recursions are independent chains the
+    /// processor overlaps): the steps of x_1 … x_N and of the inputs
+    /// into `(ox, ou)`.
+    pub(crate) fn solve(&mut self, rhs: &Columns<'_>, ox: &mut [f64], ou: &mut [f64]) {
         dispatch!(self, s => s.solve(rhs, ox, ou));
     }
 
@@ -255,7 +265,7 @@ fn chol_solve<const N: usize>(l: &[[f64; N]; N], b: &mut [f64; N]) {
 }
 
 impl<const X: usize, const U: usize> Stages<X, U> {
-    fn new(n: usize, nx: usize, nu: usize) -> Self {
+    fn new(n: usize, nx: usize, nu: usize, columns: usize) -> Self {
         let xx = [[0.0; X]; X];
         let uu = [[0.0; U]; U];
         let ux = [[0.0; X]; U];
@@ -271,8 +281,8 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             p: vec![xx; n + 1],
             k: vec![ux; n],
             l: vec![uu; n],
-            pv: vec![[0.0; X]; n + 1],
-            kff: vec![[0.0; U]; n],
+            run: vec![[0.0; X]; columns],
+            kff: vec![[0.0; U]; n * columns],
         }
     }
 
@@ -422,69 +432,88 @@ impl<const X: usize, const U: usize> Stages<X, U> {
         true
     }
 
-    fn solve(&mut self, rhs: &Rhs<'_>, ox: &mut [f64], ou: &mut [f64]) {
+    fn solve(&mut self, rhs: &Columns<'_>, ox: &mut [f64], ou: &mut [f64]) {
         let (n, nx, nu) = (self.n, self.nx, self.nu);
+        let cols = rhs.columns;
+        let (mx, mu) = (n * nx, n * nu);
         // p_N = g_{x_N}.
-        self.pv[n] = load(rhs.gx, (n - 1) * nx, nx);
+        for c in 0..cols {
+            self.run[c] = load(rhs.gx, c * mx + (n - 1) * nx, nx);
+        }
         for k in (0..n).rev() {
-            // v = P c + p.
-            let mut v = self.pv[k + 1];
-            if let Some(off) = rhs.off {
-                let c: [f64; X] = load(off, k * nx, nx);
-                let pc = mul(&self.p[k + 1], &c);
-                for i in 0..X {
-                    v[i] += pc[i];
+            let c_k: [f64; X] = match rhs.off0 {
+                Some(off) => load(off, k * nx, nx),
+                None => [0.0; X],
+            };
+            let gu_k: [f64; U] = load(rhs.gu0, k * nu, nu);
+            for c in 0..cols {
+                // v = P c + p (column 0's offsets).
+                let mut v = self.run[c];
+                if c == 0 && rhs.off0.is_some() {
+                    let pc = mul(&self.p[k + 1], &c_k);
+                    for i in 0..X {
+                        v[i] += pc[i];
+                    }
                 }
-            }
-            // h_u = g_u + Bᵀ v; kff = −H_uu⁻¹ h_u.
-            let bv = mul_t(&self.b[k], &v);
-            let mut hu: [f64; U] = load(rhs.gu, k * nu, nu);
-            for i in 0..U {
-                hu[i] += bv[i];
-            }
-            let mut kff = hu;
-            chol_solve(&self.l[k], &mut kff);
-            for x in &mut kff {
-                *x = -*x;
-            }
-            self.kff[k] = kff;
-            if k >= 1 {
-                // p_k = g_x + Aᵀ v + Kᵀ h_u.
-                let mut pk: [f64; X] = load(rhs.gx, (k - 1) * nx, nx);
-                let av = mul_t(&self.a[k], &v);
-                let kh = mul_t(&self.k[k], &hu);
-                for i in 0..X {
-                    pk[i] += av[i] + kh[i];
+                // h_u = g_u + Bᵀ v; kff = −H_uu⁻¹ h_u.
+                let mut hu = mul_t(&self.b[k], &v);
+                if c == 0 {
+                    for i in 0..U {
+                        hu[i] += gu_k[i];
+                    }
                 }
-                self.pv[k] = pk;
+                let mut kff = hu;
+                chol_solve(&self.l[k], &mut kff);
+                for x in &mut kff {
+                    *x = -*x;
+                }
+                self.kff[k * cols + c] = kff;
+                if k >= 1 {
+                    // p_k = g_x + Aᵀ v + Kᵀ h_u.
+                    let mut pk: [f64; X] = load(rhs.gx, c * mx + (k - 1) * nx, nx);
+                    let av = mul_t(&self.a[k], &v);
+                    let kh = mul_t(&self.k[k], &hu);
+                    for i in 0..X {
+                        pk[i] += av[i] + kh[i];
+                    }
+                    self.run[c] = pk;
+                }
             }
         }
         // Forward from dx_0 = 0.
-        let mut dx = [0.0; X];
+        for c in 0..cols {
+            self.run[c] = [0.0; X];
+        }
         for k in 0..n {
-            let mut du = self.kff[k];
-            if k >= 1 {
-                let kd = mul(&self.k[k], &dx);
-                for i in 0..U {
-                    du[i] += kd[i];
+            let c_k: [f64; X] = match rhs.off0 {
+                Some(off) => load(off, k * nx, nx),
+                None => [0.0; X],
+            };
+            for c in 0..cols {
+                let dx = self.run[c];
+                let mut du = self.kff[k * cols + c];
+                if k >= 1 {
+                    let kd = mul(&self.k[k], &dx);
+                    for i in 0..U {
+                        du[i] += kd[i];
+                    }
                 }
-            }
-            store(ou, k * nu, nu, &du);
-            let mut next = mul(&self.b[k], &du);
-            if k >= 1 {
-                let ad = mul(&self.a[k], &dx);
-                for i in 0..X {
-                    next[i] += ad[i];
+                store(ou, c * mu + k * nu, nu, &du);
+                let mut next = mul(&self.b[k], &du);
+                if k >= 1 {
+                    let ad = mul(&self.a[k], &dx);
+                    for i in 0..X {
+                        next[i] += ad[i];
+                    }
                 }
-            }
-            if let Some(off) = rhs.off {
-                let c: [f64; X] = load(off, k * nx, nx);
-                for i in 0..X {
-                    next[i] += c[i];
+                if c == 0 {
+                    for i in 0..X {
+                        next[i] += c_k[i];
+                    }
                 }
+                store(ox, c * mx + k * nx, nx, &next);
+                self.run[c] = next;
             }
-            store(ox, k * nx, nx, &next);
-            dx = next;
         }
     }
 
