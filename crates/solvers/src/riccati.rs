@@ -244,11 +244,11 @@ pub struct OcpSolution {
 pub struct RiccatiQp {
     dims: OcpDims,
     settings: QpSettings,
-    /// Constraint expressions e (rows, inputs, globals: ne of them) and
-    /// their bounds; per expression its lower and upper side, each with a
-    /// slack and a multiplier (masked off where the bound is infinite, so
-    /// the loops over them run straight, without indices), and how many
-    /// sides have a finite bound.
+    /// Constraint expressions e — the rows that take part (in the order
+    /// of `rows`), the inputs, the globals — and their bounds; per
+    /// expression its lower and upper side side by side, each with a slack
+    /// and a multiplier (a side with an infinite bound stays at rest and
+    /// the loops skip it), and how many sides have a finite bound.
     e: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
