@@ -547,13 +547,9 @@ impl RiccatiQp {
             }
             // Predictor (affine: target 0), then the corrector with
             // Mehrotra's centring σ = (μ_aff/μ)³ and second-order term.
-            let alpha = self.direction(qp, 0.0, false).max.min(1.0);
-            let mu_aff: f64 = self
-                .sides
-                .iter()
-                .flatten()
-                .map(|d| (d.s + alpha * d.ds) * (d.l + alpha * d.dl))
-                .sum();
+            let affine = self.direction(qp, 0.0, false);
+            let alpha = affine.max.min(1.0);
+            let mu_aff = mu * sides as f64 + alpha * (affine.b + alpha * affine.c);
             let sigma = if sides == 0 {
                 0.0
             } else {
@@ -896,10 +892,8 @@ impl RiccatiQp {
                         step.max = ratio;
                     }
                 }
-                if corrector {
-                    step.b += d.s * d.dl + d.l * d.ds;
-                    step.c += d.ds * d.dl;
-                }
+                step.b += d.s * d.dl + d.l * d.ds;
+                step.c += d.ds * d.dl;
             }
         }
         step
@@ -907,8 +901,8 @@ impl RiccatiQp {
 }
 
 /// What a direction allows: the longest step keeping the slacks and
-/// multipliers positive (∞ when nothing limits it), and for the corrector
-/// μ along the step as `(A + α b + α² c)/m`.
+/// multipliers positive (∞ when nothing limits it), and μ along the step
+/// as `(A + α b + α² c)/m`.
 struct Step {
     max: f64,
     b: f64,
