@@ -189,10 +189,12 @@ fn store<const N: usize>(dst: &mut [f64], at: usize, len: usize, v: &[f64; N]) {
     }
 }
 
+/// aᵀb, summed from the first product (0.0 + x is not x for x = −0, so
+/// a sum started at 0.0 keeps one more add on the chain).
 #[inline(always)]
 fn dot<const N: usize>(a: &[f64; N], b: &[f64; N]) -> f64 {
-    let mut s = 0.0;
-    for i in 0..N {
+    let mut s = a[0] * b[0];
+    for i in 1..N {
         s += a[i] * b[i];
     }
     s
@@ -212,7 +214,10 @@ fn mul<const R: usize, const C: usize>(m: &[[f64; C]; R], v: &[f64; C]) -> [f64;
 #[inline(always)]
 fn mul_t<const R: usize, const C: usize>(m: &[[f64; C]; R], v: &[f64; R]) -> [f64; C] {
     let mut out = [0.0; C];
-    for i in 0..R {
+    for j in 0..C {
+        out[j] = m[0][j] * v[0];
+    }
+    for i in 1..R {
         for j in 0..C {
             out[j] += m[i][j] * v[i];
         }
@@ -343,8 +348,8 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             let mut pb = [[0.0; U]; X];
             for i in 0..X {
                 for j in 0..U {
-                    let mut v = 0.0;
-                    for r in 0..X {
+                    let mut v = p1[i][0] * b[0][j];
+                    for r in 1..X {
                         v += p1[i][r] * b[r][j];
                     }
                     pb[i][j] = v;
@@ -354,8 +359,8 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             let mut h = self.r[k];
             for i in 0..U {
                 for j in 0..U {
-                    let mut v = 0.0;
-                    for r in 0..X {
+                    let mut v = b[0][i] * pb[0][j];
+                    for r in 1..X {
                         v += b[r][i] * pb[r][j];
                     }
                     h[i][j] += v;
@@ -375,8 +380,8 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             let mut hux = self.s[k];
             for i in 0..U {
                 for j in 0..X {
-                    let mut v = 0.0;
-                    for r in 0..X {
+                    let mut v = pb[0][i] * a[0][j];
+                    for r in 1..X {
                         v += pb[r][i] * a[r][j];
                     }
                     hux[i][j] += v;
@@ -398,8 +403,8 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             let mut pa = [[0.0; X]; X];
             for i in 0..X {
                 for j in 0..X {
-                    let mut v = 0.0;
-                    for r in 0..X {
+                    let mut v = p1[i][0] * a[0][j];
+                    for r in 1..X {
                         v += p1[i][r] * a[r][j];
                     }
                     pa[i][j] = v;
@@ -408,8 +413,8 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             let mut pk = self.q[k - 1];
             for i in 0..X {
                 for j in 0..X {
-                    let mut v = 0.0;
-                    for r in 0..X {
+                    let mut v = a[0][i] * pa[0][j];
+                    for r in 1..X {
                         v += a[r][i] * pa[r][j];
                     }
                     for r in 0..U {
