@@ -513,11 +513,14 @@ impl RiccatiQp {
         let sides = self.finite_sides;
         let eps = self.settings.eps_abs;
         let mut iters = 0u32;
+        // The step the sides have yet to take (none before the first).
+        let mut pending = 0.0;
         loop {
             self.expressions(qp);
             self.gradients(qp);
-            // The residuals also leave Σ and the multipliers for the step.
-            let (primal, dual, scale, mu) = self.residuals(qp);
+            // The residuals also take the sides' last step and leave Σ and
+            // the multipliers for the next.
+            let (primal, dual, scale, mu) = self.residuals(qp, pending);
             let eps_dual = eps + self.settings.eps_rel * scale;
             if primal <= eps && dual <= eps_dual && mu <= eps {
                 return (SolveStatus::Solved, iters);
@@ -579,10 +582,8 @@ impl RiccatiQp {
             for (v, dv) in self.p.iter_mut().zip(&self.dp) {
                 *v += alpha * dv;
             }
-            for d in self.sides.iter_mut().flatten().filter(|d| d.finite) {
-                d.s = (d.s + alpha * d.ds).max(1e-300);
-                d.l = (d.l + alpha * d.dl).max(1e-300);
-            }
+            // The sides take the step in the next residuals' pass.
+            pending = alpha;
         }
     }
 
@@ -620,9 +621,10 @@ impl RiccatiQp {
     /// The largest primal (dynamics, bounds) and dual (stationarity)
     /// residuals, with the costate from the states' stationarity, the
     /// scale the dual one is relative to (gradients and multipliers), and
-    /// μ; on the way each side's residual, ν = λ_lo − λ_hi and Σ = Σ λ/s
-    /// per expression.
-    fn residuals(&mut self, qp: &OcpQp) -> (f64, f64, f64, f64) {
+    /// μ. On the way the sides first take the last iteration's `step`
+    /// (slacks and multipliers kept above 1e-300); then each side's
+    /// residual, and ν = λ_lo − λ_hi and Σ = Σ λ/s per expression, are set.
+    fn residuals(&mut self, qp: &OcpQp, step: f64) -> (f64, f64, f64, f64) {
         let at = Iterate {
             x0: &qp.x0,
             x: &self.x,
@@ -634,6 +636,8 @@ impl RiccatiQp {
             let (mut nu, mut sigma) = (0.0, 0.0);
             for (d, sign) in pair.iter_mut().zip(SIGN) {
                 if d.finite {
+                    d.s = (d.s + step * d.ds).max(1e-300);
+                    d.l = (d.l + step * d.dl).max(1e-300);
                     d.r = sign * (self.e[t] - d.bound) - d.s;
                     primal = primal.max(d.r.abs());
                 }
