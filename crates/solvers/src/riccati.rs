@@ -245,13 +245,11 @@ pub struct RiccatiQp {
     dims: OcpDims,
     settings: QpSettings,
     /// Constraint expressions e — the rows that take part (in the order
-    /// of `rows`), the inputs, the globals — and their bounds; per
-    /// expression its lower and upper side side by side, each with a slack
-    /// and a multiplier (a side with an infinite bound stays at rest and
-    /// the loops skip it), and how many sides have a finite bound.
+    /// of `rows`), the inputs, the globals — and per expression its lower
+    /// and upper side side by side, each with its bound, a slack and a
+    /// multiplier (a side with an infinite bound stays at rest and the
+    /// loops skip it), and how many sides have a finite bound.
     e: Vec<f64>,
-    lo: Vec<f64>,
-    hi: Vec<f64>,
     sides: Vec<[Side; 2]>,
     finite_sides: usize,
     /// Combined Σ = λ/s per expression and a combined vector ν.
@@ -299,8 +297,8 @@ pub struct RiccatiQp {
     rows: Vec<usize>,
     row_k: Vec<usize>,
     stage_rows: Vec<usize>,
-    /// The linear terms of the Newton step's LQ solve (∇f − Jeᵀν).
-    lx: Vec<f64>,
+    /// The linear terms ∇f − Jeᵀν of the inputs and globals (the states'
+    /// are column 0 of `gcols`).
     lu: Vec<f64>,
     lp: Vec<f64>,
     solution: OcpSolution,
@@ -336,9 +334,7 @@ impl RiccatiQp {
             dims,
             settings,
             e: z(ne),
-            lo: z(ne),
-            hi: z(ne),
-            sides: vec![[Side::default(); 2]; ne],
+            sides: Vec::with_capacity(ne),
             finite_sides: 0,
             sigma: z(ne),
             nu: z(ne),
@@ -368,7 +364,6 @@ impl RiccatiQp {
             rows: Vec::with_capacity(n * ng),
             row_k: Vec::with_capacity(n * ng),
             stage_rows: vec![0; n + 1],
-            lx: z(n * nx),
             lu: z(n * nu),
             lp: z(np),
             solution: OcpSolution {
@@ -416,8 +411,8 @@ impl RiccatiQp {
         qp.check()?;
         let (status, iterations) = self.run(qp, guess, t0);
         let OcpDims { horizon: n, nu, .. } = self.dims;
-        // y = λ_lo − λ_hi per expression.
-        self.signed_multipliers();
+        // y = λ_lo − λ_hi per expression: ν as the last residuals left it
+        // (every return of `run` follows them).
         let sol = &mut self.solution;
         sol.x.copy_from_slice(&self.x);
         sol.u.copy_from_slice(&self.u);
@@ -463,8 +458,7 @@ impl RiccatiQp {
         self.used.iter_mut().for_each(|u| *u = false);
         self.rows.clear();
         self.row_k.clear();
-        self.lo.clear();
-        self.hi.clear();
+        self.sides.clear();
         for row in 0..n * ng {
             if row % ng == 0 {
                 self.stage_rows[row / ng] = self.rows.len();
@@ -475,8 +469,7 @@ impl RiccatiQp {
             self.enz_start[self.rows.len()] = self.enz_j.len();
             self.rows.push(row);
             self.row_k.push(row / ng);
-            self.lo.push(qp.g_lo[row]);
-            self.hi.push(qp.g_hi[row]);
+            self.sides.push(Side::pair(qp.g_lo[row], qp.g_hi[row]));
             for j in 0..np {
                 let v = qp.eg[row * np + j];
                 if v != 0.0 {
@@ -487,15 +480,18 @@ impl RiccatiQp {
             }
         }
         // The expressions: those rows, the inputs, the globals.
-        self.lo.extend_from_slice(&qp.u_lo);
-        self.hi.extend_from_slice(&qp.u_hi);
-        self.lo.extend_from_slice(&qp.p_lo);
-        self.hi.extend_from_slice(&qp.p_hi);
-        let ne = self.lo.len();
+        for (&l, &h) in qp
+            .u_lo
+            .iter()
+            .zip(&qp.u_hi)
+            .chain(qp.p_lo.iter().zip(&qp.p_hi))
+        {
+            self.sides.push(Side::pair(l, h));
+        }
+        let ne = self.sides.len();
         for v in [&mut self.e, &mut self.de, &mut self.nu, &mut self.sigma] {
             v.resize(ne, 0.0);
         }
-        self.sides.resize(ne, [Side::default(); 2]);
         self.enz_start[self.rows.len()] = self.enz_j.len();
         self.stage_rows[n] = self.rows.len();
         self.used_list.clear();
@@ -505,10 +501,11 @@ impl RiccatiQp {
         }
         self.expressions(qp);
         self.finite_sides = 0;
-        for (t, [lower, upper]) in self.sides.iter_mut().enumerate() {
-            *lower = Side::start(SIGN[0], self.lo[t], self.e[t]);
-            *upper = Side::start(SIGN[1], self.hi[t], self.e[t]);
-            self.finite_sides += usize::from(lower.finite) + usize::from(upper.finite);
+        for (pair, &e) in self.sides.iter_mut().zip(&self.e) {
+            for (d, sign) in pair.iter_mut().zip(SIGN).filter(|(d, _)| d.finite) {
+                d.start(sign, e);
+                self.finite_sides += 1;
+            }
         }
         let sides = self.finite_sides;
         let eps = self.settings.eps_abs;
@@ -661,24 +658,19 @@ impl RiccatiQp {
             scale = scale.max(v.abs());
         }
         self.lagrangian_gradient(qp);
-        let mut dual = self.kernel.dual_residual(&self.lx, &self.lu);
+        let lx = &self.gcols[..self.x.len()];
+        let mut dual = self.kernel.dual_residual(lx, &self.lu);
         for &v in &self.lp {
             dual = dual.max(v.abs());
         }
         (primal, dual, scale, mu)
     }
 
-    /// ν = λ_lo − λ_hi per expression (0 where no bound is finite).
-    fn signed_multipliers(&mut self) {
-        for (v, [lower, upper]) in self.nu.iter_mut().zip(&self.sides) {
-            *v = lower.l - upper.l;
-        }
-    }
-
-    /// (lx, lu, lp) = ∇f − Jeᵀ ν.
+    /// (lx, lu, lp) = ∇f − Jeᵀ ν, lx in column 0 of `gcols`.
     fn lagrangian_gradient(&mut self, qp: &OcpQp) {
         let nx = self.dims.nx;
-        self.lx.copy_from_slice(&self.gx);
+        let lx = &mut self.gcols[..self.gx.len()];
+        lx.copy_from_slice(&self.gx);
         self.lu.copy_from_slice(&self.gu);
         self.lp.copy_from_slice(&self.gp);
         let (rows, rest) = self.nu.split_at(self.rows.len());
@@ -688,7 +680,7 @@ impl RiccatiQp {
                 continue;
             }
             for i in 0..nx {
-                self.lx[k * nx + i] -= v * qp.cg[row * nx + i];
+                lx[k * nx + i] -= v * qp.cg[row * nx + i];
             }
             for t in self.enz_start[a]..self.enz_start[a + 1] {
                 self.lp[self.enz_j[t]] -= v * self.enz_v[t];
@@ -775,8 +767,7 @@ impl RiccatiQp {
                 }
             }
         }
-        // The LQ problem's linear terms ∇f − Jeᵀν; the base solve with the
-        // dynamics residuals as offsets.
+        // The LQ problem's linear terms ∇f − Jeᵀν.
         self.lagrangian_gradient(qp);
         // The Newton step's solve, with the dynamics residuals as
         // offsets, and with the predictor the responses Z to a unit change
@@ -784,7 +775,6 @@ impl RiccatiQp {
         // Σ is the same: it keeps them).
         let m = n * nx;
         let nq = self.used_list.len();
-        self.gcols[..m].copy_from_slice(&self.lx);
         let columns = Columns {
             columns: if corrector { 1 } else { nq + 1 },
             gx: &self.gcols,
@@ -934,23 +924,21 @@ struct Side {
 }
 
 impl Side {
-    /// The side of `bound` (`sign` as [`SIGN`]) for an expression at `e`,
-    /// started at slack max(gap, 1) and multiplier 1.
-    fn start(sign: f64, bound: f64, e: f64) -> Self {
-        if finite(bound) {
-            Self {
-                bound,
-                finite: true,
-                s: (sign * (e - bound)).max(1.0),
-                l: 1.0,
-                ..Self::default()
-            }
-        } else {
-            Self {
-                s: 1.0,
-                ..Self::default()
-            }
-        }
+    /// The lower and upper side of the bounds `lo`, `hi`, at rest.
+    fn pair(lo: f64, hi: f64) -> [Self; 2] {
+        [lo, hi].map(|bound| Self {
+            bound,
+            finite: finite(bound),
+            s: 1.0,
+            ..Self::default()
+        })
+    }
+
+    /// Started (`sign` as [`SIGN`]) for its expression at `e`: slack
+    /// max(gap, 1), multiplier 1.
+    fn start(&mut self, sign: f64, e: f64) {
+        self.s = (sign * (e - self.bound)).max(1.0);
+        self.l = 1.0;
     }
 }
 
