@@ -121,14 +121,14 @@ fn report() {
     for (name, model) in models() {
         for count in OBSTACLES {
             println!("\n{name}, {count} obstacles");
-            print!("{:<14}", "backend");
+            print!("{:<19}", "backend");
             for n in HORIZONS {
                 print!(" {:>9}", format!("N={n}"));
             }
             println!(" {:>9}", "exponent");
             for b in backends() {
                 let mut medians = Vec::new();
-                print!("{:<14}", b.name());
+                print!("{:<19}", b.name());
                 for n in HORIZONS {
                     let mut cell = Cell::new(&model, b, n, count);
                     let mut times = Vec::new();

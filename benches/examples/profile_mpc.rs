@@ -42,6 +42,14 @@ fn main() {
             if let Ok(sol) = t.solve(x, r, &obstacles) {
                 j += sol.objective;
                 iters += u64::from(sol.iterations);
+                if std::env::var("PROFILE_TRACE").is_ok() && round < 2 {
+                    eprintln!(
+                        "{round} {:?} {} {:.1}",
+                        sol.status,
+                        sol.iterations,
+                        t0.elapsed().as_secs_f64() * 1e6
+                    );
+                }
             }
             if round > 0 {
                 times.push(t0.elapsed().as_secs_f64() * 1e6);

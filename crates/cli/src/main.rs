@@ -97,7 +97,7 @@ enum Command {
         /// Tracker form: nmpc (the stack's default) or lmpc.
         #[arg(long)]
         tracker: Option<String>,
-        /// Backend: dense (default), clarabel, osqp, riccati (LMPC); sqp-dense (default), sqp, sqp-rti, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc, ipopt (NMPC).
+        /// Backend: dense (default), clarabel, osqp, riccati, riccati-al (LMPC); sqp-dense (default), sqp, sqp-rti, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, sqp-riccati-al, sqp-rti-riccati-al, panoc, ipopt (NMPC).
         #[arg(long)]
         solver: Option<String>,
         /// Opponents per match (the first two are interceptors).
@@ -140,7 +140,7 @@ enum Command {
         /// Print one JSON object instead of the summary.
         #[arg(long)]
         json: bool,
-        /// Backend, overriding the file's `solver`: dense, clarabel, osqp, riccati, sqp, sqp-rti, sqp-dense, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc, ipopt.
+        /// Backend, overriding the file's `solver`: dense, clarabel, osqp, riccati, riccati-al, sqp, sqp-rti, sqp-dense, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, sqp-riccati-al, sqp-rti-riccati-al, panoc, ipopt.
         #[arg(long)]
         solver: Option<String>,
         /// Draw the reference, the prediction and the obstacles to this SVG file.

@@ -7,7 +7,7 @@ use crate::{
 };
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
-use sidestep_solvers::{OcpDims, OcpQp, QpSettings, RiccatiQp};
+use sidestep_solvers::{OcpDims, OcpGuess, OcpMethod, OcpQp, QpSettings, RiccatiQp};
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -27,7 +27,13 @@ pub struct StagewiseLinearMpc {
     /// The last solution's inputs and slacks, the next solve's guess.
     guess_u: Vec<f64>,
     guess_p: Vec<f64>,
+    /// Their multipliers (the augmented Lagrangian starts from them).
+    guess_yg: Vec<f64>,
+    guess_yu: Vec<f64>,
+    guess_yp: Vec<f64>,
     warm: bool,
+    /// The method of a warm tick (a cold one takes the interior point).
+    method: OcpMethod,
     solution: MpcSolution,
 }
 
@@ -48,6 +54,23 @@ impl StagewiseLinearMpc {
         model: Arc<dyn RobotModel>,
         settings: MpcSettings,
         qp_settings: QpSettings,
+    ) -> Result<Self, MpcError> {
+        Self::with_method(model, settings, qp_settings, OcpMethod::InteriorPoint)
+    }
+
+    /// As [`StagewiseLinearMpc::with_qp_settings`], warm ticks solved by
+    /// `method`. With [`OcpMethod::AugmentedLagrangian`] (`riccati-al`) a
+    /// warm tick starts from the last one's inputs, slacks and
+    /// multipliers, shifted; a cold tick takes the interior point, whose
+    /// work does not depend on the guess.
+    ///
+    /// # Errors
+    /// Invalid settings, or a penalty that is not positive and finite.
+    pub fn with_method(
+        model: Arc<dyn RobotModel>,
+        settings: MpcSettings,
+        qp_settings: QpSettings,
+        method: OcpMethod,
     ) -> Result<Self, MpcError> {
         settings.validate(model.as_ref())?;
         let (n, m, k) = (settings.horizon, model.input_dim(), settings.max_obstacles);
@@ -79,7 +102,8 @@ impl StagewiseLinearMpc {
             qp.w[slot] = 2.0 * settings.rho;
             qp.p_lo[slot] = 0.0;
         }
-        let solver = RiccatiQp::new(dims, qp_settings)?;
+        let mut solver = RiccatiQp::new(dims, qp_settings)?;
+        solver.set_method(method)?;
         Ok(Self {
             model,
             settings,
@@ -89,9 +113,22 @@ impl StagewiseLinearMpc {
             active: Vec::new(),
             guess_u: vec![0.0; n * m],
             guess_p: vec![0.0; k],
+            guess_yg: vec![0.0; n * k],
+            guess_yu: vec![0.0; n * m],
+            guess_yp: vec![0.0; k],
             warm: false,
+            method,
             solution: MpcSolution::empty(),
         })
+    }
+
+    /// `riccati`, or `riccati-al` with the augmented Lagrangian.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        match self.method {
+            OcpMethod::InteriorPoint => "riccati",
+            OcpMethod::AugmentedLagrangian { .. } => "riccati-al",
+        }
     }
 
     /// The settings.
@@ -173,12 +210,27 @@ impl StagewiseLinearMpc {
                 }
             }
         }
-        let guess = if self.warm {
-            (&self.guess_u[..], &self.guess_p[..])
+        let method = if self.warm {
+            self.method
         } else {
-            (&reference.u[..], &self.guess_p[..0])
+            OcpMethod::InteriorPoint
         };
-        let result = self.solver.solve(&self.qp, Some(guess));
+        self.solver.set_method(method)?;
+        let guess = if self.warm {
+            OcpGuess {
+                u: &self.guess_u,
+                p: &self.guess_p,
+                y_g: &self.guess_yg,
+                y_u: &self.guess_yu,
+                y_p: &self.guess_yp,
+            }
+        } else {
+            OcpGuess {
+                u: &reference.u,
+                ..OcpGuess::default()
+            }
+        };
+        let result = self.solver.solve_from(&self.qp, &guess);
         let ocp = match result {
             Ok(s) => s,
             Err(e) => {
@@ -211,6 +263,11 @@ impl StagewiseLinearMpc {
             self.guess_u.copy_from_slice(&ocp.u);
             advance_blocks(&mut self.guess_u, m, steps);
             self.guess_p.copy_from_slice(&ocp.p);
+            self.guess_yg.copy_from_slice(&ocp.y_g);
+            advance_blocks(&mut self.guess_yg, k, steps);
+            self.guess_yu.copy_from_slice(&ocp.y_u);
+            advance_blocks(&mut self.guess_yu, m, steps);
+            self.guess_yp.copy_from_slice(&ocp.y_p);
         }
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();
@@ -241,6 +298,12 @@ pub struct StagewiseNonlinearMpc {
     x: Vec<[f64; 3]>,
     warm_u: Vec<f64>,
     warm: bool,
+    /// The QP's method when it has multipliers to start from (the last
+    /// QP's, or the last tick's shifted); else the interior point.
+    method: OcpMethod,
+    y_g: Vec<f64>,
+    y_u: Vec<f64>,
+    y_p: Vec<f64>,
     /// Per (step, slot): centre and R², or None for an empty slot.
     table: Vec<Option<(f64, f64, f64)>>,
     /// The least feasible slack per slot.
@@ -260,8 +323,23 @@ impl StagewiseNonlinearMpc {
         settings: MpcSettings,
         sqp: sidestep_solvers::SqpSettings,
     ) -> Result<Self, MpcError> {
+        Self::with_method(model, settings, sqp, OcpMethod::InteriorPoint)
+    }
+
+    /// As [`StagewiseNonlinearMpc::new`], its QPs by `method` whenever
+    /// they have multipliers to start from (see
+    /// [`StagewiseLinearMpc::with_method`]).
+    ///
+    /// # Errors
+    /// Invalid settings, or a penalty that is not positive and finite.
+    pub fn with_method(
+        model: Arc<dyn RobotModel>,
+        settings: MpcSettings,
+        sqp: sidestep_solvers::SqpSettings,
+        method: OcpMethod,
+    ) -> Result<Self, MpcError> {
         sqp.validate()?;
-        let lin = StagewiseLinearMpc::with_qp_settings(model.clone(), settings.clone(), sqp.qp)?;
+        let lin = StagewiseLinearMpc::with_method(model.clone(), settings.clone(), sqp.qp, method)?;
         let (n, m, k) = (settings.horizon, model.input_dim(), settings.max_obstacles);
         Ok(Self {
             model,
@@ -275,6 +353,10 @@ impl StagewiseNonlinearMpc {
             x: Vec::with_capacity(n),
             warm_u: vec![0.0; n * m],
             warm: false,
+            method: lin.method,
+            y_g: vec![0.0; n * k],
+            y_u: vec![0.0; n * m],
+            y_p: vec![0.0; k],
             table: vec![None; n * k],
             need: vec![0.0; k],
             solution: MpcSolution::empty(),
@@ -291,6 +373,19 @@ impl StagewiseNonlinearMpc {
     /// Drops the warm start: the next solve starts from the reference.
     pub fn forget_warm_start(&mut self) {
         self.warm = false;
+    }
+
+    /// `sqp-riccati` or `sqp-rti-riccati`, with `-al` for the augmented
+    /// Lagrangian.
+    #[must_use]
+    pub fn name(&self) -> &'static str {
+        let rti = self.mode == sidestep_solvers::SqpMode::RealTime;
+        match (self.method, rti) {
+            (OcpMethod::InteriorPoint, false) => "sqp-riccati",
+            (OcpMethod::InteriorPoint, true) => "sqp-rti-riccati",
+            (OcpMethod::AugmentedLagrangian { .. }, false) => "sqp-riccati-al",
+            (OcpMethod::AugmentedLagrangian { .. }, true) => "sqp-rti-riccati-al",
+        }
     }
 
     /// Solves one tick (as [`crate::NonlinearMpc::solve`]).
@@ -333,6 +428,8 @@ impl StagewiseNonlinearMpc {
         };
         let mut status = sidestep_solvers::SolveStatus::MaxIterations;
         let mut iterations = 0u32;
+        // Multipliers to start a QP from: the last tick's (shifted) first.
+        let mut have_y = self.warm;
         for _ in 0..max_iter {
             if let Some(limit) = self.nlp.time_limit {
                 if t0.elapsed() >= limit {
@@ -345,8 +442,20 @@ impl StagewiseNonlinearMpc {
                     .set_time_limit(Some(limit.saturating_sub(t0.elapsed())));
             }
             self.linearise(x0, reference);
-            let guess = (&self.u[..], &[][..]);
-            let qp = match self.solver.solve(&self.qp, Some(guess)) {
+            let method = if have_y {
+                self.method
+            } else {
+                OcpMethod::InteriorPoint
+            };
+            self.solver.set_method(method)?;
+            let guess = OcpGuess {
+                u: &self.u,
+                y_g: &self.y_g,
+                y_u: &self.y_u,
+                y_p: &self.y_p,
+                ..OcpGuess::default()
+            };
+            let qp = match self.solver.solve_from(&self.qp, &guess) {
                 Ok(s) => s,
                 Err(e) => {
                     self.inputs = inputs;
@@ -358,6 +467,10 @@ impl StagewiseNonlinearMpc {
                 status = qp.status;
                 break;
             }
+            self.y_g.copy_from_slice(&qp.y_g);
+            self.y_u.copy_from_slice(&qp.y_u);
+            self.y_p.copy_from_slice(&qp.y_p);
+            have_y = true;
             let step =
                 qp.u.iter()
                     .zip(&self.u)
@@ -396,6 +509,8 @@ impl StagewiseNonlinearMpc {
         if let Some(steps) = steps.filter(|_| self.warm) {
             self.warm_u.copy_from_slice(&self.u);
             advance_blocks(&mut self.warm_u, m, steps);
+            advance_blocks(&mut self.y_g, k, steps);
+            advance_blocks(&mut self.y_u, m, steps);
         }
         self.inputs = inputs;
         sol.solve_time = t0.elapsed();

@@ -11,8 +11,8 @@ use crate::{
 use sidestep_geometry::Obstacle;
 use sidestep_robot::RobotModel;
 use sidestep_solvers::{
-    ClarabelQp, DenseQp, NlpSettings, NlpSolver, Panoc, QpSettings, QpSolver, Sqp, SqpMode,
-    SqpSettings,
+    ClarabelQp, DenseQp, NlpSettings, NlpSolver, OcpMethod, Panoc, QpSettings, QpSolver, Sqp,
+    SqpMode, SqpSettings,
 };
 use std::fmt;
 use std::str::FromStr;
@@ -134,6 +134,12 @@ pub enum QpKind {
     /// [`sidestep_solvers::RiccatiQp`], the interior point on the stage
     /// structure (linear in N; the sparse LMPC only).
     Riccati,
+    /// The same solver's augmented Lagrangian
+    /// ([`sidestep_solvers::OcpMethod::AugmentedLagrangian`]), warm from
+    /// the last tick's primal and multipliers; a cold tick (the first, or
+    /// after a failure) takes the interior point, whose multipliers then
+    /// start the next.
+    RiccatiAl,
 }
 
 /// An NLP solver and its settings.
@@ -210,6 +216,13 @@ impl Backend {
         qp: QpKind::Riccati,
         settings: RICCATI_MPC,
     };
+    /// `riccati-al`: [`Self::RICCATI`]'s QP by the augmented Lagrangian
+    /// ([`QpKind::RiccatiAl`]): one or two factorisations a warm tick.
+    pub const RICCATI_AL: Self = Self::Linear {
+        formulation: Formulation::Sparse,
+        qp: QpKind::RiccatiAl,
+        settings: RICCATI_MPC,
+    };
     /// `sqp`: full SQP on the sparse NLP, QPs on Clarabel.
     pub const SQP: Self = Self::Nonlinear {
         formulation: Formulation::Sparse,
@@ -263,6 +276,24 @@ impl Backend {
             settings: SQP_RTI,
         },
     };
+    /// `sqp-riccati-al`: [`Self::SQP_RICCATI`] with its QPs by the
+    /// augmented Lagrangian ([`QpKind::RiccatiAl`]).
+    pub const SQP_RICCATI_AL: Self = Self::Nonlinear {
+        formulation: Formulation::Sparse,
+        solver: NlpKind::Sqp {
+            qp: QpKind::RiccatiAl,
+            settings: SQP,
+        },
+    };
+    /// `sqp-rti-riccati-al`: [`Self::SQP_RTI_RICCATI`] with its QP by the
+    /// augmented Lagrangian, warm from the last tick's multipliers.
+    pub const SQP_RTI_RICCATI_AL: Self = Self::Nonlinear {
+        formulation: Formulation::Sparse,
+        solver: NlpKind::Sqp {
+            qp: QpKind::RiccatiAl,
+            settings: SQP_RTI,
+        },
+    };
     /// `panoc`: PANOC on the condensed NLP ([`PANOC_MPC`]).
     pub const PANOC: Self = Self::Nonlinear {
         formulation: Formulation::Condensed,
@@ -276,17 +307,20 @@ impl Backend {
     };
 
     /// The named presets, SPEC §6's names and ours.
-    pub const ALL: [Self; 12] = [
+    pub const ALL: [Self; 15] = [
         Self::CLARABEL,
         Self::OSQP,
         Self::DENSE,
         Self::RICCATI,
+        Self::RICCATI_AL,
         Self::SQP,
         Self::SQP_RTI,
         Self::SQP_DENSE,
         Self::SQP_RTI_DENSE,
         Self::SQP_RICCATI,
         Self::SQP_RTI_RICCATI,
+        Self::SQP_RICCATI_AL,
+        Self::SQP_RTI_RICCATI_AL,
         Self::PANOC,
         Self::IPOPT,
     ];
@@ -309,6 +343,8 @@ impl Backend {
                 (C, QpKind::Osqp) => "linear-condensed-osqp",
                 (S, QpKind::Riccati) => "riccati",
                 (C, QpKind::Riccati) => "linear-condensed-riccati",
+                (S, QpKind::RiccatiAl) => "riccati-al",
+                (C, QpKind::RiccatiAl) => "linear-condensed-riccati-al",
             },
             Self::Nonlinear {
                 formulation,
@@ -335,6 +371,13 @@ impl Backend {
                         settings,
                     },
                 ) => rti(settings, "sqp-rti-riccati", "sqp-riccati"),
+                (
+                    S,
+                    NlpKind::Sqp {
+                        qp: QpKind::RiccatiAl,
+                        settings,
+                    },
+                ) => rti(settings, "sqp-rti-riccati-al", "sqp-riccati-al"),
                 (S, NlpKind::Sqp { .. }) => "nonlinear-sparse-sqp",
                 (C, NlpKind::Sqp { .. }) => "nonlinear-condensed-sqp",
                 (C, NlpKind::Panoc(_)) => "panoc",
@@ -475,7 +518,16 @@ impl Backend {
                 (QpKind::Riccati, Sparse) => {
                     linear::<StagewiseLinearMpc>(model, settings, qp_settings, name)?
                 }
-                (QpKind::Riccati, Condensed) => {
+                (QpKind::RiccatiAl, Sparse) => Box::new(Named {
+                    name,
+                    inner: StagewiseLinearMpc::with_method(
+                        model,
+                        settings,
+                        qp_settings,
+                        OcpMethod::AUGMENTED_LAGRANGIAN,
+                    )?,
+                }),
+                (QpKind::Riccati | QpKind::RiccatiAl, Condensed) => {
                     return Err(unavailable(
                         "riccati (the condensed QP has no stage structure: use the sparse formulation)",
                     ));
@@ -544,7 +596,7 @@ impl Backend {
                         qp: QpKind::Osqp, ..
                     } => return Err(unavailable(OSQP_FEATURE)),
                     NlpKind::Sqp {
-                        qp: QpKind::Riccati,
+                        qp: qp @ (QpKind::Riccati | QpKind::RiccatiAl),
                         settings: s,
                     } => {
                         if formulation == Condensed {
@@ -552,9 +604,14 @@ impl Backend {
                                 "riccati (the condensed NLP has no stage structure: use the sparse formulation)",
                             ));
                         }
+                        let method = if qp == QpKind::RiccatiAl {
+                            OcpMethod::AUGMENTED_LAGRANGIAN
+                        } else {
+                            OcpMethod::InteriorPoint
+                        };
                         Box::new(Named {
                             name,
-                            inner: StagewiseNonlinearMpc::new(model, settings, s)?,
+                            inner: StagewiseNonlinearMpc::with_method(model, settings, s, method)?,
                         })
                     }
                     NlpKind::Panoc(s) => {
@@ -693,7 +750,7 @@ impl fmt::Display for Backend {
 /// An unknown backend name.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 #[error(
-    "unknown solver {0:?} (expected clarabel, osqp, dense, riccati, sqp, sqp-rti, sqp-dense, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, panoc or ipopt)"
+    "unknown solver {0:?} (expected clarabel, osqp, dense, riccati, riccati-al, sqp, sqp-rti, sqp-dense, sqp-rti-dense, sqp-riccati, sqp-rti-riccati, sqp-riccati-al, sqp-rti-riccati-al, panoc or ipopt)"
 )]
 pub struct UnknownBackend(pub String);
 
@@ -762,5 +819,5 @@ macro_rules! tracker_impl {
 tracker_impl!([S: QpSolver] LinearMpc<S>, Form::Linear, |s| s.backend().name());
 tracker_impl!([S: QpSolver] CondensedLinearMpc<S>, Form::Linear, |s| s.backend().name());
 tracker_impl!([B: NlpSolver] NonlinearMpc<B>, Form::Nonlinear, |s| s.backend().name());
-tracker_impl!([] StagewiseLinearMpc, Form::Linear, |_s| "riccati");
-tracker_impl!([] StagewiseNonlinearMpc, Form::Nonlinear, |_s| "sqp-riccati");
+tracker_impl!([] StagewiseLinearMpc, Form::Linear, |s| s.name());
+tracker_impl!([] StagewiseNonlinearMpc, Form::Nonlinear, |s| s.name());

@@ -83,8 +83,10 @@ fn warm_condensed_nmpc_ticks_do_not_allocate() {
 }
 
 /// The stage-wise forms on the Riccati interior point (`riccati`, and the
-/// Gauss–Newton NMPC `sqp-rti-riccati`, `sqp-riccati`) allocate nothing in
-/// a warm tick: the solver's workspace is sized at construction.
+/// Gauss–Newton NMPC `sqp-rti-riccati`, `sqp-riccati`) and on its
+/// augmented Lagrangian (`-al`: the line search's breakpoints sort in
+/// place) allocate nothing in a warm tick: the solver's workspace is sized
+/// at construction.
 #[test]
 fn warm_riccati_ticks_do_not_allocate() {
     use sidestep_mpc::Backend;
@@ -92,6 +94,9 @@ fn warm_riccati_ticks_do_not_allocate() {
         Backend::RICCATI,
         Backend::SQP_RTI_RICCATI,
         Backend::SQP_RICCATI,
+        Backend::RICCATI_AL,
+        Backend::SQP_RTI_RICCATI_AL,
+        Backend::SQP_RICCATI_AL,
     ] {
         assert_warm_ticks_allocate_nothing(backend);
     }

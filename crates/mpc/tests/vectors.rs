@@ -118,10 +118,29 @@ fn check_linear<S: QpSolver + 'static>() {
 }
 
 fn check_linear_with(build: impl Fn(Arc<dyn RobotModel>, MpcSettings) -> Box<dyn Tracker>) {
+    check_linear_from(build, false);
+}
+
+/// With `warm_up`, each case is first solved from x₀ moved 2 cm, the
+/// tracker keeping that answer (`WarmStart::Keep`) as the guess of the
+/// checked solve.
+fn check_linear_from(
+    build: impl Fn(Arc<dyn RobotModel>, MpcSettings) -> Box<dyn Tracker>,
+    warm_up: bool,
+) {
     let mut failures = vec![];
     for c in cases().into_iter().filter(|c| c.form == "linear") {
         let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
-        let mut mpc = build(robot, c.settings.clone());
+        let mut settings = c.settings.clone();
+        if warm_up {
+            settings.warm_start = sidestep_mpc::WarmStart::Keep;
+        }
+        let mut mpc = build(robot, settings);
+        if warm_up {
+            let moved = [c.x0[0] - 0.02, c.x0[1] + 0.02, c.x0[2]];
+            let first = mpc.solve(&moved, &c.reference, &c.obstacles).unwrap();
+            assert!(first.status.is_success(), "{}: {:?}", c.name, first.status);
+        }
         let sol = mpc.solve(&c.x0, &c.reference, &c.obstacles).unwrap();
         let want = num(&c.expected["objective"]);
         let du = sol
@@ -178,6 +197,23 @@ fn lmpc_riccati_matches_reference_vectors() {
             .build(robot, settings)
             .unwrap()
     });
+}
+
+/// `riccati-al`: cold, the tick is the interior point's; warm (from the
+/// answer at a moved x₀, multipliers included) the augmented Lagrangian
+/// reaches the same answers.
+#[test]
+fn lmpc_riccati_al_matches_reference_vectors_cold_and_warm() {
+    for warm_up in [false, true] {
+        check_linear_from(
+            |robot, settings| {
+                sidestep_mpc::Backend::RICCATI_AL
+                    .build(robot, settings)
+                    .unwrap()
+            },
+            warm_up,
+        );
+    }
 }
 
 #[cfg(feature = "osqp")]

@@ -112,7 +112,7 @@ def test_straight_line_without_obstacles():
     assert path.length == pytest.approx(math.sqrt(5.0), rel=1e-15)
 
 
-@pytest.mark.parametrize("backend", ["dense", "clarabel", "riccati", "sqp", "sqp-rti", "sqp-dense", "sqp-rti-dense", "sqp-riccati", "sqp-rti-riccati", "panoc"])
+@pytest.mark.parametrize("backend", ["dense", "clarabel", "riccati", "sqp", "sqp-rti", "sqp-dense", "sqp-rti-dense", "sqp-riccati", "sqp-rti-riccati", "riccati-al", "sqp-riccati-al", "sqp-rti-riccati-al", "panoc"])
 def test_every_backend_tracks(backend):
     path = sidestep.Planner().plan([(1.5, 0.3, 0.3)], (0.0, 0.0, 0.0), (4.0, 0.0))
     ref = sidestep.reference(path, horizon=8)

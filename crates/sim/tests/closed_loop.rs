@@ -785,3 +785,25 @@ fn degenerate_ticks_do_not_stall_the_riccati_interior_point() {
         assert_eq!(r.solver_failures, 0, "{backend}");
     }
 }
+
+/// The augmented Lagrangian forms (`riccati-al`, `sqp-rti-riccati-al`) on
+/// the two episodes above: no solver failure, every tick within the
+/// budget of 50 Newton steps, and the same outcome as the interior point's.
+#[test]
+fn the_augmented_lagrangian_forms_run_the_degenerate_episodes() {
+    use sidestep_sim::{MatchFamily, random_match_in};
+    for (seed, ipm, al) in [
+        (60741, Backend::RICCATI, Backend::RICCATI_AL),
+        (60253, Backend::SQP_RTI_RICCATI, Backend::SQP_RTI_RICCATI_AL),
+    ] {
+        let scenario = random_match_in(seed, &MatchFamily::new(4));
+        let run = |b: Backend| {
+            let stack = Stack::default().with_tracker(b);
+            run_episode(&scenario, &stack, &Perception::default(), seed, &mut ()).unwrap()
+        };
+        let (a, b) = (run(ipm), run(al));
+        assert_eq!(b.solver_failures, 0, "{al}");
+        assert!(b.max_iterations <= 50, "{al}: {}", b.max_iterations);
+        assert_eq!((a.reached, a.collisions), (b.reached, b.collisions), "{al}");
+    }
+}

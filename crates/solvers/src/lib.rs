@@ -54,7 +54,7 @@ pub use ipopt::Ipopt;
 #[cfg(feature = "osqp")]
 pub use osqp_qp::OsqpQp;
 pub use panoc::Panoc;
-pub use riccati::{OcpDims, OcpQp, OcpSolution, RiccatiQp};
+pub use riccati::{OcpDims, OcpGuess, OcpMethod, OcpQp, OcpSolution, RiccatiQp};
 pub use sqp::{
     NlpProblem, NlpSettings, NlpSolution, NlpSolver, Sqp, SqpMode, SqpSettings, csc_from_pattern,
 };

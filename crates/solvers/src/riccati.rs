@@ -238,6 +238,53 @@ pub struct OcpSolution {
     pub solve_time: Duration,
 }
 
+/// How [`RiccatiQp`] solves; both methods take their Newton steps by the
+/// same Riccati recursion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum OcpMethod {
+    /// Mehrotra's predictor–corrector interior point, started cold (the
+    /// default): about ten factorisations a solve whatever the guess.
+    InteriorPoint,
+    /// A proximal-free augmented Lagrangian (the method of multipliers)
+    /// whose inner problems, piecewise quadratic, are solved by
+    /// semismooth Newton with an exact line search: each Newton step
+    /// factors the Hessian with `rho` on the rows outside their bounds,
+    /// and a step whose active set is unchanged reuses the factor. Warm
+    /// from the last solve's primal and multipliers
+    /// ([`RiccatiQp::solve_from`]) a tick typically needs one or two
+    /// factorisations. `rho` (> 0, finite) is the penalty it starts with;
+    /// it grows tenfold (to at most 1e10) whenever a multiplier update
+    /// reduces the primal residual less than fourfold.
+    AugmentedLagrangian {
+        /// The starting penalty.
+        rho: f64,
+    },
+}
+
+impl OcpMethod {
+    /// The augmented Lagrangian with its default penalty, 1e4.
+    pub const AUGMENTED_LAGRANGIAN: Self = Self::AugmentedLagrangian { rho: 1e4 };
+}
+
+/// A starting point for [`RiccatiQp::solve_from`]: the inputs and the
+/// global variables (the states follow by rollout) and the multipliers in
+/// [`OcpSolution`]'s convention (only the augmented Lagrangian uses them).
+/// A part of another length than the problem's (an empty slice, say)
+/// starts at zero.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OcpGuess<'a> {
+    /// Inputs (N · nu).
+    pub u: &'a [f64],
+    /// Global variables (np).
+    pub p: &'a [f64],
+    /// Multipliers of the rows (N · ng).
+    pub y_g: &'a [f64],
+    /// Multipliers of the input bounds (N · nu).
+    pub y_u: &'a [f64],
+    /// Multipliers of the global variables' bounds (np).
+    pub y_p: &'a [f64],
+}
+
 /// The interior-point solver with its workspace, sized once for its
 /// [`OcpDims`]: a solve allocates nothing.
 #[derive(Debug, Clone)]
@@ -301,6 +348,17 @@ pub struct RiccatiQp {
     /// are column 0 of `gcols`).
     lu: Vec<f64>,
     lp: Vec<f64>,
+    method: OcpMethod,
+    /// The augmented Lagrangian's multiplier estimate per expression, its
+    /// products H·(dx, du) for the line search (with zero data to get
+    /// them from the gradients), and the line search's breakpoints.
+    y: Vec<f64>,
+    hx: Vec<f64>,
+    hu: Vec<f64>,
+    zero_x0: Vec<f64>,
+    zero_qv: Vec<f64>,
+    zero_rv: Vec<f64>,
+    breaks: Vec<(f64, f64)>,
     solution: OcpSolution,
 }
 
@@ -366,6 +424,14 @@ impl RiccatiQp {
             stage_rows: vec![0; n + 1],
             lu: z(n * nu),
             lp: z(np),
+            method: OcpMethod::InteriorPoint,
+            y: Vec::with_capacity(ne),
+            hx: z(n * nx),
+            hu: z(n * nu),
+            zero_x0: z(nx),
+            zero_qv: z(n * nx),
+            zero_rv: z(n * nu),
+            breaks: Vec::with_capacity(2 * ne),
             solution: OcpSolution {
                 x: z(n * nx),
                 u: z(n * nu),
@@ -389,8 +455,30 @@ impl RiccatiQp {
         self.settings.time_limit = limit;
     }
 
+    /// Chooses the method of the next solves.
+    ///
+    /// # Errors
+    /// [`SolverError::Setting`] (`rho`) for a penalty that is not positive
+    /// and finite.
+    pub fn set_method(&mut self, method: OcpMethod) -> Result<(), SolverError> {
+        if let OcpMethod::AugmentedLagrangian { rho } = method {
+            if !(rho > 0.0 && rho.is_finite()) {
+                return Err(SolverError::Setting("rho"));
+            }
+        }
+        self.method = method;
+        Ok(())
+    }
+
+    /// The method it solves with.
+    #[must_use]
+    pub fn method(&self) -> OcpMethod {
+        self.method
+    }
+
     /// Solves `qp` from the guess `(u, p)` (the states follow by rollout;
-    /// `None`, or a part of the wrong length: zeros). An iteration or time limit returns the last
+    /// `None`, or a part of the wrong length: zeros) and zero multipliers.
+    /// An iteration or time limit returns the last
     /// iterate with [`SolveStatus::MaxIterations`] or
     /// [`SolveStatus::MaxTime`].
     ///
@@ -400,6 +488,26 @@ impl RiccatiQp {
         &mut self,
         qp: &OcpQp,
         guess: Option<(&[f64], &[f64])>,
+    ) -> Result<&OcpSolution, SolverError> {
+        let (u, p) = guess.unwrap_or((&[], &[]));
+        self.solve_from(
+            qp,
+            &OcpGuess {
+                u,
+                p,
+                ..OcpGuess::default()
+            },
+        )
+    }
+
+    /// [`Self::solve`] from a full guess, multipliers included.
+    ///
+    /// # Errors
+    /// Dimensions other than the solver's, or invalid data.
+    pub fn solve_from(
+        &mut self,
+        qp: &OcpQp,
+        guess: &OcpGuess<'_>,
     ) -> Result<&OcpSolution, SolverError> {
         let t0 = Instant::now();
         if qp.dims != self.dims {
@@ -432,23 +540,12 @@ impl RiccatiQp {
         Ok(&self.solution)
     }
 
-    fn run(
-        &mut self,
-        qp: &OcpQp,
-        guess: Option<(&[f64], &[f64])>,
-        t0: Instant,
-    ) -> (SolveStatus, u32) {
+    fn run(&mut self, qp: &OcpQp, guess: &OcpGuess<'_>, t0: Instant) -> (SolveStatus, u32) {
         let d = self.dims;
-        let (n, nu, ng, np) = (d.horizon, d.nu, d.ng, d.np);
+        let (n, ng, np) = (d.horizon, d.ng, d.np);
         // Start: the guess's inputs and globals, the states rolled out.
-        match guess {
-            Some((u, _)) if u.len() == n * nu => self.u.copy_from_slice(u),
-            _ => self.u.iter_mut().for_each(|v| *v = 0.0),
-        }
-        match guess {
-            Some((_, p)) if p.len() == np => self.p.copy_from_slice(p),
-            _ => self.p.iter_mut().for_each(|v| *v = 0.0),
-        }
+        copy_or_zero(&mut self.u, guess.u);
+        copy_or_zero(&mut self.p, guess.p);
         self.kernel.load(qp);
         self.kernel.rollout(&qp.x0, &qp.c, &self.u, &mut self.x);
         // The rows that take part (a finite bound), E's non-zeros on them,
@@ -500,6 +597,15 @@ impl RiccatiQp {
             self.pos[j] = a;
         }
         self.expressions(qp);
+        match self.method {
+            OcpMethod::InteriorPoint => self.interior_point(qp, t0),
+            OcpMethod::AugmentedLagrangian { rho } => self.augmented_lagrangian(qp, guess, rho, t0),
+        }
+    }
+
+    /// Mehrotra's predictor–corrector from the rolled-out guess, the sides
+    /// started at max(gap, 1) with unit multipliers.
+    fn interior_point(&mut self, qp: &OcpQp, t0: Instant) -> (SolveStatus, u32) {
         self.finite_sides = 0;
         for (pair, &e) in self.sides.iter_mut().zip(&self.e) {
             for (d, sign) in pair.iter_mut().zip(SIGN).filter(|(d, _)| d.finite) {
@@ -581,6 +687,236 @@ impl RiccatiQp {
             }
             // The sides take the step in the next residuals' pass.
             pending = alpha;
+        }
+    }
+
+    /// The augmented Lagrangian from the rolled-out guess and the guessed
+    /// multipliers y (see [`OcpMethod::AugmentedLagrangian`]). With
+    /// w = e − y/ρ per expression, the inner problem minimises
+    /// φ = f + (ρ/2)·dist²(w, [lo, hi]); its gradient is ∇f − Jeᵀν with
+    /// ν = ρ(Π(w) − w), and its Newton matrix adds Σ = ρ on the
+    /// expressions outside their bounds. When the inner problem is solved
+    /// (φ's gradient within the dual tolerance) y becomes ν. At y = ν the
+    /// point is a KKT point (e = Π(e − ν/ρ) is complementarity in
+    /// projection form), so the primal residual is |y − ν|/ρ with the
+    /// dynamics' residuals.
+    fn augmented_lagrangian(
+        &mut self,
+        qp: &OcpQp,
+        guess: &OcpGuess<'_>,
+        rho0: f64,
+        t0: Instant,
+    ) -> (SolveStatus, u32) {
+        let (n, _, nu, ng, np) = self.dims.sizes();
+        let ne = self.sides.len();
+        let nr = self.rows.len();
+        self.y.clear();
+        self.y.resize(ne, 0.0);
+        if guess.y_g.len() == n * ng {
+            for (y, &row) in self.y.iter_mut().zip(&self.rows) {
+                *y = guess.y_g[row];
+            }
+        }
+        if guess.y_u.len() == n * nu {
+            self.y[nr..nr + n * nu].copy_from_slice(guess.y_u);
+        }
+        if guess.y_p.len() == np {
+            self.y[nr + n * nu..].copy_from_slice(guess.y_p);
+        }
+        let (eps, eps_rel) = (self.settings.eps_abs, self.settings.eps_rel);
+        let mut rho = rho0;
+        let mut iters = 0u32;
+        // Whether the factor matches Σ, and whether the responses to the
+        // globals on it are solved.
+        let mut factored = false;
+        let mut responses = false;
+        let mut last_primal = f64::INFINITY;
+        let mut updates = 0u32;
+        loop {
+            self.expressions(qp);
+            self.gradients(qp);
+            let at = Iterate {
+                x0: &qp.x0,
+                x: &self.x,
+                u: &self.u,
+            };
+            let mut primal = self.kernel.dynamics_residual(at, &qp.c, &mut self.rdyn);
+            let mut scale = 1.0f64;
+            let inv = 1.0 / rho;
+            for t in 0..ne {
+                let w = self.e[t] - self.y[t] * inv;
+                let [lo, hi] = &self.sides[t];
+                let (nu, sigma) = if lo.finite && w < lo.bound {
+                    (rho * (lo.bound - w), rho)
+                } else if hi.finite && w > hi.bound {
+                    (rho * (hi.bound - w), rho)
+                } else {
+                    (0.0, 0.0)
+                };
+                if sigma != self.sigma[t] {
+                    factored = false;
+                }
+                self.sigma[t] = sigma;
+                self.nu[t] = nu;
+                primal = primal.max((self.y[t] - nu).abs() * inv);
+                scale = scale.max(nu.abs());
+            }
+            for v in self.gu.iter().chain(&self.gp) {
+                scale = scale.max(v.abs());
+            }
+            self.lagrangian_gradient(qp);
+            let lx = &self.gcols[..self.x.len()];
+            let mut dual = self.kernel.dual_residual(lx, &self.lu);
+            for &v in &self.lp {
+                dual = dual.max(v.abs());
+            }
+            let eps_dual = eps + eps_rel * scale;
+            if primal <= eps && dual <= eps_dual {
+                return (SolveStatus::Solved, iters);
+            }
+            if let Some(limit) = self.settings.time_limit {
+                if t0.elapsed() >= limit {
+                    return (SolveStatus::MaxTime, iters);
+                }
+            }
+            if dual <= eps_dual {
+                // The inner problem is solved: y ← ν, and ρ tenfold when
+                // the last update reduced the primal residual less than
+                // fourfold. Rounding bounds what the updates can reach.
+                updates += 1;
+                if updates > 200 {
+                    let close = primal <= 1e3 * eps;
+                    let status = if close {
+                        SolveStatus::AlmostSolved
+                    } else {
+                        SolveStatus::NumericalError
+                    };
+                    return (status, iters);
+                }
+                if primal > 0.25 * last_primal && rho < 1e10 {
+                    rho *= 10.0;
+                }
+                last_primal = primal;
+                self.y.copy_from_slice(&self.nu[..ne]);
+                continue;
+            }
+            if iters >= self.settings.max_iter {
+                return (SolveStatus::MaxIterations, iters);
+            }
+            iters += 1;
+            if !factored {
+                if !self.factor_or_cap(qp) {
+                    return (SolveStatus::NumericalError, iters);
+                }
+                factored = true;
+                responses = false;
+            }
+            self.newton(qp, !responses);
+            responses = true;
+            let alpha = self.exact_step(qp, rho);
+            for (v, dv) in self.x.iter_mut().zip(&self.dx) {
+                *v += alpha * dv;
+            }
+            for (v, dv) in self.u.iter_mut().zip(&self.du) {
+                *v += alpha * dv;
+            }
+            for (v, dv) in self.p.iter_mut().zip(&self.dp) {
+                *v += alpha * dv;
+            }
+        }
+    }
+
+    /// The exact minimiser α > 0 of the augmented Lagrangian along the
+    /// Newton step: φ'(α) = a + bα + ρ Σ de·(v − Π(v)), v = w + α de, is
+    /// piecewise linear and non-decreasing, with a = ∇fᵀdz and
+    /// b = dzᵀH dz. The full step when φ'(1) ≤ 0 (semismooth Newton's
+    /// step; it is exact when the active set does not change along it);
+    /// else the root, walking the breakpoints in (0, 1).
+    fn exact_step(&mut self, qp: &OcpQp, rho: f64) -> f64 {
+        let at = Iterate {
+            x0: &self.zero_x0,
+            x: &self.dx,
+            u: &self.du,
+        };
+        self.kernel
+            .gradients(at, &self.zero_qv, &self.zero_rv, &mut self.hx, &mut self.hu);
+        let mut a = dot(&self.gx, &self.dx) + dot(&self.gu, &self.du) + dot(&self.gp, &self.dp);
+        let mut b = dot(&self.hx, &self.dx) + dot(&self.hu, &self.du);
+        for j in 0..self.dp.len() {
+            b += qp.w[j] * self.dp[j] * self.dp[j];
+        }
+        let inv = 1.0 / rho;
+        // φ'(1), and φ'(0) with its slope just after 0.
+        let mut d1 = a + b;
+        for t in 0..self.sides.len() {
+            let de = self.de[t];
+            if de == 0.0 {
+                continue;
+            }
+            let w = self.e[t] - self.y[t] * inv;
+            let v = w + de;
+            let [lo, hi] = &self.sides[t];
+            if lo.finite && v < lo.bound {
+                d1 += rho * de * (v - lo.bound);
+            } else if hi.finite && v > hi.bound {
+                d1 += rho * de * (v - hi.bound);
+            }
+        }
+        if d1 <= 0.0 {
+            return 1.0;
+        }
+        self.breaks.clear();
+        for t in 0..self.sides.len() {
+            let de = self.de[t];
+            let w = self.e[t] - self.y[t] * inv;
+            let [lo, hi] = &self.sides[t];
+            let below = lo.finite && (w < lo.bound || (w == lo.bound && de < 0.0));
+            let above = hi.finite && (w > hi.bound || (w == hi.bound && de > 0.0));
+            if below {
+                a += rho * de * (w - lo.bound);
+            } else if above {
+                a += rho * de * (w - hi.bound);
+            }
+            if de == 0.0 {
+                continue;
+            }
+            let weight = rho * de * de;
+            if below || above {
+                b += weight;
+            }
+            // Crossing a bound: into the box (−) or out of it (+).
+            for (side, out_if_rising) in [(lo, false), (hi, true)] {
+                if side.finite {
+                    let at = (side.bound - w) / de;
+                    if at > 0.0 && at < 1.0 {
+                        let rising = de > 0.0;
+                        let sign = if rising == out_if_rising { 1.0 } else { -1.0 };
+                        self.breaks.push((at, sign * weight));
+                    }
+                }
+            }
+        }
+        // With no breakpoint before 1, or no descent at 0, φ' > 0 at 1 is
+        // rounding: the step is the exact minimiser of its piece.
+        if self.breaks.is_empty() || a >= 0.0 {
+            return 1.0;
+        }
+        self.breaks.sort_unstable_by(|x, y| x.0.total_cmp(&y.0));
+        // Walk: φ' = a + b(α − from) on the current piece.
+        let mut from = 0.0;
+        for &(at, delta) in &self.breaks {
+            let end = a + b * (at - from);
+            if end >= 0.0 {
+                break;
+            }
+            a = end;
+            b += delta;
+            from = at;
+        }
+        if b > 0.0 {
+            (from - a / b).clamp(f64::MIN_POSITIVE, 1.0)
+        } else {
+            1.0
         }
     }
 
@@ -755,7 +1091,6 @@ impl RiccatiQp {
     /// the second-order term of the last predictor when `corrector`, and
     /// the longest step it can take.
     fn direction(&mut self, qp: &OcpQp, target: f64, corrector: bool) -> Step {
-        let (n, nx, nu, _, np) = self.dims.sizes();
         // ν per expression: (τ − λ r)/s of the lower side minus the upper's.
         let second = if corrector { 1.0 } else { 0.0 };
         for (v, pair) in self.nu.iter_mut().zip(&self.sides) {
@@ -767,6 +1102,49 @@ impl RiccatiQp {
                 }
             }
         }
+        self.newton(qp, !corrector);
+        // ds and dλ per side, the longest step keeping every slack and
+        // multiplier positive, and the terms of μ along the step.
+        let mut step = Step {
+            max: f64::INFINITY,
+            b: 0.0,
+            c: 0.0,
+        };
+        for (&de, pair) in self.de.iter().zip(&mut self.sides) {
+            for (d, sign) in pair.iter_mut().zip(SIGN) {
+                if !d.finite {
+                    continue;
+                }
+                let tau = target - second * (d.ds * d.dl);
+                d.ds = sign * de + d.r;
+                d.dl = (tau - d.l * d.ds) / d.s - d.l;
+                // (A compare, not f64::min's NaN-aware sequence.)
+                if d.ds < 0.0 {
+                    let ratio = -d.s / d.ds;
+                    if ratio < step.max {
+                        step.max = ratio;
+                    }
+                }
+                if d.dl < 0.0 {
+                    let ratio = -d.l / d.dl;
+                    if ratio < step.max {
+                        step.max = ratio;
+                    }
+                }
+                step.b += d.s * d.dl + d.l * d.ds;
+                step.c += d.ds * d.dl;
+            }
+        }
+        step
+    }
+
+    /// The Newton step (dx, du, dp) of the LQ problem with the factor's
+    /// Σ and the linear terms ∇f − Jeᵀν (ν as `self.nu` holds it), the
+    /// dynamics residuals as offsets, and de = Je (dx, du, dp). With
+    /// `responses` the responses Z to a unit change of each used global
+    /// are solved in the same passes (needed once per factor).
+    fn newton(&mut self, qp: &OcpQp, responses: bool) {
+        let (n, nx, nu, _, np) = self.dims.sizes();
         // The LQ problem's linear terms ∇f − Jeᵀν.
         self.lagrangian_gradient(qp);
         // The Newton step's solve, with the dynamics residuals as
@@ -776,7 +1154,7 @@ impl RiccatiQp {
         let m = n * nx;
         let nq = self.used_list.len();
         let columns = Columns {
-            columns: if corrector { 1 } else { nq + 1 },
+            columns: if responses { nq + 1 } else { 1 },
             gx: &self.gcols,
             gu0: &self.lu,
             off0: Some(&self.rdyn),
@@ -858,39 +1236,6 @@ impl RiccatiQp {
         inputs.copy_from_slice(&du);
         globals.copy_from_slice(&self.dp);
         (self.dx, self.du) = (dx, du);
-        // ds and dλ per side, the longest step keeping every slack and
-        // multiplier positive, and the terms of μ along the step.
-        let mut step = Step {
-            max: f64::INFINITY,
-            b: 0.0,
-            c: 0.0,
-        };
-        for (&de, pair) in self.de.iter().zip(&mut self.sides) {
-            for (d, sign) in pair.iter_mut().zip(SIGN) {
-                if !d.finite {
-                    continue;
-                }
-                let tau = target - second * (d.ds * d.dl);
-                d.ds = sign * de + d.r;
-                d.dl = (tau - d.l * d.ds) / d.s - d.l;
-                // (A compare, not f64::min's NaN-aware sequence.)
-                if d.ds < 0.0 {
-                    let ratio = -d.s / d.ds;
-                    if ratio < step.max {
-                        step.max = ratio;
-                    }
-                }
-                if d.dl < 0.0 {
-                    let ratio = -d.l / d.dl;
-                    if ratio < step.max {
-                        step.max = ratio;
-                    }
-                }
-                step.b += d.s * d.dl + d.l * d.ds;
-                step.c += d.ds * d.dl;
-            }
-        }
-        step
     }
 }
 
@@ -939,6 +1284,15 @@ impl Side {
     fn start(&mut self, sign: f64, e: f64) {
         self.s = (sign * (e - self.bound)).max(1.0);
         self.l = 1.0;
+    }
+}
+
+/// `dst` ← `src` when the lengths match, else zeros.
+fn copy_or_zero(dst: &mut [f64], src: &[f64]) {
+    if src.len() == dst.len() {
+        dst.copy_from_slice(src);
+    } else {
+        dst.iter_mut().for_each(|v| *v = 0.0);
     }
 }
 

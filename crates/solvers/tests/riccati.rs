@@ -6,9 +6,18 @@
 
 use proptest::prelude::*;
 use sidestep_solvers::{
-    ClarabelQp, CscMatrix, DenseQp, OcpDims, OcpQp, QpProblem, QpSettings, QpSolver, RiccatiQp,
-    SolveStatus,
+    ClarabelQp, CscMatrix, DenseQp, OcpDims, OcpGuess, OcpMethod, OcpQp, QpProblem, QpSettings,
+    QpSolver, RiccatiQp, SolveStatus,
 };
+
+/// Both methods of [`RiccatiQp`].
+const METHODS: [OcpMethod; 2] = [OcpMethod::InteriorPoint, OcpMethod::AUGMENTED_LAGRANGIAN];
+
+fn solver(dims: OcpDims, method: OcpMethod) -> RiccatiQp {
+    let mut s = RiccatiQp::new(dims, tight()).unwrap();
+    s.set_method(method).unwrap();
+    s
+}
 
 /// A small deterministic generator (xorshift64*).
 struct Rng(u64);
@@ -275,9 +284,14 @@ fn tight() -> QpSettings {
 /// form; returns the two objectives and the largest difference of the
 /// primal solutions.
 fn agree(qp: &OcpQp) -> (f64, f64, f64, u32) {
-    let mut ric = RiccatiQp::new(qp.dims, tight()).unwrap();
+    agree_with(qp, OcpMethod::InteriorPoint)
+}
+
+/// [`agree`] with either method.
+fn agree_with(qp: &OcpQp, method: OcpMethod) -> (f64, f64, f64, u32) {
+    let mut ric = solver(qp.dims, method);
     let sol = ric.solve(qp, None).unwrap().clone();
-    assert_eq!(sol.status, SolveStatus::Solved, "{:?}", qp.dims);
+    assert_eq!(sol.status, SolveStatus::Solved, "{:?} {method:?}", qp.dims);
     let sp = sparse(qp);
     let mut cl = ClarabelQp::setup(&sp, &tight()).unwrap();
     let c = cl.solve().unwrap();
@@ -301,9 +315,11 @@ fn an_unconstrained_lq_is_solved_in_one_step_exactly() {
     let mut qp = random(1, dims(12, 0, 0));
     qp.u_lo.iter_mut().for_each(|v| *v = f64::NEG_INFINITY);
     qp.u_hi.iter_mut().for_each(|v| *v = f64::INFINITY);
-    let (ours, clarabel, diff, iters) = agree(&qp);
-    assert!(iters <= 2, "{iters} iterations");
-    assert!(diff < 1e-7 && (ours - clarabel).abs() < 1e-7 * (1.0 + clarabel.abs()));
+    for method in METHODS {
+        let (ours, clarabel, diff, iters) = agree_with(&qp, method);
+        assert!(iters <= 2, "{method:?}: {iters} iterations");
+        assert!(diff < 1e-7 && (ours - clarabel).abs() < 1e-7 * (1.0 + clarabel.abs()));
+    }
 }
 
 #[test]
@@ -311,13 +327,18 @@ fn riccati_agrees_with_clarabel_on_random_ocp_qps() {
     for seed in 0..40 {
         let (n, ng, np) = [(5, 2, 1), (10, 4, 2), (20, 3, 3), (8, 0, 0)][seed as usize % 4];
         let qp = random(seed, dims(n, ng, np));
-        let (ours, clarabel, diff, iters) = agree(&qp);
-        assert!(
-            (ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()),
-            "seed {seed}: J {ours} against Clarabel's {clarabel}"
-        );
-        assert!(diff < 1e-4, "seed {seed}: solutions differ by {diff}");
-        assert!(iters <= 40, "seed {seed}: {iters} iterations");
+        for method in METHODS {
+            let (ours, clarabel, diff, iters) = agree_with(&qp, method);
+            assert!(
+                (ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()),
+                "seed {seed} {method:?}: J {ours} against Clarabel's {clarabel}"
+            );
+            assert!(
+                diff < 1e-4,
+                "seed {seed} {method:?}: solutions differ by {diff}"
+            );
+            assert!(iters <= 40, "seed {seed} {method:?}: {iters} iterations");
+        }
     }
 }
 
@@ -338,11 +359,13 @@ fn padded_stage_sizes_agree_with_clarabel() {
             np: 1,
         };
         let qp = random(seed as u64, d);
-        let (ours, clarabel, diff, _) = agree(&qp);
-        assert!(
-            (ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()) && diff < 1e-4,
-            "nx {nx} nu {nu}: J {ours} against Clarabel's {clarabel}, diff {diff}"
-        );
+        for method in METHODS {
+            let (ours, clarabel, diff, _) = agree_with(&qp, method);
+            assert!(
+                (ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()) && diff < 1e-4,
+                "nx {nx} nu {nu} {method:?}: J {ours} against Clarabel's {clarabel}, diff {diff}"
+            );
+        }
     }
     for (nx, nu, horizon, field) in [(9, 2, 5, "nx"), (3, 9, 5, "nu"), (3, 2, 0, "horizon")] {
         let d = OcpDims {
@@ -369,21 +392,29 @@ fn riccati_agrees_with_the_dense_active_set_method() {
         let mut dense = DenseQp::setup(&sp, &tight()).unwrap();
         let d = dense.solve().unwrap().clone();
         assert_eq!(d.status, SolveStatus::Solved, "seed {seed}");
-        let mut ric = RiccatiQp::new(qp.dims, tight()).unwrap();
-        let r = ric.solve(&qp, None).unwrap();
-        let jd = sp.objective(&d.x);
-        assert!(
-            (r.objective - jd).abs() <= 1e-6 * (1.0 + jd.abs()),
-            "seed {seed}: {} against {jd}",
-            r.objective
-        );
+        for method in METHODS {
+            let mut ric = solver(qp.dims, method);
+            let r = ric.solve(&qp, None).unwrap();
+            let jd = sp.objective(&d.x);
+            assert!(
+                (r.objective - jd).abs() <= 1e-6 * (1.0 + jd.abs()),
+                "seed {seed} {method:?}: {} against {jd}",
+                r.objective
+            );
+        }
     }
 }
 
 #[test]
 fn its_answers_satisfy_the_kkt_conditions() {
+    for method in METHODS {
+        kkt_holds(method);
+    }
+}
+
+fn kkt_holds(method: OcpMethod) {
     let qp = random(7, dims(15, 4, 2));
-    let mut ric = RiccatiQp::new(qp.dims, tight()).unwrap();
+    let mut ric = solver(qp.dims, method);
     let sol = ric.solve(&qp, None).unwrap().clone();
     assert_eq!(sol.status, SolveStatus::Solved);
     let sp = sparse(&qp);
@@ -474,6 +505,67 @@ proptest! {
         let (ours, clarabel, _, _) = agree(&qp);
         prop_assert!((ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()), "J {} vs {}", ours, clarabel);
     }
+
+    /// The augmented Lagrangian too, cold.
+    #[test]
+    fn augmented_lagrangian_matches_clarabel(seed in 0u64..1_000_000, n in 1usize..25, ng in 0usize..5, np in 0usize..4) {
+        let qp = random(seed, dims(n, ng, np));
+        let (ours, clarabel, _, _) = agree_with(&qp, OcpMethod::AUGMENTED_LAGRANGIAN);
+        prop_assert!((ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()), "J {} vs {}", ours, clarabel);
+    }
+}
+
+/// Warm from the last solve (primal and multipliers) after a small
+/// change of x₀, the augmented Lagrangian reaches the cold solve's
+/// optimum in fewer Newton steps; the interior point ignores the
+/// multipliers and takes as many as cold.
+#[test]
+fn a_warm_augmented_lagrangian_needs_few_newton_steps() {
+    let mut warm_steps = 0;
+    let mut cold_steps = 0;
+    for seed in 0..20 {
+        let qp = random(seed, dims(20, 3, 2));
+        let mut al = solver(qp.dims, OcpMethod::AUGMENTED_LAGRANGIAN);
+        let first = al.solve(&qp, None).unwrap().clone();
+        assert_eq!(first.status, SolveStatus::Solved);
+        let mut next = qp.clone();
+        next.x0[0] += 1e-3;
+        let guess = OcpGuess {
+            u: &first.u,
+            p: &first.p,
+            y_g: &first.y_g,
+            y_u: &first.y_u,
+            y_p: &first.y_p,
+        };
+        let warm = al.solve_from(&next, &guess).unwrap().clone();
+        let cold = al.solve(&next, None).unwrap().clone();
+        assert_eq!(warm.status, SolveStatus::Solved, "seed {seed}");
+        assert!(
+            (warm.objective - cold.objective).abs() <= 1e-7 * (1.0 + cold.objective.abs()),
+            "seed {seed}: warm {} against cold {}",
+            warm.objective,
+            cold.objective
+        );
+        warm_steps += warm.iterations;
+        cold_steps += cold.iterations;
+    }
+    assert!(
+        2 * warm_steps <= cold_steps,
+        "warm {warm_steps} Newton steps against cold {cold_steps}"
+    );
+}
+
+/// The penalty is validated where it is set.
+#[test]
+fn a_bad_penalty_is_a_typed_error() {
+    let mut s = RiccatiQp::new(dims(5, 1, 1), tight()).unwrap();
+    for rho in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        match s.set_method(OcpMethod::AugmentedLagrangian { rho }) {
+            Err(sidestep_solvers::SolverError::Setting(field)) => assert_eq!(field, "rho"),
+            other => panic!("rho {rho}: {other:?}"),
+        }
+    }
+    assert_eq!(s.method(), OcpMethod::InteriorPoint);
 }
 
 /// A case proptest found: at tolerance 1e-9 λ/s reaches 1e17 on the
