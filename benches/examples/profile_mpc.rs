@@ -44,10 +44,11 @@ fn main() {
                 iters += u64::from(sol.iterations);
                 if std::env::var("PROFILE_TRACE").is_ok() && round < 2 {
                     eprintln!(
-                        "{round} {:?} {} {:.1}",
+                        "{round} {:?} {} {:.1} {:.9}",
                         sol.status,
                         sol.iterations,
-                        t0.elapsed().as_secs_f64() * 1e6
+                        t0.elapsed().as_secs_f64() * 1e6,
+                        sol.objective
                     );
                 }
             }

@@ -254,16 +254,27 @@ pub enum OcpMethod {
     /// ([`RiccatiQp::solve_from`]) a tick typically needs one or two
     /// factorisations. `rho` (> 0, finite) is the penalty it starts with;
     /// it grows tenfold (to at most 1e10) whenever a multiplier update
-    /// reduces the primal residual less than fourfold.
+    /// reduces the primal residual less than fourfold. A poor guess (stale
+    /// multipliers declare rows active that are not) can make semismooth
+    /// Newton crawl: after `budget` Newton steps without convergence the
+    /// solve goes on as the interior point from the iterate, with the rest
+    /// of the iteration limit, so the worst case is bounded by the budget
+    /// plus the interior point's.
     AugmentedLagrangian {
         /// The starting penalty.
         rho: f64,
+        /// Newton steps before the interior point takes over.
+        budget: u32,
     },
 }
 
 impl OcpMethod {
-    /// The augmented Lagrangian with its default penalty, 1e4.
-    pub const AUGMENTED_LAGRANGIAN: Self = Self::AugmentedLagrangian { rho: 1e4 };
+    /// The augmented Lagrangian with its default penalty, 1e4, and budget,
+    /// 15 Newton steps.
+    pub const AUGMENTED_LAGRANGIAN: Self = Self::AugmentedLagrangian {
+        rho: 1e4,
+        budget: 15,
+    };
 }
 
 /// A starting point for [`RiccatiQp::solve_from`]: the inputs and the
@@ -461,7 +472,7 @@ impl RiccatiQp {
     /// [`SolverError::Setting`] (`rho`) for a penalty that is not positive
     /// and finite.
     pub fn set_method(&mut self, method: OcpMethod) -> Result<(), SolverError> {
-        if let OcpMethod::AugmentedLagrangian { rho } = method {
+        if let OcpMethod::AugmentedLagrangian { rho, .. } = method {
             if !(rho > 0.0 && rho.is_finite()) {
                 return Err(SolverError::Setting("rho"));
             }
@@ -598,14 +609,24 @@ impl RiccatiQp {
         }
         self.expressions(qp);
         match self.method {
-            OcpMethod::InteriorPoint => self.interior_point(qp, t0),
-            OcpMethod::AugmentedLagrangian { rho } => self.augmented_lagrangian(qp, guess, rho, t0),
+            OcpMethod::InteriorPoint => self.interior_point(qp, t0, self.settings.max_iter),
+            OcpMethod::AugmentedLagrangian { rho, budget } => {
+                let max_iter = self.settings.max_iter;
+                let (status, steps) =
+                    self.augmented_lagrangian(qp, guess, rho, budget.min(max_iter), t0);
+                if status != SolveStatus::MaxIterations || steps >= max_iter {
+                    return (status, steps);
+                }
+                self.expressions(qp);
+                let (status, more) = self.interior_point(qp, t0, max_iter - steps);
+                (status, steps + more)
+            }
         }
     }
 
     /// Mehrotra's predictor–corrector from the rolled-out guess, the sides
     /// started at max(gap, 1) with unit multipliers.
-    fn interior_point(&mut self, qp: &OcpQp, t0: Instant) -> (SolveStatus, u32) {
+    fn interior_point(&mut self, qp: &OcpQp, t0: Instant, max_iter: u32) -> (SolveStatus, u32) {
         self.finite_sides = 0;
         for (pair, &e) in self.sides.iter_mut().zip(&self.e) {
             for (d, sign) in pair.iter_mut().zip(SIGN).filter(|(d, _)| d.finite) {
@@ -628,7 +649,7 @@ impl RiccatiQp {
             if primal <= eps && dual <= eps_dual && mu <= eps {
                 return (SolveStatus::Solved, iters);
             }
-            if iters >= self.settings.max_iter {
+            if iters >= max_iter {
                 return (SolveStatus::MaxIterations, iters);
             }
             if let Some(limit) = self.settings.time_limit {
@@ -705,6 +726,7 @@ impl RiccatiQp {
         qp: &OcpQp,
         guess: &OcpGuess<'_>,
         rho0: f64,
+        max_steps: u32,
         t0: Instant,
     ) -> (SolveStatus, u32) {
         let (n, _, nu, ng, np) = self.dims.sizes();
@@ -800,7 +822,7 @@ impl RiccatiQp {
                 self.y.copy_from_slice(&self.nu[..ne]);
                 continue;
             }
-            if iters >= self.settings.max_iter {
+            if iters >= max_steps {
                 return (SolveStatus::MaxIterations, iters);
             }
             iters += 1;

@@ -10,8 +10,14 @@ use sidestep_solvers::{
     QpSolver, RiccatiQp, SolveStatus,
 };
 
+/// The augmented Lagrangian with no hand-over to the interior point.
+const PURE_AL: OcpMethod = OcpMethod::AugmentedLagrangian {
+    rho: 1e4,
+    budget: u32::MAX,
+};
+
 /// Both methods of [`RiccatiQp`].
-const METHODS: [OcpMethod; 2] = [OcpMethod::InteriorPoint, OcpMethod::AUGMENTED_LAGRANGIAN];
+const METHODS: [OcpMethod; 2] = [OcpMethod::InteriorPoint, PURE_AL];
 
 fn solver(dims: OcpDims, method: OcpMethod) -> RiccatiQp {
     let mut s = RiccatiQp::new(dims, tight()).unwrap();
@@ -510,7 +516,7 @@ proptest! {
     #[test]
     fn augmented_lagrangian_matches_clarabel(seed in 0u64..1_000_000, n in 1usize..25, ng in 0usize..5, np in 0usize..4) {
         let qp = random(seed, dims(n, ng, np));
-        let (ours, clarabel, _, _) = agree_with(&qp, OcpMethod::AUGMENTED_LAGRANGIAN);
+        let (ours, clarabel, _, _) = agree_with(&qp, PURE_AL);
         prop_assert!((ours - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()), "J {} vs {}", ours, clarabel);
     }
 }
@@ -525,7 +531,7 @@ fn a_warm_augmented_lagrangian_needs_few_newton_steps() {
     let mut cold_steps = 0;
     for seed in 0..20 {
         let qp = random(seed, dims(20, 3, 2));
-        let mut al = solver(qp.dims, OcpMethod::AUGMENTED_LAGRANGIAN);
+        let mut al = solver(qp.dims, PURE_AL);
         let first = al.solve(&qp, None).unwrap().clone();
         assert_eq!(first.status, SolveStatus::Solved);
         let mut next = qp.clone();
@@ -555,12 +561,39 @@ fn a_warm_augmented_lagrangian_needs_few_newton_steps() {
     );
 }
 
+/// Past its budget of Newton steps the augmented Lagrangian hands the
+/// solve to the interior point, which reaches the same optimum; the
+/// iterations count both.
+#[test]
+fn past_its_budget_the_augmented_lagrangian_hands_over() {
+    let qp = random(2, dims(20, 3, 3));
+    let (pure, clarabel, _, steps) = agree_with(&qp, PURE_AL);
+    assert!(steps > 4, "{steps} steps: not a case for a budget of 2");
+    let short = OcpMethod::AugmentedLagrangian {
+        rho: 1e4,
+        budget: 2,
+    };
+    let (handed, _, diff, total) = agree_with(&qp, short);
+    let ipm = agree(&qp).3;
+    assert!(
+        total > 2 && total <= 2 + ipm + 3,
+        "{total}: 2 steps, then about the interior point's {ipm}"
+    );
+    for j in [pure, handed] {
+        assert!(
+            (j - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()),
+            "J {j} against {clarabel}"
+        );
+    }
+    assert!(diff < 1e-4);
+}
+
 /// The penalty is validated where it is set.
 #[test]
 fn a_bad_penalty_is_a_typed_error() {
     let mut s = RiccatiQp::new(dims(5, 1, 1), tight()).unwrap();
     for rho in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        match s.set_method(OcpMethod::AugmentedLagrangian { rho }) {
+        match s.set_method(OcpMethod::AugmentedLagrangian { rho, budget: 10 }) {
             Err(sidestep_solvers::SolverError::Setting(field)) => assert_eq!(field, "rho"),
             other => panic!("rho {rho}: {other:?}"),
         }
