@@ -269,10 +269,11 @@ pub enum OcpMethod {
 }
 
 impl OcpMethod {
-    /// The augmented Lagrangian with its default penalty, 1e4, and budget,
-    /// 15 Newton steps.
+    /// The augmented Lagrangian with its default penalty, 1e6, and budget,
+    /// 15 Newton steps (both chosen on closed-loop matches, seeds
+    /// 1000–1299: docs/DESIGN.md).
     pub const AUGMENTED_LAGRANGIAN: Self = Self::AugmentedLagrangian {
-        rho: 1e4,
+        rho: 1e6,
         budget: 15,
     };
 }
@@ -868,23 +869,33 @@ impl RiccatiQp {
             b += qp.w[j] * self.dp[j] * self.dp[j];
         }
         let inv = 1.0 / rho;
-        // φ'(1), and φ'(0) with its slope just after 0.
-        let mut d1 = a + b;
+        // φ'(1); φ'(0) and φ(1) − φ(0) (the penalty's parts).
+        let (mut d1, mut d0, mut rise) = (a + b, a, a + 0.5 * b);
         for t in 0..self.sides.len() {
             let de = self.de[t];
             if de == 0.0 {
                 continue;
             }
             let w = self.e[t] - self.y[t] * inv;
-            let v = w + de;
             let [lo, hi] = &self.sides[t];
-            if lo.finite && v < lo.bound {
-                d1 += rho * de * (v - lo.bound);
-            } else if hi.finite && v > hi.bound {
-                d1 += rho * de * (v - hi.bound);
-            }
+            let outside = |v: f64| {
+                if lo.finite && v < lo.bound {
+                    v - lo.bound
+                } else if hi.finite && v > hi.bound {
+                    v - hi.bound
+                } else {
+                    0.0
+                }
+            };
+            let (r0, r1) = (outside(w), outside(w + de));
+            d1 += rho * de * r1;
+            d0 += rho * de * r0;
+            rise += 0.5 * rho * (r1 * r1 - r0 * r0);
         }
-        if d1 <= 0.0 {
+        // The full step when it decreases φ enough (Armijo): semismooth
+        // Newton's step, which can change many rows of the active set at
+        // once; the exact minimiser along the step only when it does not.
+        if d1 <= 0.0 || rise <= 1e-4 * d0 {
             return 1.0;
         }
         self.breaks.clear();

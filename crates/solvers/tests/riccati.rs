@@ -10,9 +10,10 @@ use sidestep_solvers::{
     QpSolver, RiccatiQp, SolveStatus,
 };
 
-/// The augmented Lagrangian with no hand-over to the interior point.
+/// The augmented Lagrangian at its default penalty with no hand-over to
+/// the interior point.
 const PURE_AL: OcpMethod = OcpMethod::AugmentedLagrangian {
-    rho: 1e4,
+    rho: 1e6,
     budget: u32::MAX,
 };
 
@@ -343,7 +344,10 @@ fn riccati_agrees_with_clarabel_on_random_ocp_qps() {
                 diff < 1e-4,
                 "seed {seed} {method:?}: solutions differ by {diff}"
             );
-            assert!(iters <= 40, "seed {seed} {method:?}: {iters} iterations");
+            // Cold, semismooth Newton walks the active set in (83 steps
+            // at most on these 40); warm is its use.
+            let most = if method == PURE_AL { 90 } else { 40 };
+            assert!(iters <= most, "seed {seed} {method:?}: {iters} iterations");
         }
     }
 }
@@ -570,7 +574,7 @@ fn past_its_budget_the_augmented_lagrangian_hands_over() {
     let (pure, clarabel, _, steps) = agree_with(&qp, PURE_AL);
     assert!(steps > 4, "{steps} steps: not a case for a budget of 2");
     let short = OcpMethod::AugmentedLagrangian {
-        rho: 1e4,
+        rho: 1e6,
         budget: 2,
     };
     let (handed, _, diff, total) = agree_with(&qp, short);
