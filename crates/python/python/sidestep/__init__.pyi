@@ -7,8 +7,9 @@ import numpy.typing as npt
 
 PlannerName = Literal["vg", "avg", "davg"]
 BackendName = Literal[
-    "dense", "clarabel", "osqp", "riccati", "sqp", "sqp-rti", "sqp-dense", "sqp-rti-dense",
-    "sqp-riccati", "sqp-rti-riccati", "panoc", "ipopt"
+    "dense", "clarabel", "osqp", "riccati", "riccati-al", "sqp", "sqp-rti", "sqp-dense",
+    "sqp-rti-dense", "sqp-riccati", "sqp-rti-riccati", "sqp-riccati-al", "sqp-rti-riccati-al",
+    "panoc", "ipopt"
 ]
 ObstacleRows = Union[Sequence[Sequence[float]], npt.ArrayLike]
 """Rows (x, y, radius) or (x, y, radius, vx, vy); radius not inflated (m, m/s)."""
