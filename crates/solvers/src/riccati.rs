@@ -784,15 +784,7 @@ impl RiccatiQp {
                 primal = primal.max((self.y[t] - nu).abs() * inv);
                 scale = scale.max(nu.abs());
             }
-            for v in self.gu.iter().chain(&self.gp) {
-                scale = scale.max(v.abs());
-            }
-            self.lagrangian_gradient(qp);
-            let lx = &self.gcols[..self.x.len()];
-            let mut dual = self.kernel.dual_residual(lx, &self.lu);
-            for &v in &self.lp {
-                dual = dual.max(v.abs());
-            }
+            let (dual, scale) = self.stationarity(qp, scale);
             let eps_dual = eps + eps_rel * scale;
             if primal <= eps && dual <= eps_dual {
                 return (SolveStatus::Solved, iters);
@@ -1020,9 +1012,16 @@ impl RiccatiQp {
         } else {
             complementarity / self.finite_sides as f64
         };
-        // Stationarity: ∇f − Jeᵀ(λ_lo − λ_hi) + the dynamics' terms. With
-        // the costate π_N = ∂/∂x_N, π_k = ∂/∂x_k + A_kᵀ π_{k+1} the states'
-        // rows hold exactly; the inputs' and the globals' are the residual.
+        let (dual, scale) = self.stationarity(qp, scale);
+        (primal, dual, scale, mu)
+    }
+
+    /// The dual residual with ν as `self.nu` holds it, and `scale` raised
+    /// to the gradients of the inputs and globals. Stationarity:
+    /// ∇f − Jeᵀν + the dynamics' terms; with the costate π_N = ∂/∂x_N,
+    /// π_k = ∂/∂x_k + A_kᵀ π_{k+1} the states' rows hold exactly, the
+    /// inputs' and the globals' are the residual.
+    fn stationarity(&mut self, qp: &OcpQp, mut scale: f64) -> (f64, f64) {
         for v in self.gu.iter().chain(&self.gp) {
             scale = scale.max(v.abs());
         }
@@ -1032,7 +1031,7 @@ impl RiccatiQp {
         for &v in &self.lp {
             dual = dual.max(v.abs());
         }
-        (primal, dual, scale, mu)
+        (dual, scale)
     }
 
     /// (lx, lu, lp) = ∇f − Jeᵀ ν, lx in column 0 of `gcols`.
