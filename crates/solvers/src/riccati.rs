@@ -256,25 +256,30 @@ pub enum OcpMethod {
     /// it grows tenfold (to at most 1e10) whenever a multiplier update
     /// reduces the primal residual less than fourfold. A poor guess (stale
     /// multipliers declare rows active that are not) can make semismooth
-    /// Newton crawl: after `budget` Newton steps without convergence the
-    /// solve goes on as the interior point from the iterate, with the rest
-    /// of the iteration limit, so the worst case is bounded by the budget
-    /// plus the interior point's.
+    /// Newton crawl: a guess whose primal residual exceeds `far_guess`
+    /// goes to the interior point at once, and after `budget` Newton steps
+    /// without convergence the solve goes on as the interior point from
+    /// the iterate, with the rest of the iteration limit, so the worst
+    /// case is bounded by the budget plus the interior point's.
     AugmentedLagrangian {
         /// The starting penalty.
         rho: f64,
         /// Newton steps before the interior point takes over.
         budget: u32,
+        /// The guess's largest primal residual (> 0; ∞: any guess) the
+        /// augmented Lagrangian starts from.
+        far_guess: f64,
     },
 }
 
 impl OcpMethod {
-    /// The augmented Lagrangian with its default penalty, 1e6, and budget,
-    /// 15 Newton steps (both chosen on closed-loop matches, seeds
-    /// 1000–1299: docs/DESIGN.md).
+    /// The augmented Lagrangian with its default penalty, 1e6, budget, 15
+    /// Newton steps, and farthest guess, 0.3 (chosen on closed-loop
+    /// matches, seeds 1000–1299: docs/DESIGN.md).
     pub const AUGMENTED_LAGRANGIAN: Self = Self::AugmentedLagrangian {
         rho: 1e6,
         budget: 15,
+        far_guess: 0.3,
     };
 }
 
@@ -470,12 +475,15 @@ impl RiccatiQp {
     /// Chooses the method of the next solves.
     ///
     /// # Errors
-    /// [`SolverError::Setting`] (`rho`) for a penalty that is not positive
-    /// and finite.
+    /// [`SolverError::Setting`] (`rho`, `far_guess`) for a penalty that is
+    /// not positive and finite, or a farthest guess that is not positive.
     pub fn set_method(&mut self, method: OcpMethod) -> Result<(), SolverError> {
-        if let OcpMethod::AugmentedLagrangian { rho, .. } = method {
+        if let OcpMethod::AugmentedLagrangian { rho, far_guess, .. } = method {
             if !(rho > 0.0 && rho.is_finite()) {
                 return Err(SolverError::Setting("rho"));
+            }
+            if !(far_guess > 0.0) {
+                return Err(SolverError::Setting("far_guess"));
             }
         }
         self.method = method;
@@ -611,10 +619,14 @@ impl RiccatiQp {
         self.expressions(qp);
         match self.method {
             OcpMethod::InteriorPoint => self.interior_point(qp, t0, self.settings.max_iter),
-            OcpMethod::AugmentedLagrangian { rho, budget } => {
+            OcpMethod::AugmentedLagrangian {
+                rho,
+                budget,
+                far_guess,
+            } => {
                 let max_iter = self.settings.max_iter;
-                let (status, steps) =
-                    self.augmented_lagrangian(qp, guess, rho, budget.min(max_iter), t0);
+                let limits = (budget.min(max_iter), far_guess);
+                let (status, steps) = self.augmented_lagrangian(qp, guess, rho, limits, t0);
                 if status != SolveStatus::MaxIterations || steps >= max_iter {
                     return (status, steps);
                 }
@@ -727,7 +739,7 @@ impl RiccatiQp {
         qp: &OcpQp,
         guess: &OcpGuess<'_>,
         rho0: f64,
-        max_steps: u32,
+        (max_steps, far_guess): (u32, f64),
         t0: Instant,
     ) -> (SolveStatus, u32) {
         let (n, _, nu, ng, np) = self.dims.sizes();
@@ -788,6 +800,10 @@ impl RiccatiQp {
             let eps_dual = eps + eps_rel * scale;
             if primal <= eps && dual <= eps_dual {
                 return (SolveStatus::Solved, iters);
+            }
+            if iters == 0 && updates == 0 && primal > far_guess {
+                // Too far for semismooth Newton: the interior point's.
+                return (SolveStatus::MaxIterations, 0);
             }
             if let Some(limit) = self.settings.time_limit {
                 if t0.elapsed() >= limit {

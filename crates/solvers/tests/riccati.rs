@@ -15,6 +15,7 @@ use sidestep_solvers::{
 const PURE_AL: OcpMethod = OcpMethod::AugmentedLagrangian {
     rho: 1e6,
     budget: u32::MAX,
+    far_guess: f64::INFINITY,
 };
 
 /// Both methods of [`RiccatiQp`].
@@ -567,7 +568,7 @@ fn a_warm_augmented_lagrangian_needs_few_newton_steps() {
 
 /// Past its budget of Newton steps the augmented Lagrangian hands the
 /// solve to the interior point, which reaches the same optimum; the
-/// iterations count both.
+/// iterations count both. From a guess too far it hands over at once.
 #[test]
 fn past_its_budget_the_augmented_lagrangian_hands_over() {
     let qp = random(2, dims(20, 3, 3));
@@ -576,6 +577,7 @@ fn past_its_budget_the_augmented_lagrangian_hands_over() {
     let short = OcpMethod::AugmentedLagrangian {
         rho: 1e6,
         budget: 2,
+        far_guess: f64::INFINITY,
     };
     let (handed, _, diff, total) = agree_with(&qp, short);
     let ipm = agree(&qp).3;
@@ -590,16 +592,38 @@ fn past_its_budget_the_augmented_lagrangian_hands_over() {
         );
     }
     assert!(diff < 1e-4);
+    // A guess farther than `far_guess` goes to the interior point at once:
+    // exactly its iterations.
+    let near = OcpMethod::AugmentedLagrangian {
+        rho: 1e6,
+        budget: 15,
+        far_guess: 1e-3,
+    };
+    let (j, _, _, its) = agree_with(&qp, near);
+    assert_eq!(its, ipm);
+    assert!((j - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()));
 }
 
 /// The penalty is validated where it is set.
 #[test]
 fn a_bad_penalty_is_a_typed_error() {
     let mut s = RiccatiQp::new(dims(5, 1, 1), tight()).unwrap();
-    for rho in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        match s.set_method(OcpMethod::AugmentedLagrangian { rho, budget: 10 }) {
-            Err(sidestep_solvers::SolverError::Setting(field)) => assert_eq!(field, "rho"),
-            other => panic!("rho {rho}: {other:?}"),
+    for (rho, far_guess, field) in [
+        (0.0, 1.0, "rho"),
+        (-1.0, 1.0, "rho"),
+        (f64::NAN, 1.0, "rho"),
+        (f64::INFINITY, 1.0, "rho"),
+        (1e6, 0.0, "far_guess"),
+        (1e6, f64::NAN, "far_guess"),
+    ] {
+        let method = OcpMethod::AugmentedLagrangian {
+            rho,
+            budget: 10,
+            far_guess,
+        };
+        match s.set_method(method) {
+            Err(sidestep_solvers::SolverError::Setting(f)) => assert_eq!(f, field),
+            other => panic!("{method:?}: {other:?}"),
         }
     }
     assert_eq!(s.method(), OcpMethod::InteriorPoint);
