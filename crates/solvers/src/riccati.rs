@@ -482,7 +482,7 @@ impl RiccatiQp {
             if !(rho > 0.0 && rho.is_finite()) {
                 return Err(SolverError::Setting("rho"));
             }
-            if !(far_guess > 0.0) {
+            if far_guess.is_nan() || far_guess <= 0.0 {
                 return Err(SolverError::Setting("far_guess"));
             }
         }
