@@ -767,15 +767,22 @@ impl RiccatiQp {
         let mut responses = false;
         let mut last_primal = f64::INFINITY;
         let mut updates = 0u32;
+        // The iterate's expressions, gradients and dynamics residual (kept
+        // across a multiplier update, which does not move it).
+        let mut moved = true;
+        let mut dynamics = 0.0;
         loop {
-            self.expressions(qp);
-            self.gradients(qp);
-            let at = Iterate {
-                x0: &qp.x0,
-                x: &self.x,
-                u: &self.u,
-            };
-            let mut primal = self.kernel.dynamics_residual(at, &qp.c, &mut self.rdyn);
+            if moved {
+                self.expressions(qp);
+                self.gradients(qp);
+                let at = Iterate {
+                    x0: &qp.x0,
+                    x: &self.x,
+                    u: &self.u,
+                };
+                dynamics = self.kernel.dynamics_residual(at, &qp.c, &mut self.rdyn);
+            }
+            let mut primal = dynamics;
             let mut scale = 1.0f64;
             let inv = 1.0 / rho;
             for t in 0..ne {
@@ -829,6 +836,7 @@ impl RiccatiQp {
                 }
                 last_primal = primal;
                 self.y.copy_from_slice(&self.nu[..ne]);
+                moved = false;
                 continue;
             }
             if iters >= max_steps {
@@ -854,6 +862,7 @@ impl RiccatiQp {
             for (v, dv) in self.p.iter_mut().zip(&self.dp) {
                 *v += alpha * dv;
             }
+            moved = true;
         }
     }
 
@@ -1150,6 +1159,8 @@ impl RiccatiQp {
                 }
             }
         }
+        // The LQ problem's linear terms ∇f − Jeᵀν.
+        self.lagrangian_gradient(qp);
         self.newton(qp, !corrector);
         // ds and dλ per side, the longest step keeping every slack and
         // multiplier positive, and the terms of μ along the step.
@@ -1187,14 +1198,12 @@ impl RiccatiQp {
     }
 
     /// The Newton step (dx, du, dp) of the LQ problem with the factor's
-    /// Σ and the linear terms ∇f − Jeᵀν (ν as `self.nu` holds it), the
+    /// Σ and the linear terms ∇f − Jeᵀν ([`Self::lagrangian_gradient`]), the
     /// dynamics residuals as offsets, and de = Je (dx, du, dp). With
     /// `responses` the responses Z to a unit change of each used global
     /// are solved in the same passes (needed once per factor).
     fn newton(&mut self, qp: &OcpQp, responses: bool) {
         let (n, nx, nu, _, np) = self.dims.sizes();
-        // The LQ problem's linear terms ∇f − Jeᵀν.
-        self.lagrangian_gradient(qp);
         // The Newton step's solve, with the dynamics residuals as
         // offsets, and with the predictor the responses Z to a unit change
         // of each used global variable in the same passes (the corrector's
