@@ -773,8 +773,10 @@ impl RiccatiQp {
         let mut dynamics = 0.0;
         loop {
             if moved {
-                self.expressions(qp);
-                self.gradients(qp);
+                if iters == 0 {
+                    self.expressions(qp);
+                    self.gradients(qp);
+                }
                 let at = Iterate {
                     x0: &qp.x0,
                     x: &self.x,
@@ -861,6 +863,20 @@ impl RiccatiQp {
             }
             for (v, dv) in self.p.iter_mut().zip(&self.dp) {
                 *v += alpha * dv;
+            }
+            // e and ∇f move with the step: e + α de, ∇f + α H dz (the
+            // line search left H dz in hx, hu).
+            for (v, dv) in self.e.iter_mut().zip(&self.de) {
+                *v += alpha * dv;
+            }
+            for (g, h) in self.gx.iter_mut().zip(&self.hx) {
+                *g += alpha * h;
+            }
+            for (g, h) in self.gu.iter_mut().zip(&self.hu) {
+                *g += alpha * h;
+            }
+            for ((g, w), dp) in self.gp.iter_mut().zip(&qp.w).zip(&self.dp) {
+                *g += alpha * w * dp;
             }
             moved = true;
         }
