@@ -882,12 +882,13 @@ impl RiccatiQp {
         }
     }
 
-    /// The exact minimiser α > 0 of the augmented Lagrangian along the
-    /// Newton step: φ'(α) = a + bα + ρ Σ de·(v − Π(v)), v = w + α de, is
+    /// The step α > 0 along the Newton step, which also leaves H dz in
+    /// (hx, hu): φ'(α) = a + bα + ρ Σ de·(v − Π(v)), v = w + α de, is
     /// piecewise linear and non-decreasing, with a = ∇fᵀdz and
-    /// b = dzᵀH dz. The full step when φ'(1) ≤ 0 (semismooth Newton's
-    /// step; it is exact when the active set does not change along it);
-    /// else the root, walking the breakpoints in (0, 1).
+    /// b = dzᵀH dz. The full step (semismooth Newton's) when φ'(1) ≤ 0 or
+    /// φ decreases enough along it (Armijo, 1e-4); else the exact
+    /// minimiser, the root of φ' found by walking the breakpoints in
+    /// (0, 1).
     fn exact_step(&mut self, qp: &OcpQp, rho: f64) -> f64 {
         let at = Iterate {
             x0: &self.zero_x0,
