@@ -65,7 +65,7 @@ impl StagewiseLinearMpc {
     /// work does not depend on the guess.
     ///
     /// # Errors
-    /// Invalid settings, or a penalty that is not positive and finite.
+    /// Invalid settings, or a method [`RiccatiQp::set_method`] refuses.
     pub fn with_method(
         model: Arc<dyn RobotModel>,
         settings: MpcSettings,
@@ -331,7 +331,7 @@ impl StagewiseNonlinearMpc {
     /// [`StagewiseLinearMpc::with_method`]).
     ///
     /// # Errors
-    /// Invalid settings, or a penalty that is not positive and finite.
+    /// Invalid settings, or a method [`RiccatiQp::set_method`] refuses.
     pub fn with_method(
         model: Arc<dyn RobotModel>,
         settings: MpcSettings,

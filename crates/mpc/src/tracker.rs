@@ -217,7 +217,8 @@ impl Backend {
         settings: RICCATI_MPC,
     };
     /// `riccati-al`: [`Self::RICCATI`]'s QP by the augmented Lagrangian
-    /// ([`QpKind::RiccatiAl`]): one or two factorisations a warm tick.
+    /// ([`QpKind::RiccatiAl`]): one Newton step on the median closed-loop
+    /// tick.
     pub const RICCATI_AL: Self = Self::Linear {
         formulation: Formulation::Sparse,
         qp: QpKind::RiccatiAl,
