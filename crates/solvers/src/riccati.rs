@@ -343,6 +343,10 @@ pub struct RiccatiQp {
     gcols: Vec<f64>,
     xcols: Vec<f64>,
     ucols: Vec<f64>,
+    /// Whether G has a non-zero: with none (no row of a global has Σ > 0,
+    /// as in an augmented Lagrangian step with those rows inside their
+    /// bounds) the responses are zero and not solved for.
+    coupled: bool,
     schur: Vec<f64>,
     used: Vec<bool>,
     /// The used globals in order, and the non-zeros of E of the rows that
@@ -428,6 +432,7 @@ impl RiccatiQp {
             gcols: z((np + 1) * n * nx),
             xcols: z((np + 1) * n * nx),
             ucols: z((np + 1) * n * nu),
+            coupled: false,
             schur: z(np * np),
             used: vec![false; np],
             used_list: Vec::with_capacity(np),
@@ -1146,12 +1151,14 @@ impl RiccatiQp {
         self.gcols[m..(nq + 1) * m]
             .iter_mut()
             .for_each(|v| *v = 0.0);
+        self.coupled = false;
         for (a, (&row, &k)) in self.rows.iter().zip(&self.row_k).enumerate() {
             let sg = self.sigma[a];
             if sg == 0.0 {
                 continue;
             }
             for t in self.enz_start[a]..self.enz_start[a + 1] {
+                self.coupled = true;
                 let (col, v) = (self.pos[self.enz_j[t]] + 1, self.enz_v[t]);
                 for i in 0..nx {
                     self.gcols[col * m + k * nx + i] += qp.cg[row * nx + i] * sg * v;
@@ -1227,14 +1234,24 @@ impl RiccatiQp {
         // Σ is the same: it keeps them).
         let m = n * nx;
         let nq = self.used_list.len();
+        let solve_responses = responses && self.coupled;
         let columns = Columns {
-            columns: if responses { nq + 1 } else { 1 },
+            columns: if solve_responses { nq + 1 } else { 1 },
             gx: &self.gcols,
             gu0: &self.lu,
             off0: Some(&self.rdyn),
         };
         self.kernel
             .solve(&columns, &mut self.xcols, &mut self.ucols);
+        if responses && !self.coupled {
+            // G = 0: the responses are zero.
+            self.xcols[m..(nq + 1) * m]
+                .iter_mut()
+                .for_each(|v| *v = 0.0);
+            self.ucols[n * nu..(nq + 1) * n * nu]
+                .iter_mut()
+                .for_each(|v| *v = 0.0);
+        }
         let (mut dx, mut du) = (std::mem::take(&mut self.dx), std::mem::take(&mut self.du));
         dx.copy_from_slice(&self.xcols[..m]);
         du.copy_from_slice(&self.ucols[..n * nu]);
