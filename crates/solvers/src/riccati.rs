@@ -772,16 +772,14 @@ impl RiccatiQp {
         let mut responses = false;
         let mut last_primal = f64::INFINITY;
         let mut updates = 0u32;
-        // The iterate's expressions, gradients and dynamics residual (kept
-        // across a multiplier update, which does not move it).
+        // The iterate's expressions (run's, then moved with each step),
+        // gradients (likewise) and dynamics residual (kept across a
+        // multiplier update, which does not move the iterate).
+        self.gradients(qp);
         let mut moved = true;
         let mut dynamics = 0.0;
         loop {
             if moved {
-                if iters == 0 {
-                    self.expressions(qp);
-                    self.gradients(qp);
-                }
                 let at = Iterate {
                     x0: &qp.x0,
                     x: &self.x,
