@@ -1,6 +1,7 @@
 //! LMPC on the Riccati interior point: the QP of SPEC §5 kept in its stage
 //! structure ([`OcpQp`]), solved in time linear in the horizon.
 
+use crate::anderson::{Anderson, MAX_MEMORY};
 use crate::obstacles::{Disc, fill_disc_table, slack_need};
 use crate::{
     MpcError, MpcSettings, MpcSolution, Reference, TickInputs, advance_blocks, finish_tick,
@@ -308,8 +309,17 @@ pub struct StagewiseNonlinearMpc {
     table: Vec<Option<(f64, f64, f64)>>,
     /// The least feasible slack per slot.
     need: Vec<f64>,
+    /// The full SQP's acceleration ([`StagewiseNonlinearMpc::set_acceleration`]).
+    anderson: Anderson,
     solution: MpcSolution,
 }
+
+/// The full stage-wise SQP's Anderson memory: on 100 closed-loop matches
+/// of the tuning seeds 1000–1099 (`sqp-riccati-al`, 56 490 ticks) memories
+/// 0 / 1 / 2 / 3 / 5 took a mean of 8.41 / 8.07 / 7.71 / 7.81 / 8.57 QP
+/// steps a tick, p99.99 337 / 256 / 274 / 310 / 423, most 2374 / 558 /
+/// 551 / 547 / 753.
+pub const ANDERSON_MEMORY: usize = 2;
 
 impl StagewiseNonlinearMpc {
     /// The structure for `model` and `settings`; `sqp` gives the mode, the
@@ -359,9 +369,31 @@ impl StagewiseNonlinearMpc {
             y_p: vec![0.0; k],
             table: vec![None; n * k],
             need: vec![0.0; k],
+            anderson: Anderson::new(ANDERSON_MEMORY, n * m),
             solution: MpcSolution::empty(),
             settings,
         })
+    }
+
+    /// The full SQP's Anderson acceleration: each linearisation point is
+    /// the last QP's inputs extrapolated along the last `memory` steps
+    /// (type II; the history restarts whenever a step does not shrink the
+    /// fixed-point residual, as when an active set changes), which takes
+    /// most of the Gauss–Newton iteration's linear tail. 0 turns it off;
+    /// the default is [`ANDERSON_MEMORY`]. The real-time iteration takes
+    /// one QP a tick and is not affected.
+    ///
+    /// # Errors
+    /// A memory above 8.
+    pub fn set_acceleration(&mut self, memory: usize) -> Result<(), MpcError> {
+        if memory > MAX_MEMORY {
+            return Err(MpcError::BadSetting {
+                field: "acceleration".into(),
+                requirement: "must be at most 8",
+            });
+        }
+        self.anderson = Anderson::new(memory, self.u.len());
+        Ok(())
     }
 
     /// The settings.
@@ -430,6 +462,7 @@ impl StagewiseNonlinearMpc {
         let mut iterations = 0u32;
         // Multipliers to start a QP from: the last tick's (shifted) first.
         let mut have_y = self.warm;
+        self.anderson.reset();
         for _ in 0..max_iter {
             if let Some(limit) = self.nlp.time_limit {
                 if t0.elapsed() >= limit {
@@ -475,10 +508,17 @@ impl StagewiseNonlinearMpc {
                 qp.u.iter()
                     .zip(&self.u)
                     .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
-            self.u.copy_from_slice(&qp.u);
             if self.mode == sidestep_solvers::SqpMode::RealTime || step <= self.nlp.tolerance {
+                self.u.copy_from_slice(&qp.u);
                 status = sidestep_solvers::SolveStatus::Solved;
                 break;
+            }
+            // The next linearisation point: the QP's inputs, extrapolated
+            // along the last steps, within the bounds.
+            self.anderson.step(&mut self.u, &qp.u);
+            let (lo, hi) = (self.settings.bounds.min(), self.settings.bounds.max());
+            for (i, v) in self.u.iter_mut().enumerate() {
+                *v = v.clamp(lo[i % m], hi[i % m]);
             }
         }
         // The answer: the rollout of the inputs, the least feasible slacks.

@@ -612,3 +612,66 @@ fn nmpc_sqp_riccati_on_the_reference_vectors() {
     }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
+
+/// The full stage-wise SQP's Anderson acceleration changes the path, not
+/// the answer: on every nonlinear vector the same J (to 1e-7) as the
+/// plain iteration, with fewer QP steps in all.
+#[test]
+fn the_accelerated_stagewise_sqp_reaches_the_same_answers_in_fewer_steps() {
+    use sidestep_mpc::{RICCATI_MPC, SQP, StagewiseNonlinearMpc};
+    use sidestep_solvers::{OcpMethod, SqpSettings};
+    let settings = SqpSettings {
+        qp: RICCATI_MPC,
+        ..SQP
+    };
+    let (mut plain_steps, mut fast_steps) = (0, 0);
+    for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
+        let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
+        let build = || {
+            StagewiseNonlinearMpc::with_method(
+                robot.clone(),
+                c.settings.clone(),
+                settings,
+                OcpMethod::AUGMENTED_LAGRANGIAN,
+            )
+            .unwrap()
+        };
+        let (mut plain, mut fast) = (build(), build());
+        plain.set_acceleration(0).unwrap();
+        let a = plain
+            .solve(&c.x0, &c.reference, &c.obstacles)
+            .unwrap()
+            .clone();
+        let b = fast
+            .solve(&c.x0, &c.reference, &c.obstacles)
+            .unwrap()
+            .clone();
+        assert!(a.status.is_success() && b.status.is_success(), "{}", c.name);
+        assert!(
+            (a.objective - b.objective).abs() <= 1e-7 * (1.0 + a.objective.abs()),
+            "{}: J {} plain, {} accelerated",
+            c.name,
+            a.objective,
+            b.objective
+        );
+        plain_steps += a.iterations;
+        fast_steps += b.iterations;
+    }
+    assert!(
+        fast_steps * 10 < plain_steps * 9,
+        "{fast_steps} QP steps accelerated, {plain_steps} plain"
+    );
+}
+
+#[test]
+fn an_anderson_memory_above_eight_is_refused() {
+    use sidestep_mpc::{MpcError, SQP, StagewiseNonlinearMpc};
+    let c = cases().into_iter().find(|c| c.form == "nonlinear").unwrap();
+    let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
+    let mut t = StagewiseNonlinearMpc::new(robot, c.settings.clone(), SQP).unwrap();
+    assert!(t.set_acceleration(8).is_ok());
+    assert!(matches!(
+        t.set_acceleration(9),
+        Err(MpcError::BadSetting { field, .. }) if field == "acceleration"
+    ));
+}
