@@ -1,7 +1,9 @@
 //! MPC benches: the per-tick update + solve (structure set up beforehand) of
 //! LMPC on each QP backend and NMPC on each NLP backend, horizons 5–20, two
 //! obstacles on the reference, dt = 0.25 s; warm (consecutive ticks of a
-//! closed loop, warm-started) and cold (warm start dropped before each solve).
+//! closed loop, warm-started; each pass over them is an episode whose
+//! first tick is cold and not timed) and cold (warm start dropped before
+//! each solve).
 //! After the criterion groups it prints median and p99 per cell.
 
 use criterion::{Criterion, criterion_group};
@@ -27,10 +29,18 @@ fn tracker(b: Backend, n: usize) -> Box<dyn Tracker> {
 fn run(t: &mut dyn Tracker, ticks: &[Tick], i: usize, cold: bool) {
     let (_, obstacles, _) = mpc_scene(1);
     let (x, r) = &ticks[i % ticks.len()];
-    if cold {
+    if cold || episode_start(ticks, i) {
         t.forget_warm_start();
     }
     black_box(t.solve(x, r, &obstacles).ok());
+}
+
+/// Each pass over the ticks is an episode, whose first tick is cold: a
+/// warm start from its last tick, at the other end of the path, is no
+/// tick a control loop sees. The warm rows time the other ticks only (the
+/// cold rows time cold ticks).
+fn episode_start(ticks: &[Tick], i: usize) -> bool {
+    i % ticks.len() == 0
 }
 
 fn bench(c: &mut Criterion) {
@@ -47,9 +57,19 @@ fn bench(c: &mut Criterion) {
                 let mut i = 0;
                 let label = if cold { "cold" } else { "warm" };
                 g.bench_function(format!("{b}/{label}"), |bch| {
-                    bch.iter(|| {
-                        i += 1;
-                        run(t.as_mut(), &ticks, i, cold);
+                    bch.iter_custom(|iters| {
+                        let mut total = Duration::ZERO;
+                        for _ in 0..iters {
+                            i += 1;
+                            if !cold && episode_start(&ticks, i) {
+                                run(t.as_mut(), &ticks, i, cold);
+                                i += 1;
+                            }
+                            let t0 = Instant::now();
+                            run(t.as_mut(), &ticks, i, cold);
+                            total += t0.elapsed();
+                        }
+                        total
                     });
                 });
             }
@@ -78,7 +98,8 @@ fn report() {
                     for i in 0..TICKS {
                         let t0 = Instant::now();
                         run(t.as_mut(), &ticks, i, cold);
-                        if round > 0 || start.elapsed() > Duration::from_secs(3) {
+                        let warm_tick = cold || !episode_start(&ticks, i);
+                        if warm_tick && (round > 0 || start.elapsed() > Duration::from_secs(3)) {
                             times.push(t0.elapsed());
                         }
                     }

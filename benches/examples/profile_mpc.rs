@@ -37,8 +37,13 @@ fn main() {
     let mut j = 0.0;
     let mut iters = 0u64;
     for round in 0..10 {
-        for (x, r) in &ticks {
+        for (i, (x, r)) in ticks.iter().enumerate() {
             let t0 = Instant::now();
+            // Each round is an episode, its first tick cold and not timed
+            // (as in the benches).
+            if i == 0 {
+                t.forget_warm_start();
+            }
             if let Ok(sol) = t.solve(x, r, &obstacles) {
                 j += sol.objective;
                 iters += u64::from(sol.iterations);
@@ -52,7 +57,7 @@ fn main() {
                     );
                 }
             }
-            if round > 0 {
+            if round > 0 && i > 0 {
                 times.push(t0.elapsed().as_secs_f64() * 1e6);
             }
         }
