@@ -282,7 +282,9 @@ impl StagewiseLinearMpc {
 /// the stage-structured QP (the same cost as the NLP, the rows' curvature
 /// left out of the Hessian); real-time mode takes one such step per tick
 /// from the shifted previous inputs, full mode iterates until the inputs
-/// move less than the tolerance. The returned states are the rollout of the
+/// move less than the tolerance, each next linearisation point
+/// extrapolated by Anderson acceleration
+/// ([`StagewiseNonlinearMpc::set_acceleration`]). The returned states are the rollout of the
 /// returned inputs (exact dynamics), each slack the least that makes them
 /// feasible, and `J` is evaluated there — a feasible point of the NLP.
 pub struct StagewiseNonlinearMpc {
