@@ -15,7 +15,6 @@ pub const MAX_MEMORY: usize = 8;
 #[derive(Debug, Clone)]
 pub(crate) struct Anderson {
     memory: usize,
-    len: usize,
     /// Columns of ΔF and ΔG, `head` the next slot to write, `cols` filled.
     df: Vec<f64>,
     dg: Vec<f64>,
@@ -35,7 +34,6 @@ impl Anderson {
         let memory = memory.min(MAX_MEMORY);
         Self {
             memory,
-            len,
             df: vec![0.0; memory * len],
             dg: vec![0.0; memory * len],
             head: 0,
@@ -62,7 +60,7 @@ impl Anderson {
             u.copy_from_slice(g);
             return;
         }
-        let len = self.len;
+        let len = self.f.len();
         for ((f, g), u) in self.f.iter_mut().zip(g).zip(u.iter()) {
             *f = g - u;
         }

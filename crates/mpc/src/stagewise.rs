@@ -383,7 +383,9 @@ impl StagewiseNonlinearMpc {
     /// fixed-point residual, as when an active set changes), which takes
     /// most of the Gauss–Newton iteration's linear tail. 0 turns it off;
     /// the default is [`ANDERSON_MEMORY`]. The real-time iteration takes
-    /// one QP a tick and is not affected.
+    /// one QP a tick and is not affected. A solve its iteration or time
+    /// limit stops returns (with that status) the rollout of its last
+    /// linearisation point, which is extrapolated.
     ///
     /// # Errors
     /// A memory above 8.
@@ -447,15 +449,12 @@ impl StagewiseNonlinearMpc {
         fill_disc_table(&mut self.table, obstacles, selected, n, k, radius, dt);
         // The first iterate: the last tick's inputs shifted, or the
         // reference's, within the bounds.
-        let (lo, hi) = (self.settings.bounds.min(), self.settings.bounds.max());
         if self.warm {
             self.u.copy_from_slice(&self.warm_u);
         } else {
             self.u.copy_from_slice(&reference.u);
         }
-        for (i, v) in self.u.iter_mut().enumerate() {
-            *v = v.clamp(lo[i % m], hi[i % m]);
-        }
+        clamp_inputs(&mut self.u, &self.settings);
         let max_iter = match self.mode {
             sidestep_solvers::SqpMode::RealTime => 1,
             sidestep_solvers::SqpMode::Full => self.nlp.max_iter,
@@ -518,10 +517,7 @@ impl StagewiseNonlinearMpc {
             // The next linearisation point: the QP's inputs, extrapolated
             // along the last steps, within the bounds.
             self.anderson.step(&mut self.u, &qp.u);
-            let (lo, hi) = (self.settings.bounds.min(), self.settings.bounds.max());
-            for (i, v) in self.u.iter_mut().enumerate() {
-                *v = v.clamp(lo[i % m], hi[i % m]);
-            }
+            clamp_inputs(&mut self.u, &self.settings);
         }
         // The answer: the rollout of the inputs, the least feasible slacks.
         let sol = &mut self.solution;
@@ -635,6 +631,14 @@ fn stage(
         }
         qp.c[s * 3 + i] = c;
         qp.qv[s * 3 + i] = -2.0 * settings.q[i] * reference.x[s + 1][i];
+    }
+}
+
+/// Each input of the stacked `u` within the settings' bounds.
+fn clamp_inputs(u: &mut [f64], settings: &MpcSettings) {
+    let (lo, hi) = (settings.bounds.min(), settings.bounds.max());
+    for (i, v) in u.iter_mut().enumerate() {
+        *v = v.clamp(lo[i % lo.len()], hi[i % hi.len()]);
     }
 }
 
