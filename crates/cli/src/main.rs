@@ -132,6 +132,12 @@ enum Command {
         /// episodes of the first stack.
         #[arg(long)]
         histogram: bool,
+        /// Run every episode with a tick of at least 0.5 ms this many times
+        /// more and report its ticks at their quietest (the work of a tick
+        /// on a quiet machine: the host only adds time); 0, the default,
+        /// replays nothing. Use with `RAYON_NUM_THREADS=1`.
+        #[arg(long, value_name = "RUNS", default_value_t = 0)]
+        replay: usize,
     },
     /// Solve one cf-MPC problem file (SPEC §6) and print the solution.
     Mpc {
@@ -231,9 +237,11 @@ fn main() -> ExitCode {
             scenario,
             mcap,
             histogram,
+            replay,
         } => sim::run(&sim::SimArgs {
             mcap: mcap.as_deref(),
             histogram,
+            replay,
             fast,
             stopper,
             ambush,

@@ -28,6 +28,7 @@ pub struct SimArgs<'a> {
     pub scenario: Option<&'a std::path::Path>,
     pub mcap: Option<&'a std::path::Path>,
     pub histogram: bool,
+    pub replay: usize,
 }
 
 impl SimArgs<'_> {
@@ -114,7 +115,7 @@ fn run_one(
 
 fn header(compare: bool) {
     print!(
-        "{:<26} {:>8} {:>10} {:>8} {:>8} {:>9} {:>11} {:>8} {:>8} {:>8} {:>8} {:>6} {:>7}",
+        "{:<26} {:>8} {:>10} {:>8} {:>8} {:>9} {:>11} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6} {:>7}",
         "stack",
         "success",
         "collision",
@@ -126,6 +127,7 @@ fn header(compare: bool) {
         "p99",
         "p99.99",
         "max",
+        "CPU max",
         "max it",
         "flips"
     );
@@ -139,7 +141,7 @@ fn header(compare: bool) {
 /// bit (with `--compare`).
 fn row(label: &str, s: &Summary, same: Option<usize>) {
     print!(
-        "{:<26} {:>7.1}% {:>9.1}% {:>7.1}% {:>7.1}% {:>9.2} {:>11.3} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>6} {:>7.1}",
+        "{:<26} {:>7.1}% {:>9.1}% {:>7.1}% {:>7.1}% {:>9.2} {:>11.3} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>6} {:>7.1}",
         label,
         100.0 * s.success_rate,
         100.0 * s.collision_rate,
@@ -151,6 +153,7 @@ fn row(label: &str, s: &Summary, same: Option<usize>) {
         s.tick_p99_us,
         s.tick_p9999_us,
         s.tick_max_us,
+        s.tick_cpu_max_us,
         s.max_iterations,
         s.mean_flips
     );
@@ -333,41 +336,104 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
         );
     }
     deadlines(&all);
+    if a.replay > 0 {
+        replay(a, &runs, &all, scenario.as_ref())?;
+    }
     if a.histogram {
-        histogram(&all[0].0, &Summary::of(&all[0].1).ticks);
+        let s = Summary::of(&all[0].1);
+        histogram(&all[0].0, "wall clock", &s.ticks);
+        histogram(&all[0].0, "thread's CPU clock", &s.cpu_ticks);
     }
     Ok(())
 }
 
-/// Episodes with a tick (plan + solve) of at least 0.5, 1 and 2 ms: the
-/// real-time budget is judged on the worst tick, not on the median.
+/// Episodes with a tick (plan + solve) of at least 0.5, 1 and 2 ms, on the
+/// wall clock and on the thread's CPU clock: the real-time budget is judged
+/// on the worst tick, not on the median, and the CPU clock leaves out the
+/// OS's preemptions (a hypervisor's stay in both; `--replay` sees past them).
 fn deadlines(all: &[(String, Vec<EpisodeReport>)]) {
     let ms = |m: f64| std::time::Duration::from_secs_f64(m * 1e-3);
     println!(
-        "\nticks (plan + solve; p50 … p99.99 read from a histogram of 20 bins per decade, so at most 12 % high; max exact): episodes with a tick ≥ 0.5 / 1 / 2 ms"
+        "\nticks (plan + solve; p50 … p99.99 read from a histogram of 20 bins per decade, so at most 12 % high; max exact; CPU: the thread's CPU clock, without the time the OS ran other threads): episodes with a tick ≥ 0.5 / 1 / 2 ms, wall clock | CPU clock"
     );
     for (label, reports) in all {
-        let over = |limit: f64| {
-            reports
-                .iter()
-                .filter(|r| r.tick_time.max >= ms(limit))
-                .count()
+        let over = |limit: f64, tick: fn(&EpisodeReport) -> std::time::Duration| {
+            reports.iter().filter(|r| tick(r) >= ms(limit)).count()
         };
+        let wall = |r: &EpisodeReport| r.tick_time.max;
+        let cpu = |r: &EpisodeReport| r.cpu_ticks.max();
         println!(
-            "{label:<26} {:>5} / {:>5} / {:>5}   of {}",
-            over(0.5),
-            over(1.0),
-            over(2.0),
+            "{label:<26} {:>5} / {:>5} / {:>5} | {:>5} / {:>5} / {:>5}   of {}",
+            over(0.5, wall),
+            over(1.0, wall),
+            over(2.0, wall),
+            over(0.5, cpu),
+            over(1.0, cpu),
+            over(2.0, cpu),
             reports.len()
         );
     }
 }
 
-/// The pooled tick-time histogram of the first stack, one row per
-/// non-empty bin with a bar.
-fn histogram(label: &str, h: &sidestep::sim::TickHistogram) {
+/// Every episode with a tick of at least 0.5 ms, run `a.replay` times more
+/// ([`sidestep::sim::quietest_ticks`]: each tick at its quietest, which is
+/// its work on a quiet machine), and the episodes still over the limits.
+fn replay(
+    a: &SimArgs<'_>,
+    runs: &[(String, Stack)],
+    all: &[(String, Vec<EpisodeReport>)],
+    scenario: Option<&Scenario>,
+) -> Result<(), CliError> {
+    let ms = |m: f64| std::time::Duration::from_secs_f64(m * 1e-3);
+    println!(
+        "\nreplayed: each episode with a tick ≥ 0.5 ms run {} more times, each tick at its quietest (the host only adds time): max µs; episodes still ≥ 0.5 / 1 / 2 ms",
+        a.replay
+    );
+    for ((label, stack), (_, reports)) in runs.iter().zip(all) {
+        let mut worst = Vec::new();
+        for (i, r) in reports.iter().enumerate() {
+            if r.tick_time.max < ms(0.5) {
+                continue;
+            }
+            let seed = a.seed + i as u64;
+            let s = match scenario {
+                Some(s) => s.clone(),
+                None => sidestep::sim::random_match_in(seed, &a.family()),
+            };
+            let ticks =
+                sidestep::sim::quietest_ticks(&s, stack, &Perception::default(), seed, a.replay)
+                    .map_err(|e| CliError::input(e.to_string()))?;
+            worst.push(ticks.into_iter().max().unwrap_or_default());
+        }
+        // The episodes under 0.5 ms keep their own maximum.
+        let max = reports
+            .iter()
+            .map(|r| r.tick_time.max)
+            .filter(|&t| t < ms(0.5))
+            .chain(worst.iter().copied())
+            .max()
+            .unwrap_or_default();
+        let over = |limit: f64| worst.iter().filter(|&&t| t >= ms(limit)).count();
+        println!(
+            "{label:<26} {:>8.1}   {:>5} / {:>5} / {:>5}   of {} replayed",
+            max.as_secs_f64() * 1e6,
+            over(0.5),
+            over(1.0),
+            over(2.0),
+            worst.len()
+        );
+    }
+    Ok(())
+}
+
+/// The pooled tick-time histogram of the first stack on one clock, one row
+/// per non-empty bin with a bar.
+fn histogram(label: &str, clock: &str, h: &sidestep::sim::TickHistogram) {
     let total = h.count().max(1) as f64;
-    println!("\ntick-time histogram of {label} ({} ticks):", h.count());
+    println!(
+        "\ntick-time histogram of {label} on the {clock} ({} ticks):",
+        h.count()
+    );
     for (lo, hi, c) in h.bins() {
         let share = f64::from(c) / total;
         let bar = "#".repeat(((share * 60.0).ceil() as usize).min(60));

@@ -84,13 +84,24 @@ fn sim_prints_a_table_and_json_records() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v.as_array().unwrap().len(), 2);
     assert!(v[0]["reached"].is_boolean() && v[0]["collisions"].is_u64());
-    let (code, out) = run(&["sim", "--episodes", "2", "--compare", "--histogram"]);
+    let (code, out) = run(&[
+        "sim",
+        "--episodes",
+        "2",
+        "--compare",
+        "--histogram",
+        "--replay",
+        "2",
+    ]);
     assert_eq!(code, Some(0));
     for text in [
         "p99.99",
         "max it",
+        "CPU max",
         "episodes with a tick",
         "tick-time histogram",
+        "on the thread's CPU clock",
+        "replayed: each episode with a tick",
     ] {
         assert!(out.contains(text), "{out}");
     }

@@ -890,6 +890,8 @@ pub fn episode_record(seed: u64, r: &sidestep_sim::EpisodeReport) -> Value {
         "solve_p50_us": us(r.solve_time.p50), "solve_p99_us": us(r.solve_time.p99),
         "solve_max_us": us(r.solve_time.max),
         "tick_p50_us": us(r.tick_time.p50), "tick_p99_us": us(r.tick_time.p99),
-        "tick_max_us": us(r.tick_time.max), "max_iterations": r.max_iterations,
+        "tick_max_us": us(r.tick_time.max),
+        "tick_cpu_max_us": (r.cpu_ticks.count() > 0).then(|| us(r.cpu_ticks.max())),
+        "max_iterations": r.max_iterations,
     })
 }

@@ -27,14 +27,15 @@ mod world;
 
 pub use world::{Behaviour, Field, Opponent, Perception, Rng};
 
+mod cpu_clock;
 mod histogram;
 mod monte_carlo;
 mod pipeline;
 mod record;
 pub use histogram::TickHistogram;
 pub use monte_carlo::{
-    MatchFamily, Summary, monte_carlo, monte_carlo_in, monte_carlo_on, random_match,
-    random_match_in,
+    MatchFamily, Summary, monte_carlo, monte_carlo_in, monte_carlo_on, quietest_ticks,
+    random_match, random_match_in,
 };
 pub use pipeline::Pipeline;
 pub use record::{Frame, OpponentFrame, Recorder};
@@ -432,6 +433,12 @@ pub struct EpisodeReport {
     /// Every tick's plan + MPC time, binned: pool episodes with
     /// [`TickHistogram::merge`] for tails over many episodes.
     pub ticks: TickHistogram,
+    /// The same ticks on the thread's CPU clock: the time the thread ran,
+    /// without the time the OS gave other threads (a hypervisor's
+    /// preemptions still count unless it reports steal time; see
+    /// [`quietest_ticks`] for the work alone). Empty where the platform has
+    /// no thread CPU clock.
+    pub cpu_ticks: TickHistogram,
     /// The most solver iterations one tick's MPC solve took (the work bound).
     pub max_iterations: u32,
     /// The robot's true final state.

@@ -158,6 +158,48 @@ fn episodes_of(
         .collect()
 }
 
+/// Each tick's plan + solve time in its quietest of `runs` replays of
+/// episode `seed` of `scenario` (at least one): the replays are the same
+/// episode bit for bit, so the ticks do the same work, and the host only
+/// ever adds time to a tick (a preemption, an interrupt, a cold cache), so
+/// the shortest of several runs is the tick's work on a quiet machine. Run
+/// on one thread, and only on the episodes whose ticks need explaining.
+///
+/// # Errors
+/// Invalid stack settings.
+pub fn quietest_ticks(
+    scenario: &Scenario,
+    stack: &Stack,
+    perception: &Perception,
+    seed: u64,
+    runs: usize,
+) -> Result<Vec<std::time::Duration>, SimError> {
+    /// Every tick's plan + solve time of one run.
+    struct Times(Vec<std::time::Duration>);
+    impl crate::Observer for Times {
+        fn tick(&mut self, r: &crate::TickRecord<'_>) {
+            self.0.push(r.plan_time + r.solve_time);
+        }
+    }
+    let mut quietest = Times(Vec::new());
+    run_episode(scenario, stack, perception, seed, &mut quietest)?;
+    let mut times = Times(Vec::with_capacity(quietest.0.len()));
+    for _ in 1..runs {
+        times.0.clear();
+        run_episode(scenario, stack, perception, seed, &mut times)?;
+        keep_shorter(&mut quietest.0, &times.0);
+    }
+    Ok(quietest.0)
+}
+
+/// Each tick of `quietest` becomes the shorter of itself and the same tick
+/// of `run`.
+fn keep_shorter(quietest: &mut [std::time::Duration], run: &[std::time::Duration]) {
+    for (q, &t) in quietest.iter_mut().zip(run) {
+        *q = (*q).min(t);
+    }
+}
+
 /// Runs `episodes` random matches (seeds `seed..seed + episodes`) in
 /// parallel; `progress` is called once per finished episode.
 ///
@@ -231,6 +273,14 @@ pub struct Summary {
     pub tick_p9999_us: f64,
     /// The longest tick of all (µs, exact).
     pub tick_max_us: f64,
+    /// The same ticks on the thread's CPU clock ([`EpisodeReport::cpu_ticks`]):
+    /// without the OS's preemptions.
+    pub cpu_ticks: crate::TickHistogram,
+    /// 99.99th percentile tick on the CPU clock (µs; as `tick_p50_us`;
+    /// NaN without a thread CPU clock).
+    pub tick_cpu_p9999_us: f64,
+    /// The longest tick on the CPU clock (µs, exact; NaN without a clock).
+    pub tick_cpu_max_us: f64,
     /// The most MPC solver iterations of one tick, over all episodes.
     pub max_iterations: u32,
     /// Mean plan side flips per episode.
@@ -254,11 +304,19 @@ impl Summary {
             v[((v.len() - 1) as f64 * q).round() as usize]
         };
         let reached: Vec<&EpisodeReport> = reports.iter().filter(|r| r.reached).collect();
-        let mut ticks = crate::TickHistogram::default();
+        let us = |d: std::time::Duration| d.as_secs_f64() * 1e6;
+        let (mut ticks, mut cpu_ticks) = <(crate::TickHistogram, crate::TickHistogram)>::default();
         for r in reports {
             ticks.merge(&r.ticks);
+            cpu_ticks.merge(&r.cpu_ticks);
         }
-        let us = |d: std::time::Duration| d.as_secs_f64() * 1e6;
+        let on_cpu = |d: std::time::Duration| {
+            if cpu_ticks.count() == 0 {
+                f64::NAN
+            } else {
+                us(d)
+            }
+        };
         Self {
             episodes: reports.len(),
             success_rate: reached.len() as f64 / n,
@@ -272,6 +330,9 @@ impl Summary {
             tick_p99_us: us(ticks.quantile(0.99)),
             tick_p9999_us: us(ticks.quantile(0.9999)),
             tick_max_us: us(ticks.max()),
+            cpu_ticks,
+            tick_cpu_p9999_us: on_cpu(cpu_ticks.quantile(0.9999)),
+            tick_cpu_max_us: on_cpu(cpu_ticks.max()),
             max_iterations: reports.iter().map(|r| r.max_iterations).max().unwrap_or(0),
             mean_flips: reports.iter().map(|r| f64::from(r.flips)).sum::<f64>() / n,
             fallbacks: reports.iter().map(|r| r.fallbacks).sum(),
@@ -284,6 +345,40 @@ impl Summary {
                     robot: a.robot + c.robot,
                 }
             }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::time::Duration;
+
+    #[test]
+    fn each_tick_keeps_its_shortest_run() {
+        let us = |v: &[u64]| {
+            v.iter()
+                .map(|&u| Duration::from_micros(u))
+                .collect::<Vec<_>>()
+        };
+        let mut quietest = us(&[300, 10, 20]);
+        keep_shorter(&mut quietest, &us(&[20, 12, 20]));
+        keep_shorter(&mut quietest, &us(&[25, 11, 19]));
+        assert_eq!(quietest, us(&[20, 10, 19]));
+    }
+
+    #[test]
+    fn the_quietest_ticks_are_one_per_tick_of_the_episode() {
+        let scenario = random_match_in(3, &MatchFamily::new(4));
+        let (stack, perception) = (
+            Stack::default().with_tracker(sidestep_mpc::Backend::DENSE),
+            Perception::default(),
+        );
+        let report = run_episode(&scenario, &stack, &perception, 3, &mut ()).expect("runs");
+        for runs in [0, 1, 3] {
+            let ticks = quietest_ticks(&scenario, &stack, &perception, 3, runs).expect("runs");
+            assert_eq!(ticks.len() as u64, report.ticks.count());
+            assert!(ticks.iter().all(|t| *t > Duration::ZERO));
         }
     }
 }

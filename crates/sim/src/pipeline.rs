@@ -4,6 +4,7 @@
 //! pipeline, hooks as `&mut dyn Observer`).
 
 use crate::TickHistogram;
+use crate::cpu_clock::CpuSpan;
 use crate::world::Rng;
 use crate::{
     Behaviour, Contacts, EpisodeReport, FLASH_WINDOW, Observer, Opponent, Perception, Scenario,
@@ -88,6 +89,8 @@ pub struct Pipeline<'a> {
     in_contact: Vec<bool>,
     plan_times: Vec<Duration>,
     solve_times: Vec<Duration>,
+    /// This tick's plan time on the thread's CPU clock.
+    plan_cpu: Option<Duration>,
     report: EpisodeReport,
 }
 
@@ -186,6 +189,7 @@ impl<'a> Pipeline<'a> {
             in_contact: vec![false; n],
             plan_times: Vec::new(),
             solve_times: Vec::new(),
+            plan_cpu: None,
             report: EpisodeReport {
                 reached: false,
                 time: scenario.max_time,
@@ -202,6 +206,7 @@ impl<'a> Pipeline<'a> {
                 solve_time: Timing::default(),
                 tick_time: Timing::default(),
                 ticks: TickHistogram::default(),
+                cpu_ticks: TickHistogram::default(),
                 max_iterations: 0,
                 final_state: x,
             },
@@ -304,6 +309,7 @@ impl<'a> Pipeline<'a> {
     /// compute time.
     fn plan(&mut self, t: f64, start: Pose) -> Duration {
         let radius = self.model.radius();
+        let cpu = CpuSpan::start();
         let t0 = Instant::now();
         let query = Query::new(start, self.scenario.goal, None).and_then(|q| {
             match self.area.filter(|_| self.stack.field) {
@@ -350,6 +356,7 @@ impl<'a> Pipeline<'a> {
                 .set_points([start.position, self.scenario.goal], start.theta, None, 0.0);
         }
         let elapsed = t0.elapsed();
+        self.plan_cpu = cpu.elapsed();
         self.plan_times.push(elapsed);
         elapsed
     }
@@ -414,9 +421,13 @@ impl<'a> Pipeline<'a> {
         } else {
             &[]
         };
+        let cpu = CpuSpan::start();
         let t0 = Instant::now();
         let result = self.tracker.solve(estimate, &self.reference, obstacles);
         let solve_time = t0.elapsed();
+        if let (Some(plan), Some(solve)) = (self.plan_cpu.take(), cpu.elapsed()) {
+            self.report.cpu_ticks.record(plan + solve);
+        }
         self.solve_times.push(solve_time);
         let iterations = result.as_ref().map_or(0, |sol| sol.iterations);
         self.report.max_iterations = self.report.max_iterations.max(iterations);

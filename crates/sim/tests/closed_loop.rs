@@ -33,12 +33,25 @@ fn static_scene_reaches_the_goal_without_collision() {
     assert!(r.tick_time.max >= r.plan_time.max.max(r.solve_time.max));
     assert!(r.tick_time.max <= r.plan_time.max + r.solve_time.max);
     assert!(r.max_iterations >= 1);
+    // The same ticks on the thread's CPU clock (Unix): one each, and none
+    // longer than the wall clock saw but for the clock reads around it.
+    if cfg!(unix) {
+        assert_eq!(r.cpu_ticks.count(), ticks);
+        let slack = std::time::Duration::from_micros(50);
+        assert!(r.cpu_ticks.max() <= r.tick_time.max + slack, "{r:?}");
+        assert!(r.cpu_ticks.max() > std::time::Duration::ZERO);
+    }
     // Pooled over episodes: counts add, the maximum is the exact one.
     let s = sidestep_sim::Summary::of(&[r.clone(), r.clone()]);
     assert_eq!(s.ticks.count(), 2 * ticks);
     assert_eq!(s.tick_max_us, r.tick_time.max.as_secs_f64() * 1e6);
     assert!(s.tick_p50_us <= s.tick_p99_us && s.tick_p99_us <= s.tick_p9999_us);
     assert!(s.tick_p9999_us <= s.tick_max_us);
+    if cfg!(unix) {
+        assert_eq!(s.cpu_ticks.count(), 2 * ticks);
+        assert_eq!(s.tick_cpu_max_us, r.cpu_ticks.max().as_secs_f64() * 1e6);
+        assert!(s.tick_cpu_p9999_us <= s.tick_cpu_max_us);
+    }
     assert_eq!(s.max_iterations, r.max_iterations);
 }
 
