@@ -155,7 +155,11 @@ impl OcpQp {
                     got: v.len(),
                 });
             }
-            if let Some(index) = v.iter().position(|x| x.is_nan()) {
+            // A branch-free scan first (it vectorises; the solve checks
+            // every QP it is given), the position only for the error.
+            if v.iter().fold(false, |any, x| any | x.is_nan())
+                && let Some(index) = v.iter().position(|x| x.is_nan())
+            {
                 return Err(SolverError::BadValue {
                     field,
                     index,
@@ -558,7 +562,17 @@ impl RiccatiQp {
         }
         sol.y_u.copy_from_slice(inputs);
         sol.y_p.copy_from_slice(globals);
-        sol.objective = qp.objective(&self.x, &self.u, &self.p);
+        // As `qp.objective`, on the kernel's fixed-size blocks.
+        let at = Iterate {
+            x0: &qp.x0,
+            x: &self.x,
+            u: &self.u,
+        };
+        let globals = self.p.iter().zip(qp.w.iter().zip(&qp.pv));
+        sol.objective = self.kernel.objective(at, &qp.qv, &qp.rv)
+            + globals
+                .map(|(p, (w, v))| 0.5 * w * p * p + v * p)
+                .sum::<f64>();
         sol.status = status;
         sol.iterations = iterations;
         sol.solve_time = t0.elapsed();
@@ -1398,7 +1412,10 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[inline(always)]
 fn quad(m: &[f64], x: &[f64]) -> f64 {
     let n = x.len();
-    (0..n).map(|i| x[i] * dot(&m[i * n..(i + 1) * n], x)).sum()
+    x.iter()
+        .zip(m[..n * n].chunks_exact(n.max(1)))
+        .map(|(xi, row)| xi * dot(row, x))
+        .sum()
 }
 
 #[inline(always)]

@@ -141,6 +141,13 @@ impl Kernel {
         dispatch!(self, s => s.gradients(at, qv, rv, gx, gu));
     }
 
+    /// The stage costs `Σ ½xᵀQx + qᵀx + ½uᵀRu + rᵀu + uᵀS x_{k}` at the
+    /// iterate with linear terms `qv`, `rv` (`OcpQp::objective` without
+    /// the global variables, on the fixed-size blocks).
+    pub(crate) fn objective(&self, at: Iterate<'_>, qv: &[f64], rv: &[f64]) -> f64 {
+        dispatch!(self, s => s.objective(at, qv, rv))
+    }
+
     /// The largest entry of the inputs' stationarity `lu_k + B_kᵀ π_{k+1}`
     /// with the costate from the states' (`π_N = lx_N`, `π_k = lx_k +
     /// A_kᵀ π_{k+1}`), for the Lagrangian's gradients `lx`, `lu`.
@@ -604,6 +611,26 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             }
             store(gu, k * nu, nu, &h);
         }
+    }
+
+    fn objective(&self, at: Iterate<'_>, qv: &[f64], rv: &[f64]) -> f64 {
+        let (n, nx, nu) = (self.n, self.nx, self.nu);
+        let mut f = 0.0;
+        for k in 0..n {
+            // Padding is zero in x, u, q and r, so it adds nothing.
+            let xk: [f64; X] = load(at.x, k * nx, nx);
+            let uk: [f64; U] = load(at.u, k * nu, nu);
+            let q: [f64; X] = load(qv, k * nx, nx);
+            let r: [f64; U] = load(rv, k * nu, nu);
+            f += 0.5 * dot(&xk, &mul(&self.q[k], &xk)) + dot(&q, &xk);
+            f += 0.5 * dot(&uk, &mul(&self.r[k], &uk)) + dot(&r, &uk);
+            if k >= 1 {
+                // S_k couples u_k and x_k (x_k is at block k − 1).
+                let xs: [f64; X] = load(at.x, (k - 1) * nx, nx);
+                f += dot(&uk, &mul(&self.s[k], &xs));
+            }
+        }
+        f
     }
 
     fn dual_residual(&self, lx: &[f64], lu: &[f64]) -> f64 {

@@ -300,6 +300,13 @@ fn agree_with(qp: &OcpQp, method: OcpMethod) -> (f64, f64, f64, u32) {
     let mut ric = solver(qp.dims, method);
     let sol = ric.solve(qp, None).unwrap().clone();
     assert_eq!(sol.status, SolveStatus::Solved, "{:?} {method:?}", qp.dims);
+    // The solver's J (on the kernel's fixed-size blocks) is the QP's.
+    let j = qp.objective(&sol.x, &sol.u, &sol.p);
+    assert!(
+        (sol.objective - j).abs() <= 1e-12 * (1.0 + j.abs()),
+        "{} against {j}",
+        sol.objective
+    );
     let sp = sparse(qp);
     let mut cl = ClarabelQp::setup(&sp, &tight()).unwrap();
     let c = cl.solve().unwrap();
