@@ -692,7 +692,7 @@ impl RiccatiQp {
             iters += 1;
             // The Riccati factorisation of the Hessian with the barrier
             // terms, and the responses to the global variables.
-            if !self.factor_or_cap(qp) {
+            if !self.factor_or_cap(qp, self.dims.horizon) {
                 // Barrier terms of 1e12 and more can break the factor
                 // down near the end even capped: close enough is
                 // AlmostSolved.
@@ -780,9 +780,12 @@ impl RiccatiQp {
         let (eps, eps_rel) = (self.settings.eps_abs, self.settings.eps_rel);
         let mut rho = rho0;
         let mut iters = 0u32;
-        // Whether the factor matches Σ, and whether the responses to the
-        // globals on it are solved.
-        let mut factored = false;
+        // The first step of the backward recursion whose terms changed
+        // since the last factor (None: the factor matches Σ), and whether
+        // the responses to the globals on it are solved. The globals' own
+        // Σ is not in the factor or the responses, only in the Schur
+        // system that every Newton step forms.
+        let mut stale = Some(n);
         let mut responses = false;
         let mut last_primal = f64::INFINITY;
         let mut updates = 0u32;
@@ -804,6 +807,7 @@ impl RiccatiQp {
             let mut primal = dynamics;
             let mut scale = 1.0f64;
             let inv = 1.0 / rho;
+            let (inputs_end, per_stage) = (nr + n * nu, nu);
             for t in 0..ne {
                 let w = self.e[t] - self.y[t] * inv;
                 let [lo, hi] = &self.sides[t];
@@ -815,7 +819,15 @@ impl RiccatiQp {
                     (0.0, 0.0)
                 };
                 if sigma != self.sigma[t] {
-                    factored = false;
+                    // A row of block k is on x_{k+1}: step k + 1's term.
+                    let step = if t < nr {
+                        Some(self.row_k[t] + 1)
+                    } else {
+                        (t < inputs_end).then(|| (t - nr) / per_stage)
+                    };
+                    if let Some(k) = step {
+                        stale = Some(stale.map_or(k, |s| s.max(k)));
+                    }
                 }
                 self.sigma[t] = sigma;
                 self.nu[t] = nu;
@@ -862,11 +874,11 @@ impl RiccatiQp {
                 return (SolveStatus::MaxIterations, iters);
             }
             iters += 1;
-            if !factored {
-                if !self.factor_or_cap(qp) {
+            if let Some(from) = stale {
+                if !self.factor_or_cap(qp, from) {
                     return (SolveStatus::NumericalError, iters);
                 }
-                factored = true;
+                stale = None;
                 responses = false;
             }
             self.newton(qp, !responses);
@@ -1128,13 +1140,16 @@ impl RiccatiQp {
     /// pivot); the capped matrix gives an inexact Newton step, which the
     /// exact residuals and step rules still drive to the tolerance. Ticks
     /// that factor at once are untouched. False if every cap fails.
-    fn factor_or_cap(&mut self, qp: &OcpQp) -> bool {
-        if self.factor(qp) {
+    fn factor_or_cap(&mut self, qp: &OcpQp, from: usize) -> bool {
+        if self.factor(qp, from) {
             return true;
         }
+        // A breakdown leaves the steps after it redone: the retries redo
+        // all of them.
+        let all = self.dims.horizon;
         for cap in [1e12, 1e10, 1e8] {
             self.sigma.iter_mut().for_each(|s| *s = s.min(cap));
-            if self.factor(qp) {
+            if self.factor(qp, all) {
                 return true;
             }
         }
@@ -1143,7 +1158,7 @@ impl RiccatiQp {
 
     /// Riccati factorisation with the barrier Hessian, and the coupling
     /// of the states to the global variables; false on a breakdown.
-    fn factor(&mut self, qp: &OcpQp) -> bool {
+    fn factor(&mut self, qp: &OcpQp, from: usize) -> bool {
         let (n, nx, nu, ..) = self.dims.sizes();
         let nr = self.rows.len();
         let barrier = Barrier {
@@ -1153,7 +1168,7 @@ impl RiccatiQp {
             cg: &qp.cg,
             sigma_u: &self.sigma[nr..nr + n * nu],
         };
-        if !self.kernel.factor(&barrier) {
+        if !self.kernel.factor(&barrier, from) {
             return false;
         }
         // The coupling G = Cᵀ Σ E of the states and the used globals, from

@@ -104,8 +104,13 @@ impl Kernel {
     }
 
     /// Factors with the barrier terms; false on a breakdown of H_uu.
-    pub(crate) fn factor(&mut self, barrier: &Barrier<'_>) -> bool {
-        dispatch!(self, s => s.factor(barrier))
+    /// Only the backward recursion's steps `from, from − 1, …, 0` are
+    /// redone (`from ≥ N`: all of it, P_N too): the caller knows that the
+    /// terms of the later steps (the inputs' Σ of stage k, the rows on the
+    /// state x_k for step k) are those of the last factor, which they keep
+    /// bit for bit.
+    pub(crate) fn factor(&mut self, barrier: &Barrier<'_>, from: usize) -> bool {
+        dispatch!(self, s => s.factor(barrier, from))
     }
 
     /// LQ solves on the factor, every column in one backward and one
@@ -342,13 +347,15 @@ impl<const X: usize, const U: usize> Stages<X, U> {
         }
     }
 
-    fn factor(&mut self, barrier: &Barrier<'_>) -> bool {
+    fn factor(&mut self, barrier: &Barrier<'_>, from: usize) -> bool {
         let n = self.n;
-        // P_N = Q_N + C_Nᵀ Σ C_N (x_N at block N − 1).
-        let mut pk = self.q[n - 1];
-        self.add_rows(&mut pk, barrier, n - 1);
-        self.p[n] = pk;
-        for k in (0..n).rev() {
+        if from >= n {
+            // P_N = Q_N + C_Nᵀ Σ C_N (x_N at block N − 1).
+            let mut pk = self.q[n - 1];
+            self.add_rows(&mut pk, barrier, n - 1);
+            self.p[n] = pk;
+        }
+        for k in (0..=from.min(n - 1)).rev() {
             let p1 = &self.p[k + 1];
             let (a, b) = (&self.a[k], &self.b[k]);
             // PB = P B (X × U).
@@ -654,5 +661,106 @@ impl<const X: usize, const U: usize> Stages<X, U> {
             }
         }
         worst
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{OcpDims, OcpQp};
+
+    /// A QP with n stages, nx = 3, nu = 2, one row per stage, from a
+    /// fixed pseudo-random sequence.
+    fn qp(n: usize) -> OcpQp {
+        let dims = OcpDims {
+            horizon: n,
+            nx: 3,
+            nu: 2,
+            ng: 1,
+            np: 0,
+        };
+        let mut qp = OcpQp::new(dims);
+        let mut state = 0x2545_f491_u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for k in 0..n {
+            for i in 0..3 {
+                for j in 0..3 {
+                    let eye = if i == j { 1.0 } else { 0.0 };
+                    qp.a[(k * 3 + i) * 3 + j] = eye + 0.2 * next();
+                    qp.q[(k * 3 + i) * 3 + j] = eye * (1.0 + next().abs());
+                }
+                for j in 0..2 {
+                    qp.b[(k * 3 + i) * 2 + j] = next();
+                }
+                qp.cg[k * 3 + i] = next();
+            }
+            for i in 0..2 {
+                qp.r[(k * 2 + i) * 2 + i] = 0.5 + next().abs();
+            }
+        }
+        qp
+    }
+
+    /// P, K and the Cholesky factors of H_uu, per step.
+    type Factors = (Vec<[[f64; 3]; 3]>, Vec<[[f64; 3]; 2]>, Vec<[[f64; 2]; 2]>);
+
+    fn factors(kernel: &Kernel) -> Factors {
+        match kernel {
+            Kernel::S32(s) => (s.p.clone(), s.k.clone(), s.l.clone()),
+            _ => unreachable!("nx = 3, nu = 2"),
+        }
+    }
+
+    /// Factors `kernel` (loaded with `qp`, one row per stage) with the
+    /// rows' Σ `sigma` and the inputs' `sigma_u`, redoing steps `from` … 0.
+    fn factor(kernel: &mut Kernel, qp: &OcpQp, sigma: &[f64], sigma_u: &[f64], from: usize) {
+        let n = qp.dims.horizon;
+        let rows: Vec<usize> = (0..n).collect();
+        let stage_rows: Vec<usize> = (0..=n).collect();
+        let b = Barrier {
+            rows: &rows,
+            stage_rows: &stage_rows,
+            sigma,
+            cg: &qp.cg,
+            sigma_u,
+        };
+        assert!(kernel.factor(&b, from));
+    }
+
+    #[test]
+    fn a_partial_factor_is_the_full_one_bit_for_bit() {
+        let n = 8;
+        let qp = qp(n);
+        let (s1, u1) = (vec![0.5; n], vec![0.0; 2 * n]);
+        // Σ moves on the row of block 2 (a term of step 3) and on stage 1's
+        // inputs: steps 3, 2, 1, 0 are redone.
+        let (mut s2, mut u2) = (s1.clone(), u1.clone());
+        s2[2] = 40.0;
+        u2[3] = 7.0;
+        let fresh = || {
+            let mut k = Kernel::new(n, 3, 2, 1);
+            k.load(&qp);
+            k
+        };
+        let mut partial = fresh();
+        factor(&mut partial, &qp, &s1, &u1, n);
+        let before = factors(&partial);
+        factor(&mut partial, &qp, &s2, &u2, 3);
+        let mut full = fresh();
+        factor(&mut full, &qp, &s2, &u2, n);
+        assert_eq!(factors(&partial), factors(&full));
+        // The change reached the redone steps and not the kept ones.
+        assert_ne!(factors(&partial).0[3], before.0[3]);
+        assert_eq!(factors(&partial).0[4], before.0[4]);
+        // Redoing too few steps is not the full factor.
+        let mut short = fresh();
+        factor(&mut short, &qp, &s1, &u1, n);
+        factor(&mut short, &qp, &s2, &u2, 2);
+        assert_ne!(factors(&short), factors(&full));
     }
 }
