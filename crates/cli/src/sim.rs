@@ -32,6 +32,12 @@ pub struct SimArgs<'a> {
 }
 
 impl SimArgs<'_> {
+    /// The match of episode `seed`: the match file's, or the family's.
+    fn scenario_of(&self, file: Option<&Scenario>, seed: u64) -> Scenario {
+        file.cloned()
+            .unwrap_or_else(|| sidestep::sim::random_match_in(seed, &self.family()))
+    }
+
     /// The match family the flags ask for.
     fn family(&self) -> MatchFamily {
         let family = MatchFamily::new(self.opponents);
@@ -270,10 +276,7 @@ pub fn run(a: &SimArgs<'_>) -> Result<(), CliError> {
         ));
     }
     if let Some(path) = a.mcap {
-        let first = match &scenario {
-            Some(s) => s.clone(),
-            None => sidestep::sim::random_match_in(a.seed, &a.family()),
-        };
+        let first = a.scenario_of(scenario.as_ref(), a.seed);
         crate::write_mcap(path, &first, &runs[0].1, &Perception::default(), a.seed)?;
         eprintln!("wrote {} (seed {}, {})", path.display(), a.seed, runs[0].0);
     }
@@ -396,10 +399,7 @@ fn replay(
                 continue;
             }
             let seed = a.seed + i as u64;
-            let s = match scenario {
-                Some(s) => s.clone(),
-                None => sidestep::sim::random_match_in(seed, &a.family()),
-            };
+            let s = a.scenario_of(scenario, seed);
             let ticks =
                 sidestep::sim::quietest_ticks(&s, stack, &Perception::default(), seed, a.replay)
                     .map_err(|e| CliError::input(e.to_string()))?;

@@ -807,11 +807,10 @@ impl RiccatiQp {
             let mut primal = dynamics;
             let mut scale = 1.0f64;
             let inv = 1.0 / rho;
-            let (inputs_end, per_stage) = (nr + n * nu, nu);
             for t in 0..ne {
                 let w = self.e[t] - self.y[t] * inv;
                 let [lo, hi] = &self.sides[t];
-                let (nu, sigma) = if lo.finite && w < lo.bound {
+                let (nu_t, sigma) = if lo.finite && w < lo.bound {
                     (rho * (lo.bound - w), rho)
                 } else if hi.finite && w > hi.bound {
                     (rho * (hi.bound - w), rho)
@@ -819,20 +818,19 @@ impl RiccatiQp {
                     (0.0, 0.0)
                 };
                 if sigma != self.sigma[t] {
-                    // A row of block k is on x_{k+1}: step k + 1's term.
+                    // A row of block k is on x_{k+1}: step k + 1's term;
+                    // an input's is its stage's; a global's is no step's.
                     let step = if t < nr {
                         Some(self.row_k[t] + 1)
                     } else {
-                        (t < inputs_end).then(|| (t - nr) / per_stage)
+                        (t < nr + n * nu).then(|| (t - nr) / nu)
                     };
-                    if let Some(k) = step {
-                        stale = Some(stale.map_or(k, |s| s.max(k)));
-                    }
+                    stale = stale.max(step);
                 }
                 self.sigma[t] = sigma;
-                self.nu[t] = nu;
-                primal = primal.max((self.y[t] - nu).abs() * inv);
-                scale = scale.max(nu.abs());
+                self.nu[t] = nu_t;
+                primal = primal.max((self.y[t] - nu_t).abs() * inv);
+                scale = scale.max(nu_t.abs());
             }
             let (dual, scale) = self.stationarity(qp, scale);
             let eps_dual = eps + eps_rel * scale;
@@ -1427,10 +1425,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 #[inline(always)]
 fn quad(m: &[f64], x: &[f64]) -> f64 {
     let n = x.len();
-    x.iter()
-        .zip(m[..n * n].chunks_exact(n.max(1)))
-        .map(|(xi, row)| xi * dot(row, x))
-        .sum()
+    (0..n).map(|i| x[i] * dot(&m[i * n..(i + 1) * n], x)).sum()
 }
 
 #[inline(always)]
