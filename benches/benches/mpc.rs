@@ -2,13 +2,15 @@
 //! LMPC on each QP backend and NMPC on each NLP backend, horizons 5–20, two
 //! obstacles on the reference, dt = 0.25 s; warm (consecutive ticks of a
 //! closed loop, warm-started; each pass over them is an episode whose
-//! first tick is cold and not timed) and cold (warm start dropped before
-//! each solve).
+//! first tick is cold and not timed), cold (warm start dropped before
+//! each solve) and re-solve (issue 12's independent timing: each tick
+//! solved cold, untimed, then solved again from a state moved 1 mm,
+//! warm-started from that answer as it is, `WarmStart::Keep`).
 //! After the criterion groups it prints median and p99 per cell.
 
 use criterion::{Criterion, criterion_group};
 use sidestep_benches::{Tick, mpc_scene, mpc_ticks};
-use sidestep_mpc::{Backend, Tracker};
+use sidestep_mpc::{Backend, Tracker, WarmStart};
 use sidestep_robot::Humanoid;
 use std::hint::black_box;
 use std::sync::Arc;
@@ -20,19 +22,53 @@ fn backends() -> Vec<Backend> {
     Backend::ALL.into_iter().filter(|b| b.available()).collect()
 }
 
-fn tracker(b: Backend, n: usize) -> Box<dyn Tracker> {
-    let (s, _, _) = mpc_scene(n);
+/// What a timed solve is: a closed loop's next tick, a cold solve, or a
+/// re-solve of the same tick after a 1 mm change of the state.
+#[derive(Clone, Copy, PartialEq)]
+enum Mode {
+    Warm,
+    Cold,
+    Resolve,
+}
+
+const MODES: [(Mode, &str); 3] = [
+    (Mode::Warm, "warm"),
+    (Mode::Cold, "cold"),
+    (Mode::Resolve, "resolve"),
+];
+
+fn tracker(b: Backend, n: usize, mode: Mode) -> Box<dyn Tracker> {
+    let (mut s, _, _) = mpc_scene(n);
+    if mode == Mode::Resolve {
+        s.warm_start = WarmStart::Keep;
+    }
     b.build(Arc::new(Humanoid::new()), s)
         .expect("available backend")
 }
 
-fn run(t: &mut dyn Tracker, ticks: &[Tick], i: usize, cold: bool) {
+/// Readies tick `i` (untimed): a re-solve's first, cold solve.
+fn prepare(t: &mut dyn Tracker, ticks: &[Tick], i: usize, mode: Mode) {
+    if mode == Mode::Resolve {
+        let (_, obstacles, _) = mpc_scene(1);
+        let (x, r) = &ticks[i % ticks.len()];
+        t.forget_warm_start();
+        black_box(t.solve(x, r, &obstacles).ok());
+    }
+}
+
+/// The timed solve of tick `i`.
+fn run(t: &mut dyn Tracker, ticks: &[Tick], i: usize, mode: Mode) {
     let (_, obstacles, _) = mpc_scene(1);
     let (x, r) = &ticks[i % ticks.len()];
-    if cold || episode_start(ticks, i) {
+    if mode == Mode::Cold || (mode == Mode::Warm && episode_start(ticks, i)) {
         t.forget_warm_start();
     }
-    black_box(t.solve(x, r, &obstacles).ok());
+    let x = if mode == Mode::Resolve {
+        [x[0] + 1e-3, x[1], x[2]]
+    } else {
+        *x
+    };
+    black_box(t.solve(&x, r, &obstacles).ok());
 }
 
 /// Each pass over the ticks is an episode, whose first tick is cold: a
@@ -49,24 +85,25 @@ fn bench(c: &mut Criterion) {
         let mut g = c.benchmark_group(format!("mpc/N{n}"));
         g.sample_size(10);
         for b in backends() {
-            for cold in [false, true] {
-                let mut t = tracker(b, n);
+            for (mode, label) in MODES {
+                let mut t = tracker(b, n, mode);
                 for i in 0..TICKS {
-                    run(t.as_mut(), &ticks, i, cold);
+                    prepare(t.as_mut(), &ticks, i, mode);
+                    run(t.as_mut(), &ticks, i, mode);
                 }
                 let mut i = 0;
-                let label = if cold { "cold" } else { "warm" };
                 g.bench_function(format!("{b}/{label}"), |bch| {
                     bch.iter_custom(|iters| {
                         let mut total = Duration::ZERO;
                         for _ in 0..iters {
                             i += 1;
-                            if !cold && episode_start(&ticks, i) {
-                                run(t.as_mut(), &ticks, i, cold);
+                            if mode == Mode::Warm && episode_start(&ticks, i) {
+                                run(t.as_mut(), &ticks, i, mode);
                                 i += 1;
                             }
+                            prepare(t.as_mut(), &ticks, i, mode);
                             let t0 = Instant::now();
-                            run(t.as_mut(), &ticks, i, cold);
+                            run(t.as_mut(), &ticks, i, mode);
                             total += t0.elapsed();
                         }
                         total
@@ -80,26 +117,27 @@ fn bench(c: &mut Criterion) {
 
 fn report() {
     println!("\nper-tick update + solve, median / p99 (µs), {TICKS} closed-loop ticks × 20 rounds");
-    print!("{:<10} {:>5}", "backend", "mode");
+    print!("{:<10} {:>7}", "backend", "mode");
     for n in [5, 10, 15, 20] {
         print!(" | {:>17}", format!("N = {n}"));
     }
     println!();
     for b in backends() {
-        for cold in [false, true] {
-            print!("{:<10} {:>5}", b.name(), if cold { "cold" } else { "warm" });
+        for (mode, label) in MODES {
+            print!("{:<10} {:>7}", b.name(), label);
             for n in [5, 10, 15, 20] {
                 let ticks = mpc_ticks(n, TICKS);
-                let mut t = tracker(b, n);
+                let mut t = tracker(b, n, mode);
                 let mut times = Vec::new();
                 let start = Instant::now();
                 // 20 rounds, or fewer for a slow backend (about 3 s a cell).
                 for round in 0..20 {
                     for i in 0..TICKS {
+                        prepare(t.as_mut(), &ticks, i, mode);
                         let t0 = Instant::now();
-                        run(t.as_mut(), &ticks, i, cold);
-                        let warm_tick = cold || !episode_start(&ticks, i);
-                        if warm_tick && (round > 0 || start.elapsed() > Duration::from_secs(3)) {
+                        run(t.as_mut(), &ticks, i, mode);
+                        let timed = mode != Mode::Warm || !episode_start(&ticks, i);
+                        if timed && (round > 0 || start.elapsed() > Duration::from_secs(3)) {
                             times.push(t0.elapsed());
                         }
                     }

@@ -265,6 +265,16 @@ pub enum OcpMethod {
     /// without convergence the solve goes on as the interior point from
     /// the iterate, with the rest of the iteration limit, so the worst
     /// case is bounded by the budget plus the interior point's.
+    ///
+    /// The first Newton step after the multipliers are set (from the
+    /// guess, or by an update) predicts the active set as the primal–dual
+    /// active-set method does: an expression inside its bounds whose
+    /// multiplier y outweighs its gap g (y > `prediction` · g, y of that
+    /// side's sign) is taken as active, as the solution the multipliers
+    /// came from had it, where the penalty alone (y > ρ·g) would miss it
+    /// and semismooth Newton would add such rows one short step at a time.
+    /// The step is then taken on the augmented Lagrangian itself (the
+    /// exact line search), or not at all when it is no descent.
     AugmentedLagrangian {
         /// The starting penalty.
         rho: f64,
@@ -273,17 +283,21 @@ pub enum OcpMethod {
         /// The guess's largest primal residual (> 0; ∞: any guess) the
         /// augmented Lagrangian starts from.
         far_guess: f64,
+        /// The active-set prediction's constant c (≥ 0, finite; 0: no
+        /// prediction).
+        prediction: f64,
     },
 }
 
 impl OcpMethod {
     /// The augmented Lagrangian with its default penalty, 1e6, budget, 15
-    /// Newton steps, and farthest guess, 0.3 (chosen on closed-loop
-    /// matches, seeds 1000–1299: docs/DESIGN.md).
+    /// Newton steps, farthest guess, 0.3, and prediction constant, 1
+    /// (chosen on closed-loop matches, seeds 1000–1299: docs/DESIGN.md).
     pub const AUGMENTED_LAGRANGIAN: Self = Self::AugmentedLagrangian {
         rho: 1e6,
         budget: 15,
         far_guess: 0.3,
+        prediction: 1.0,
     };
 }
 
@@ -484,15 +498,25 @@ impl RiccatiQp {
     /// Chooses the method of the next solves.
     ///
     /// # Errors
-    /// [`SolverError::Setting`] (`rho`, `far_guess`) for a penalty that is
-    /// not positive and finite, or a farthest guess that is not positive.
+    /// [`SolverError::Setting`] (`rho`, `far_guess`, `prediction`) for a
+    /// penalty that is not positive and finite, a farthest guess that is
+    /// not positive, or a prediction constant that is not finite and ≥ 0.
     pub fn set_method(&mut self, method: OcpMethod) -> Result<(), SolverError> {
-        if let OcpMethod::AugmentedLagrangian { rho, far_guess, .. } = method {
+        if let OcpMethod::AugmentedLagrangian {
+            rho,
+            far_guess,
+            prediction,
+            ..
+        } = method
+        {
             if !(rho > 0.0 && rho.is_finite()) {
                 return Err(SolverError::Setting("rho"));
             }
             if far_guess.is_nan() || far_guess <= 0.0 {
                 return Err(SolverError::Setting("far_guess"));
+            }
+            if !(prediction >= 0.0 && prediction.is_finite()) {
+                return Err(SolverError::Setting("prediction"));
             }
         }
         self.method = method;
@@ -642,10 +666,12 @@ impl RiccatiQp {
                 rho,
                 budget,
                 far_guess,
+                prediction,
             } => {
                 let max_iter = self.settings.max_iter;
                 let limits = (budget.min(max_iter), far_guess);
-                let (status, steps) = self.augmented_lagrangian(qp, guess, rho, limits, t0);
+                let (status, steps) =
+                    self.augmented_lagrangian(qp, guess, (rho, prediction), limits, t0);
                 if status != SolveStatus::MaxIterations || steps >= max_iter {
                     return (status, steps);
                 }
@@ -757,7 +783,7 @@ impl RiccatiQp {
         &mut self,
         qp: &OcpQp,
         guess: &OcpGuess<'_>,
-        rho0: f64,
+        (rho0, prediction): (f64, f64),
         (max_steps, far_guess): (u32, f64),
         t0: Instant,
     ) -> (SolveStatus, u32) {
@@ -795,6 +821,9 @@ impl RiccatiQp {
         self.gradients(qp);
         let mut moved = true;
         let mut dynamics = 0.0;
+        // Whether the multipliers are new since the last Newton step (the
+        // guess's, or an update's): the next step predicts the active set.
+        let mut fresh = prediction > 0.0;
         loop {
             if moved {
                 let at = Iterate {
@@ -820,12 +849,7 @@ impl RiccatiQp {
                 if sigma != self.sigma[t] {
                     // A row of block k is on x_{k+1}: step k + 1's term;
                     // an input's is its stage's; a global's is no step's.
-                    let step = if t < nr {
-                        Some(self.row_k[t] + 1)
-                    } else {
-                        (t < nr + n * nu).then(|| (t - nr) / nu)
-                    };
-                    stale = stale.max(step);
+                    stale = stale.max(self.factor_step(t));
                 }
                 self.sigma[t] = sigma;
                 self.nu[t] = nu_t;
@@ -866,12 +890,15 @@ impl RiccatiQp {
                 last_primal = primal;
                 self.y.copy_from_slice(&self.nu[..ne]);
                 moved = false;
+                fresh = prediction > 0.0;
                 continue;
             }
             if iters >= max_steps {
                 return (SolveStatus::MaxIterations, iters);
             }
             iters += 1;
+            let predicted = fresh && self.predict_active(qp, rho, prediction, &mut stale);
+            fresh = false;
             if let Some(from) = stale {
                 if !self.factor_or_cap(qp, from) {
                     return (SolveStatus::NumericalError, iters);
@@ -881,7 +908,13 @@ impl RiccatiQp {
             }
             self.newton(qp, !responses);
             responses = true;
-            let alpha = self.exact_step(qp, rho);
+            let alpha = self.exact_step(qp, rho, predicted);
+            if alpha == 0.0 {
+                // The prediction gave no descent: the iterate stays, and
+                // the next step is semismooth Newton's.
+                moved = false;
+                continue;
+            }
             for (v, dv) in self.x.iter_mut().zip(&self.dx) {
                 *v += alpha * dv;
             }
@@ -909,14 +942,60 @@ impl RiccatiQp {
         }
     }
 
+    /// The first step of the backward recursion whose terms expression `t`
+    /// enters: a row of block k is on x_{k+1}, step k + 1's; an input's is
+    /// its stage's; a global's is no step's (the Schur system has it).
+    fn factor_step(&self, t: usize) -> Option<usize> {
+        let (nr, nu) = (self.rows.len(), self.dims.nu);
+        if t < nr {
+            Some(self.row_k[t] + 1)
+        } else {
+            (t < nr + self.dims.horizon * nu).then(|| (t - nr) / nu)
+        }
+    }
+
+    /// The primal–dual active-set prediction ([`OcpMethod::AugmentedLagrangian`]):
+    /// each expression inside its bounds whose multiplier y outweighs its
+    /// gap g (y > c·g on the lower side, −y > c·g on the upper) enters the
+    /// Newton system as active, Σ = ρ and ν = ρ(bound − w), the penalty's
+    /// quadratic continued inside the bound; the linear terms are formed
+    /// again and `stale` raised to the steps it changes. Whether any did.
+    fn predict_active(&mut self, qp: &OcpQp, rho: f64, c: f64, stale: &mut Option<usize>) -> bool {
+        let inv = 1.0 / rho;
+        let mut any = false;
+        for t in 0..self.sides.len() {
+            if self.sigma[t] != 0.0 {
+                continue;
+            }
+            let (e, y) = (self.e[t], self.y[t]);
+            let [lo, hi] = &self.sides[t];
+            let bound = if lo.finite && y > c * (e - lo.bound) {
+                lo.bound
+            } else if hi.finite && -y > c * (hi.bound - e) {
+                hi.bound
+            } else {
+                continue;
+            };
+            self.sigma[t] = rho;
+            self.nu[t] = rho * (bound - (e - y * inv));
+            *stale = (*stale).max(self.factor_step(t));
+            any = true;
+        }
+        if any {
+            self.lagrangian_gradient(qp);
+        }
+        any
+    }
+
     /// The step α > 0 along the Newton step, which also leaves H dz in
     /// (hx, hu): φ'(α) = a + bα + ρ Σ de·(v − Π(v)), v = w + α de, is
     /// piecewise linear and non-decreasing, with a = ∇fᵀdz and
     /// b = dzᵀH dz. The full step (semismooth Newton's) when φ'(1) ≤ 0 or
     /// φ decreases enough along it (Armijo, 1e-4); else the exact
     /// minimiser, the root of φ' found by walking the breakpoints in
-    /// (0, 1).
-    fn exact_step(&mut self, qp: &OcpQp, rho: f64) -> f64 {
+    /// (0, 1). A `predicted` step (not semismooth Newton's, so perhaps no
+    /// descent) with φ'(0) ≥ 0 is 0.
+    fn exact_step(&mut self, qp: &OcpQp, rho: f64, predicted: bool) -> f64 {
         let at = Iterate {
             x0: &self.zero_x0,
             x: &self.dx,
@@ -956,6 +1035,9 @@ impl RiccatiQp {
         // The full step when it decreases φ enough (Armijo): semismooth
         // Newton's step, which can change many rows of the active set at
         // once; the exact minimiser along the step only when it does not.
+        if predicted && d0 >= 0.0 {
+            return 0.0;
+        }
         if d1 <= 0.0 || rise <= 1e-4 * d0 {
             return 1.0;
         }

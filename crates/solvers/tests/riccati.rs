@@ -10,16 +10,25 @@ use sidestep_solvers::{
     QpSolver, RiccatiQp, SolveStatus,
 };
 
-/// The augmented Lagrangian at its default penalty with no hand-over to
-/// the interior point.
+/// The augmented Lagrangian at its default penalty and prediction with no
+/// hand-over to the interior point.
 const PURE_AL: OcpMethod = OcpMethod::AugmentedLagrangian {
     rho: 1e6,
     budget: u32::MAX,
     far_guess: f64::INFINITY,
+    prediction: 1.0,
 };
 
-/// Both methods of [`RiccatiQp`].
-const METHODS: [OcpMethod; 2] = [OcpMethod::InteriorPoint, PURE_AL];
+/// [`PURE_AL`] without the active-set prediction: semismooth Newton alone.
+const UNPREDICTED_AL: OcpMethod = OcpMethod::AugmentedLagrangian {
+    rho: 1e6,
+    budget: u32::MAX,
+    far_guess: f64::INFINITY,
+    prediction: 0.0,
+};
+
+/// The methods of [`RiccatiQp`]: the interior point, the augmented Lagrangian with and without the prediction.
+const METHODS: [OcpMethod; 3] = [OcpMethod::InteriorPoint, PURE_AL, UNPREDICTED_AL];
 
 fn solver(dims: OcpDims, method: OcpMethod) -> RiccatiQp {
     let mut s = RiccatiQp::new(dims, tight()).unwrap();
@@ -354,7 +363,11 @@ fn riccati_agrees_with_clarabel_on_random_ocp_qps() {
             );
             // Cold, semismooth Newton walks the active set in (83 steps
             // at most on these 40); warm is its use.
-            let most = if method == PURE_AL { 90 } else { 40 };
+            let most = if method == OcpMethod::InteriorPoint {
+                40
+            } else {
+                90
+            };
             assert!(iters <= most, "seed {seed} {method:?}: {iters} iterations");
         }
     }
@@ -535,12 +548,13 @@ proptest! {
 
 /// Warm from the last solve (primal and multipliers) after a small
 /// change of x₀, the augmented Lagrangian reaches the cold solve's
-/// optimum in fewer Newton steps; the interior point ignores the
-/// multipliers and takes as many as cold.
+/// optimum in fewer Newton steps, and fewer again with the active-set
+/// prediction (rows the multipliers call active that the 1 mm moved
+/// inside their bounds enter at once, not one short step at a time); the
+/// interior point ignores the multipliers and takes as many as cold.
 #[test]
 fn a_warm_augmented_lagrangian_needs_few_newton_steps() {
-    let mut warm_steps = 0;
-    let mut cold_steps = 0;
+    let (mut predicted, mut unpredicted, mut cold_steps) = (0, 0, 0);
     for seed in 0..20 {
         let qp = random(seed, dims(20, 3, 2));
         let mut al = solver(qp.dims, PURE_AL);
@@ -555,21 +569,32 @@ fn a_warm_augmented_lagrangian_needs_few_newton_steps() {
             y_u: &first.y_u,
             y_p: &first.y_p,
         };
-        let warm = al.solve_from(&next, &guess).unwrap().clone();
         let cold = al.solve(&next, None).unwrap().clone();
-        assert_eq!(warm.status, SolveStatus::Solved, "seed {seed}");
-        assert!(
-            (warm.objective - cold.objective).abs() <= 1e-7 * (1.0 + cold.objective.abs()),
-            "seed {seed}: warm {} against cold {}",
-            warm.objective,
-            cold.objective
-        );
-        warm_steps += warm.iterations;
+        for (method, steps) in [
+            (PURE_AL, &mut predicted),
+            (UNPREDICTED_AL, &mut unpredicted),
+        ] {
+            al.set_method(method).unwrap();
+            let warm = al.solve_from(&next, &guess).unwrap().clone();
+            assert_eq!(warm.status, SolveStatus::Solved, "seed {seed}");
+            assert!(
+                (warm.objective - cold.objective).abs() <= 1e-7 * (1.0 + cold.objective.abs()),
+                "seed {seed} {method:?}: warm {} against cold {}",
+                warm.objective,
+                cold.objective
+            );
+            *steps += warm.iterations;
+        }
         cold_steps += cold.iterations;
     }
+    // 40 against 178 against 496 cold: two steps a solve.
     assert!(
-        2 * warm_steps <= cold_steps,
-        "warm {warm_steps} Newton steps against cold {cold_steps}"
+        2 * unpredicted <= cold_steps,
+        "warm {unpredicted} Newton steps against cold {cold_steps}"
+    );
+    assert!(
+        predicted <= 2 * 20 && 4 * predicted <= unpredicted,
+        "predicted {predicted} against {unpredicted}"
     );
 }
 
@@ -585,6 +610,7 @@ fn past_its_budget_the_augmented_lagrangian_hands_over() {
         rho: 1e6,
         budget: 2,
         far_guess: f64::INFINITY,
+        prediction: 1.0,
     };
     let (handed, _, diff, total) = agree_with(&qp, short);
     let ipm = agree(&qp).3;
@@ -605,28 +631,34 @@ fn past_its_budget_the_augmented_lagrangian_hands_over() {
         rho: 1e6,
         budget: 15,
         far_guess: 1e-3,
+        prediction: 1.0,
     };
     let (j, _, _, its) = agree_with(&qp, near);
     assert_eq!(its, ipm);
     assert!((j - clarabel).abs() <= 1e-6 * (1.0 + clarabel.abs()));
 }
 
-/// The penalty is validated where it is set.
+/// The penalty, the farthest guess and the prediction constant are
+/// validated where they are set.
 #[test]
 fn a_bad_penalty_is_a_typed_error() {
     let mut s = RiccatiQp::new(dims(5, 1, 1), tight()).unwrap();
-    for (rho, far_guess, field) in [
-        (0.0, 1.0, "rho"),
-        (-1.0, 1.0, "rho"),
-        (f64::NAN, 1.0, "rho"),
-        (f64::INFINITY, 1.0, "rho"),
-        (1e6, 0.0, "far_guess"),
-        (1e6, f64::NAN, "far_guess"),
+    for (rho, far_guess, prediction, field) in [
+        (0.0, 1.0, 1.0, "rho"),
+        (-1.0, 1.0, 1.0, "rho"),
+        (f64::NAN, 1.0, 1.0, "rho"),
+        (f64::INFINITY, 1.0, 1.0, "rho"),
+        (1e6, 0.0, 1.0, "far_guess"),
+        (1e6, f64::NAN, 1.0, "far_guess"),
+        (1e6, 1.0, -1.0, "prediction"),
+        (1e6, 1.0, f64::NAN, "prediction"),
+        (1e6, 1.0, f64::INFINITY, "prediction"),
     ] {
         let method = OcpMethod::AugmentedLagrangian {
             rho,
             budget: 10,
             far_guess,
+            prediction,
         };
         match s.set_method(method) {
             Err(sidestep_solvers::SolverError::Setting(f)) => assert_eq!(f, field),
@@ -634,6 +666,15 @@ fn a_bad_penalty_is_a_typed_error() {
         }
     }
     assert_eq!(s.method(), OcpMethod::InteriorPoint);
+    // No prediction (0) is a valid setting.
+    let off = OcpMethod::AugmentedLagrangian {
+        rho: 1e6,
+        budget: 10,
+        far_guess: 1.0,
+        prediction: 0.0,
+    };
+    s.set_method(off).unwrap();
+    assert_eq!(s.method(), off);
 }
 
 /// A case proptest found: at tolerance 1e-9 λ/s reaches 1e17 on the
