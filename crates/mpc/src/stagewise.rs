@@ -313,6 +313,10 @@ pub struct StagewiseNonlinearMpc {
     need: Vec<f64>,
     /// The full SQP's acceleration ([`StagewiseNonlinearMpc::set_acceleration`]).
     anderson: Anderson,
+    /// The QPs' tolerances (absolute, relative) and the forcing constant of
+    /// the full SQP's inexact QPs ([`StagewiseNonlinearMpc::set_qp_forcing`]).
+    qp_tolerance: (f64, f64),
+    forcing: f64,
     solution: MpcSolution,
 }
 
@@ -322,6 +326,24 @@ pub struct StagewiseNonlinearMpc {
 /// steps a tick, p99.99 337 / 256 / 274 / 310 / 423, most 2374 / 558 /
 /// 551 / 547 / 753.
 pub const ANDERSON_MEMORY: usize = 2;
+
+/// The full stage-wise SQP's forcing constant η: after the first, each QP
+/// of a tick is solved to max(tolerance, η · s²), s the last input step
+/// (m/s, rad/s), as an inexact Newton method with a quadratic forcing
+/// term: the long early steps need no 1e-8 QPs, and the tolerance is back
+/// at its floor once s ≤ 3e-3, well before the SQP's own 1e-6, so the
+/// answer is the same to the SQP's tolerance. Tuned on 100 closed-loop
+/// matches of seeds 1000–1099 (`sqp-riccati-al`; QP steps a tick, mean /
+/// p99 / p99.99 / max): exact 6.99 / 23 / 266 / 573; η s² with η = 1e-3
+/// 6.62 / 20 / 241 / 360, 1e-2 6.57 / 19 / 236 / 353, 0.1 6.67 / 20 / 376
+/// / 5182, 1 6.80 / 19 / 2820 / 4247 (from 0.1 some ticks stop
+/// converging: 1e-3, a decade below). A linear term η s, the usual
+/// forcing, failed the same way at η = 1e-3 on held-out seeds (a tick at
+/// the 300-iteration limit). Only the augmented Lagrangian's QPs are
+/// loosened: an interior point stopped early answers off the active set,
+/// from its centre, and the SQP inherits the bias (`sqp-riccati`: 40.9 →
+/// 168 QP steps a tick with the linear term at 1e-3).
+pub const QP_FORCING: f64 = 1e-3;
 
 impl StagewiseNonlinearMpc {
     /// The structure for `model` and `settings`; `sqp` gives the mode, the
@@ -372,9 +394,30 @@ impl StagewiseNonlinearMpc {
             table: vec![None; n * k],
             need: vec![0.0; k],
             anderson: Anderson::new(ANDERSON_MEMORY, n * m),
+            qp_tolerance: (sqp.qp.eps_abs, sqp.qp.eps_rel),
+            forcing: QP_FORCING,
             solution: MpcSolution::empty(),
             settings,
         })
+    }
+
+    /// The full SQP's forcing constant η ≥ 0 ([`QP_FORCING`], the default):
+    /// each QP after a tick's first is solved to max(tolerance, η · s²), s
+    /// the last input step, when the QPs are the augmented Lagrangian's; 0
+    /// solves every QP to the tolerance. The real-time iteration's one QP
+    /// always is.
+    ///
+    /// # Errors
+    /// [`MpcError::BadSetting`] (`qp_forcing`) for η negative or not finite.
+    pub fn set_qp_forcing(&mut self, forcing: f64) -> Result<(), MpcError> {
+        if !(forcing >= 0.0 && forcing.is_finite()) {
+            return Err(MpcError::BadSetting {
+                field: "qp_forcing".into(),
+                requirement: "must be finite and >= 0",
+            });
+        }
+        self.forcing = forcing;
+        Ok(())
     }
 
     /// The full SQP's Anderson acceleration: each linearisation point is
@@ -463,6 +506,8 @@ impl StagewiseNonlinearMpc {
         let mut iterations = 0u32;
         // Multipliers to start a QP from: the last tick's (shifted) first.
         let mut have_y = self.warm;
+        // The last input step (none yet: the first QP to the tolerance).
+        let mut last_step = 0.0f64;
         self.anderson.reset();
         for _ in 0..max_iter {
             if let Some(limit) = self.nlp.time_limit {
@@ -482,6 +527,14 @@ impl StagewiseNonlinearMpc {
                 OcpMethod::InteriorPoint
             };
             self.solver.set_method(method)?;
+            // Inexact QPs while the steps are long (augmented Lagrangian).
+            let (eps_abs, eps_rel) = self.qp_tolerance;
+            let loose = match method {
+                OcpMethod::AugmentedLagrangian { .. } => self.forcing * last_step * last_step,
+                OcpMethod::InteriorPoint => 0.0,
+            };
+            self.solver
+                .set_tolerance(eps_abs.max(loose), eps_rel.max(loose))?;
             let guess = OcpGuess {
                 u: &self.u,
                 y_g: &self.y_g,
@@ -509,6 +562,7 @@ impl StagewiseNonlinearMpc {
                 qp.u.iter()
                     .zip(&self.u)
                     .fold(0.0f64, |a, (x, y)| a.max((x - y).abs()));
+            last_step = step;
             if self.mode == sidestep_solvers::SqpMode::RealTime || step <= self.nlp.tolerance {
                 self.u.copy_from_slice(&qp.u);
                 status = sidestep_solvers::SolveStatus::Solved;

@@ -663,6 +663,73 @@ fn the_accelerated_stagewise_sqp_reaches_the_same_answers_in_fewer_steps() {
     );
 }
 
+/// The full stage-wise SQP's inexact QPs (each after the first solved to
+/// max(1e-8, 1e-3 · s²), s the last input step) change the path, not the
+/// answer: on every nonlinear vector the same J (to 1e-7) as with every
+/// QP solved to 1e-8, with a tenth fewer QP steps in all or better.
+#[test]
+fn inexact_qps_reach_the_same_answers_in_fewer_steps() {
+    use sidestep_mpc::{RICCATI_MPC, SQP, StagewiseNonlinearMpc};
+    use sidestep_solvers::{OcpMethod, SqpSettings};
+    let settings = SqpSettings {
+        qp: RICCATI_MPC,
+        ..SQP
+    };
+    let (mut exact_steps, mut inexact_steps) = (0, 0);
+    for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
+        let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
+        let build = || {
+            StagewiseNonlinearMpc::with_method(
+                robot.clone(),
+                c.settings.clone(),
+                settings,
+                OcpMethod::AUGMENTED_LAGRANGIAN,
+            )
+            .unwrap()
+        };
+        let (mut exact, mut inexact) = (build(), build());
+        exact.set_qp_forcing(0.0).unwrap();
+        let a = exact
+            .solve(&c.x0, &c.reference, &c.obstacles)
+            .unwrap()
+            .clone();
+        let b = inexact
+            .solve(&c.x0, &c.reference, &c.obstacles)
+            .unwrap()
+            .clone();
+        assert!(a.status.is_success() && b.status.is_success(), "{}", c.name);
+        assert!(
+            (a.objective - b.objective).abs() <= 1e-7 * (1.0 + a.objective.abs()),
+            "{}: J {} exact, {} inexact",
+            c.name,
+            a.objective,
+            b.objective
+        );
+        exact_steps += a.iterations;
+        inexact_steps += b.iterations;
+    }
+    // 952 against 1146.
+    assert!(
+        inexact_steps * 10 < exact_steps * 9,
+        "{inexact_steps} QP steps inexact, {exact_steps} exact"
+    );
+}
+
+#[test]
+fn a_bad_qp_forcing_is_refused() {
+    use sidestep_mpc::{MpcError, SQP, StagewiseNonlinearMpc};
+    let c = cases().into_iter().find(|c| c.form == "nonlinear").unwrap();
+    let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
+    let mut t = StagewiseNonlinearMpc::new(robot, c.settings.clone(), SQP).unwrap();
+    assert!(t.set_qp_forcing(0.0).is_ok());
+    for bad in [-1e-3, f64::NAN, f64::INFINITY] {
+        assert!(matches!(
+            t.set_qp_forcing(bad),
+            Err(MpcError::BadSetting { field, .. }) if field == "qp_forcing"
+        ));
+    }
+}
+
 #[test]
 fn an_anderson_memory_above_eight_is_refused() {
     use sidestep_mpc::{MpcError, SQP, StagewiseNonlinearMpc};

@@ -495,6 +495,29 @@ impl RiccatiQp {
         self.settings.time_limit = limit;
     }
 
+    /// The tolerances of the next solves (an SQP loosens them while its
+    /// steps are long).
+    ///
+    /// # Errors
+    /// [`SolverError::Setting`] (`eps_abs`, `eps_rel`) for a tolerance that
+    /// is not positive and finite; the tolerances stay as they were.
+    pub fn set_tolerance(&mut self, eps_abs: f64, eps_rel: f64) -> Result<(), SolverError> {
+        let settings = QpSettings {
+            eps_abs,
+            eps_rel,
+            ..self.settings
+        };
+        settings.validate()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// The settings it solves with.
+    #[must_use]
+    pub fn settings(&self) -> &QpSettings {
+        &self.settings
+    }
+
     /// Chooses the method of the next solves.
     ///
     /// # Errors
