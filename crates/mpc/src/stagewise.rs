@@ -533,6 +533,8 @@ impl StagewiseNonlinearMpc {
                 OcpMethod::AugmentedLagrangian { .. } => self.forcing * last_step * last_step,
                 OcpMethod::InteriorPoint => 0.0,
             };
+            // (Unbounded inputs could make it infinite: no loosening then.)
+            let loose = if loose.is_finite() { loose } else { 0.0 };
             self.solver
                 .set_tolerance(eps_abs.max(loose), eps_rel.max(loose))?;
             let guess = OcpGuess {

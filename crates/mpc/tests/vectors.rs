@@ -613,18 +613,17 @@ fn nmpc_sqp_riccati_on_the_reference_vectors() {
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
-/// The full stage-wise SQP's Anderson acceleration changes the path, not
-/// the answer: on every nonlinear vector the same J (to 1e-7) as the
-/// plain iteration, with fewer QP steps in all.
-#[test]
-fn the_accelerated_stagewise_sqp_reaches_the_same_answers_in_fewer_steps() {
+/// Solves every nonlinear vector with two stage-wise SQPs on the augmented
+/// Lagrangian's QPs, the first set up by `first`, the second as built;
+/// asserts the same J (to 1e-7) and returns the QP steps of each in all.
+fn two_stagewise_paths(first: impl Fn(&mut sidestep_mpc::StagewiseNonlinearMpc)) -> (u32, u32) {
     use sidestep_mpc::{RICCATI_MPC, SQP, StagewiseNonlinearMpc};
     use sidestep_solvers::{OcpMethod, SqpSettings};
     let settings = SqpSettings {
         qp: RICCATI_MPC,
         ..SQP
     };
-    let (mut plain_steps, mut fast_steps) = (0, 0);
+    let mut steps = (0, 0);
     for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
         let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
         let build = || {
@@ -636,27 +635,30 @@ fn the_accelerated_stagewise_sqp_reaches_the_same_answers_in_fewer_steps() {
             )
             .unwrap()
         };
-        let (mut plain, mut fast) = (build(), build());
-        plain.set_acceleration(0).unwrap();
-        let a = plain
-            .solve(&c.x0, &c.reference, &c.obstacles)
-            .unwrap()
-            .clone();
-        let b = fast
-            .solve(&c.x0, &c.reference, &c.obstacles)
-            .unwrap()
-            .clone();
+        let (mut a, mut b) = (build(), build());
+        first(&mut a);
+        let a = a.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
+        let b = b.solve(&c.x0, &c.reference, &c.obstacles).unwrap().clone();
         assert!(a.status.is_success() && b.status.is_success(), "{}", c.name);
         assert!(
             (a.objective - b.objective).abs() <= 1e-7 * (1.0 + a.objective.abs()),
-            "{}: J {} plain, {} accelerated",
+            "{}: J {} against {}",
             c.name,
             a.objective,
             b.objective
         );
-        plain_steps += a.iterations;
-        fast_steps += b.iterations;
+        steps.0 += a.iterations;
+        steps.1 += b.iterations;
     }
+    steps
+}
+
+/// The full stage-wise SQP's Anderson acceleration changes the path, not
+/// the answer: on every nonlinear vector the same J (to 1e-7) as the
+/// plain iteration, with fewer QP steps in all.
+#[test]
+fn the_accelerated_stagewise_sqp_reaches_the_same_answers_in_fewer_steps() {
+    let (plain_steps, fast_steps) = two_stagewise_paths(|t| t.set_acceleration(0).unwrap());
     assert!(
         fast_steps * 10 < plain_steps * 9,
         "{fast_steps} QP steps accelerated, {plain_steps} plain"
@@ -669,45 +671,7 @@ fn the_accelerated_stagewise_sqp_reaches_the_same_answers_in_fewer_steps() {
 /// QP solved to 1e-8, with a tenth fewer QP steps in all or better.
 #[test]
 fn inexact_qps_reach_the_same_answers_in_fewer_steps() {
-    use sidestep_mpc::{RICCATI_MPC, SQP, StagewiseNonlinearMpc};
-    use sidestep_solvers::{OcpMethod, SqpSettings};
-    let settings = SqpSettings {
-        qp: RICCATI_MPC,
-        ..SQP
-    };
-    let (mut exact_steps, mut inexact_steps) = (0, 0);
-    for c in cases().into_iter().filter(|c| c.form == "nonlinear") {
-        let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
-        let build = || {
-            StagewiseNonlinearMpc::with_method(
-                robot.clone(),
-                c.settings.clone(),
-                settings,
-                OcpMethod::AUGMENTED_LAGRANGIAN,
-            )
-            .unwrap()
-        };
-        let (mut exact, mut inexact) = (build(), build());
-        exact.set_qp_forcing(0.0).unwrap();
-        let a = exact
-            .solve(&c.x0, &c.reference, &c.obstacles)
-            .unwrap()
-            .clone();
-        let b = inexact
-            .solve(&c.x0, &c.reference, &c.obstacles)
-            .unwrap()
-            .clone();
-        assert!(a.status.is_success() && b.status.is_success(), "{}", c.name);
-        assert!(
-            (a.objective - b.objective).abs() <= 1e-7 * (1.0 + a.objective.abs()),
-            "{}: J {} exact, {} inexact",
-            c.name,
-            a.objective,
-            b.objective
-        );
-        exact_steps += a.iterations;
-        inexact_steps += b.iterations;
-    }
+    let (exact_steps, inexact_steps) = two_stagewise_paths(|t| t.set_qp_forcing(0.0).unwrap());
     // 952 against 1146.
     assert!(
         inexact_steps * 10 < exact_steps * 9,
@@ -715,30 +679,18 @@ fn inexact_qps_reach_the_same_answers_in_fewer_steps() {
     );
 }
 
+/// The stage-wise SQP's settings are validated where they are set: an
+/// Anderson memory above eight, a negative, NaN or infinite forcing.
 #[test]
-fn a_bad_qp_forcing_is_refused() {
+fn bad_stagewise_sqp_settings_are_refused() {
     use sidestep_mpc::{MpcError, SQP, StagewiseNonlinearMpc};
     let c = cases().into_iter().find(|c| c.form == "nonlinear").unwrap();
     let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
     let mut t = StagewiseNonlinearMpc::new(robot, c.settings.clone(), SQP).unwrap();
-    assert!(t.set_qp_forcing(0.0).is_ok());
+    assert!(t.set_acceleration(8).is_ok() && t.set_qp_forcing(0.0).is_ok());
+    let refused = |r: Result<(), MpcError>, name: &str| matches!(r, Err(MpcError::BadSetting { field, .. }) if field == name);
+    assert!(refused(t.set_acceleration(9), "acceleration"));
     for bad in [-1e-3, f64::NAN, f64::INFINITY] {
-        assert!(matches!(
-            t.set_qp_forcing(bad),
-            Err(MpcError::BadSetting { field, .. }) if field == "qp_forcing"
-        ));
+        assert!(refused(t.set_qp_forcing(bad), "qp_forcing"), "{bad}");
     }
-}
-
-#[test]
-fn an_anderson_memory_above_eight_is_refused() {
-    use sidestep_mpc::{MpcError, SQP, StagewiseNonlinearMpc};
-    let c = cases().into_iter().find(|c| c.form == "nonlinear").unwrap();
-    let robot = model_by_name(&c.model, Some(c.radius)).unwrap();
-    let mut t = StagewiseNonlinearMpc::new(robot, c.settings.clone(), SQP).unwrap();
-    assert!(t.set_acceleration(8).is_ok());
-    assert!(matches!(
-        t.set_acceleration(9),
-        Err(MpcError::BadSetting { field, .. }) if field == "acceleration"
-    ));
 }
