@@ -10,10 +10,11 @@
 
 use criterion::{Criterion, criterion_group};
 use sidestep_benches::{Tick, mpc_scene, mpc_ticks};
+use sidestep_geometry::Obstacle;
 use sidestep_mpc::{Backend, Tracker, WarmStart};
 use sidestep_robot::Humanoid;
 use std::hint::black_box;
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::{Duration, Instant};
 
 const TICKS: usize = 24;
@@ -49,16 +50,14 @@ fn tracker(b: Backend, n: usize, mode: Mode) -> Box<dyn Tracker> {
 /// Readies tick `i` (untimed): a re-solve's first, cold solve.
 fn prepare(t: &mut dyn Tracker, ticks: &[Tick], i: usize, mode: Mode) {
     if mode == Mode::Resolve {
-        let (_, obstacles, _) = mpc_scene(1);
         let (x, r) = &ticks[i % ticks.len()];
         t.forget_warm_start();
-        black_box(t.solve(x, r, &obstacles).ok());
+        black_box(t.solve(x, r, obstacles()).ok());
     }
 }
 
 /// The timed solve of tick `i`.
 fn run(t: &mut dyn Tracker, ticks: &[Tick], i: usize, mode: Mode) {
-    let (_, obstacles, _) = mpc_scene(1);
     let (x, r) = &ticks[i % ticks.len()];
     if mode == Mode::Cold || (mode == Mode::Warm && episode_start(ticks, i)) {
         t.forget_warm_start();
@@ -68,7 +67,13 @@ fn run(t: &mut dyn Tracker, ticks: &[Tick], i: usize, mode: Mode) {
     } else {
         *x
     };
-    black_box(t.solve(&x, r, &obstacles).ok());
+    black_box(t.solve(&x, r, obstacles()).ok());
+}
+
+/// The scene's obstacles, made once (not inside the timed solves).
+fn obstacles() -> &'static [Obstacle] {
+    static OBSTACLES: OnceLock<Vec<Obstacle>> = OnceLock::new();
+    OBSTACLES.get_or_init(|| mpc_scene(1).1)
 }
 
 /// Each pass over the ticks is an episode, whose first tick is cold: a

@@ -512,12 +512,6 @@ impl RiccatiQp {
         Ok(())
     }
 
-    /// The settings it solves with.
-    #[must_use]
-    pub fn settings(&self) -> &QpSettings {
-        &self.settings
-    }
-
     /// Chooses the method of the next solves.
     ///
     /// # Errors
