@@ -275,6 +275,16 @@ pub enum OcpMethod {
     /// and semismooth Newton would add such rows one short step at a time.
     /// The step is then taken on the augmented Lagrangian itself (the
     /// exact line search), or not at all when it is no descent.
+    ///
+    /// With the prediction on and a guess with multipliers (rows' or
+    /// inputs'), the first Newton step is taken in full, unsearched: it is
+    /// the primal–dual active-set step to the active set the multipliers
+    /// and the new problem predict, which the line search would stop at
+    /// the first row it crosses (rows along the horizon then enter one
+    /// short step at a time). The steps after it are searched, so φ
+    /// decreases from there on and the method converges as before.
+    /// Without the prediction the semismooth step can drop rows the
+    /// multipliers hold, and it stays searched.
     AugmentedLagrangian {
         /// The starting penalty.
         rho: f64,
@@ -820,6 +830,10 @@ impl RiccatiQp {
         if guess.y_p.len() == np {
             self.y[nr + n * nu..].copy_from_slice(guess.y_p);
         }
+        // The first Newton step is the primal–dual active-set step, taken
+        // in full, when the guess has multipliers to predict from.
+        let first_full =
+            prediction > 0.0 && (guess.y_g.len() == n * ng || guess.y_u.len() == n * nu);
         let (eps, eps_rel) = (self.settings.eps_abs, self.settings.eps_rel);
         let mut rho = rho0;
         let mut iters = 0u32;
@@ -925,7 +939,8 @@ impl RiccatiQp {
             }
             self.newton(qp, !responses);
             responses = true;
-            let alpha = self.exact_step(qp, rho, predicted);
+            // The first step from predicted multipliers is taken in full.
+            let alpha = self.exact_step(qp, rho, predicted, iters == 1 && first_full);
             if alpha == 0.0 {
                 // The prediction gave no descent: the iterate stays, and
                 // the next step is semismooth Newton's.
@@ -1011,8 +1026,10 @@ impl RiccatiQp {
     /// φ decreases enough along it (Armijo, 1e-4); else the exact
     /// minimiser, the root of φ' found by walking the breakpoints in
     /// (0, 1). A `predicted` step (not semismooth Newton's, so perhaps no
-    /// descent) with φ'(0) ≥ 0 is 0.
-    fn exact_step(&mut self, qp: &OcpQp, rho: f64, predicted: bool) -> f64 {
+    /// descent) with φ'(0) ≥ 0 is 0. A `full` step (the first from
+    /// predicted multipliers, [`OcpMethod::AugmentedLagrangian`]) is
+    /// otherwise 1 whatever φ does along it.
+    fn exact_step(&mut self, qp: &OcpQp, rho: f64, predicted: bool, full: bool) -> f64 {
         let at = Iterate {
             x0: &self.zero_x0,
             x: &self.dx,
@@ -1055,7 +1072,7 @@ impl RiccatiQp {
         if predicted && d0 >= 0.0 {
             return 0.0;
         }
-        if d1 <= 0.0 || rise <= 1e-4 * d0 {
+        if full || d1 <= 0.0 || rise <= 1e-4 * d0 {
             return 1.0;
         }
         self.breaks.clear();

@@ -692,3 +692,98 @@ fn a_late_breakdown_of_the_factor_is_capped_and_solved() {
     assert!(diff < 1e-4, "solutions differ by {diff}");
     assert!(iterations > 15, "{iterations}: the breakdown came on 15");
 }
+
+/// A robot passing a wall at 1 m/s: position (px, py) and lateral speed
+/// vy, inputs (vx, ay) (dt = 0.1, |u| ≤ 3), the cost tracking px = t from
+/// `start` and py = 0, one row per stage `py ≥ h` where px is in [a, b).
+fn wall_qp(x0: [f64; 3], start: f64, (a, b, h): (f64, f64, f64)) -> OcpQp {
+    let n = 20;
+    let mut qp = OcpQp::new(dims(n, 1, 0));
+    qp.x0.copy_from_slice(&x0);
+    let dt = 0.1;
+    for k in 0..n {
+        let (at3, at2) = (
+            |i: usize, j: usize| (k * 3 + i) * 3 + j,
+            |i: usize, j: usize| (k * 3 + i) * 2 + j,
+        );
+        for (i, w) in [1.0, 1.0, 0.1].into_iter().enumerate() {
+            qp.a[at3(i, i)] = 1.0;
+            qp.q[at3(i, i)] = w;
+        }
+        qp.a[at3(1, 2)] = dt;
+        qp.b[at2(0, 0)] = dt;
+        qp.b[at2(2, 1)] = dt;
+        for i in 0..2 {
+            qp.r[(k * 2 + i) * 2 + i] = 0.01;
+            qp.u_lo[k * 2 + i] = -3.0;
+            qp.u_hi[k * 2 + i] = 3.0;
+        }
+        let px = start + (k + 1) as f64 * dt;
+        qp.qv[k * 3] = -px;
+        qp.cg[k * 3 + 1] = 1.0;
+        if (a..b).contains(&px) {
+            qp.g_lo[k] = h;
+        }
+    }
+    qp
+}
+
+/// The wall grew between two ticks (the next tick 0.2 s on, warm from the
+/// last answer moved forward two stages): its new rows are pushed into one
+/// after another as the path swings wider. Semismooth Newton's searched
+/// steps add them one short step at a time; the augmented Lagrangian's
+/// first step from the predicted multipliers, taken in full, lands on
+/// the new active set in one (7 Newton steps against 15 and 16; searched,
+/// the predicted solve took 14 and 16 too).
+#[test]
+fn a_full_first_step_takes_a_grown_wall_at_once() {
+    for (was, is) in [
+        ((1.2, 1.5, 0.2), (0.9, 1.9, 0.4)),
+        ((1.5, 1.8, 0.2), (1.0, 2.1, 0.5)),
+    ] {
+        let mut qp_solver = solver(dims(20, 1, 0), OcpMethod::InteriorPoint);
+        let first = qp_solver
+            .solve(&wall_qp([0.0; 3], 0.0, was), None)
+            .unwrap()
+            .clone();
+        assert_eq!(first.status, SolveStatus::Solved);
+        // Two stages on: the state at stage 2, the answer moved forward
+        // (its last blocks repeated).
+        let forward = |v: &[f64], width: usize| {
+            let mut out = v[2 * width..].to_vec();
+            out.extend_from_slice(&v[v.len() - 2 * width..]);
+            out
+        };
+        let (u, y_g, y_u) = (
+            forward(&first.u, 2),
+            forward(&first.y_g, 1),
+            forward(&first.y_u, 2),
+        );
+        let next = wall_qp([first.x[3], first.x[4], first.x[5]], 0.2, is);
+        let cold = qp_solver.solve(&next, None).unwrap().clone();
+        let guess = OcpGuess {
+            u: &u,
+            y_g: &y_g,
+            y_u: &y_u,
+            ..OcpGuess::default()
+        };
+        let mut steps = [0; 2];
+        for (method, steps) in [PURE_AL, UNPREDICTED_AL].into_iter().zip(&mut steps) {
+            qp_solver.set_method(method).unwrap();
+            let warm = qp_solver.solve_from(&next, &guess).unwrap();
+            assert_eq!(warm.status, SolveStatus::Solved);
+            assert!(
+                (warm.objective - cold.objective).abs() <= 1e-7 * (1.0 + cold.objective.abs()),
+                "{method:?}: J {} against the interior point's {}",
+                warm.objective,
+                cold.objective
+            );
+            *steps = warm.iterations;
+        }
+        let [full, searched] = steps;
+        assert!(
+            full <= 8 && 2 * full <= searched,
+            "{full} Newton steps against {searched}"
+        );
+    }
+}
