@@ -301,12 +301,12 @@ pub enum OcpMethod {
 
 impl OcpMethod {
     /// The augmented Lagrangian with its default penalty, 1e6, budget, 15
-    /// Newton steps, farthest guess, 0.3, and prediction constant, 1
+    /// Newton steps, farthest guess, 0.5, and prediction constant, 1
     /// (chosen on closed-loop matches, seeds 1000–1299: docs/DESIGN.md).
     pub const AUGMENTED_LAGRANGIAN: Self = Self::AugmentedLagrangian {
         rho: 1e6,
         budget: 15,
-        far_guess: 0.3,
+        far_guess: 0.5,
         prediction: 1.0,
     };
 }
