@@ -57,7 +57,9 @@ pub use fallback::Fallback;
 pub use linear::LinearMpc;
 pub use nonlinear::NonlinearMpc;
 pub use reference::{Reference, Sampling, nearest_branch};
-pub use stagewise::{ANDERSON_MEMORY, QP_FORCING, StagewiseLinearMpc, StagewiseNonlinearMpc};
+pub use stagewise::{
+    ANDERSON_MEMORY, QP_FORCING, RTI_QP_METHOD, StagewiseLinearMpc, StagewiseNonlinearMpc,
+};
 pub use tracker::{
     Backend, Form, IPOPT_MPC, NlpKind, OSQP_MPC, PANOC_MPC, QP_MPC, QpKind, RICCATI_MPC, SQP,
     SQP_DENSE, SQP_RTI, Tracker, UnknownBackend,

@@ -345,6 +345,23 @@ pub const ANDERSON_MEMORY: usize = 2;
 /// 168 QP steps a tick with the linear term at 1e-3).
 pub const QP_FORCING: f64 = 1e-3;
 
+/// The real-time iteration's QP method (`sqp-rti-riccati-al`): the
+/// augmented Lagrangian of [`OcpMethod::AUGMENTED_LAGRANGIAN`] with the
+/// farthest guess kept at 0.3. Its relinearised rows start farther from
+/// their solution than the LMPC's, and the guesses between 0.3 and 0.5
+/// are where semismooth Newton crawls to its budget before the interior
+/// point takes over. On 300 closed-loop matches of seeds 1000–1299 (170 090
+/// ticks; Newton steps a tick, mean / p99 / p99.99 / max, and the work
+/// with an interior-point iteration counted as 1.65 steps) 0.3 gives 1.77
+/// / 8 / 29 / 30 and 1.84, 0.5 1.74 / 6 / 29 / 32 and 1.76, 1 and ∞ 1.75 /
+/// 6 / 30 / 32 and 1.77: the worst tick decides a hard real-time loop.
+pub const RTI_QP_METHOD: OcpMethod = OcpMethod::AugmentedLagrangian {
+    rho: 1e6,
+    budget: 15,
+    far_guess: 0.3,
+    prediction: 1.0,
+};
+
 impl StagewiseNonlinearMpc {
     /// The structure for `model` and `settings`; `sqp` gives the mode, the
     /// tolerance on the input step, the iteration and time limits, and the

@@ -605,10 +605,12 @@ impl Backend {
                                 "riccati (the condensed NLP has no stage structure: use the sparse formulation)",
                             ));
                         }
-                        let method = if qp == QpKind::RiccatiAl {
-                            OcpMethod::AUGMENTED_LAGRANGIAN
-                        } else {
+                        let method = if qp != QpKind::RiccatiAl {
                             OcpMethod::InteriorPoint
+                        } else if s.mode == SqpMode::RealTime {
+                            crate::RTI_QP_METHOD
+                        } else {
+                            OcpMethod::AUGMENTED_LAGRANGIAN
                         };
                         Box::new(Named {
                             name,
