@@ -347,10 +347,11 @@ pub const QP_FORCING: f64 = 1e-3;
 
 /// The real-time iteration's QP method (`sqp-rti-riccati-al`): the
 /// augmented Lagrangian of [`OcpMethod::AUGMENTED_LAGRANGIAN`] with the
-/// farthest guess kept at 0.3. Its relinearised rows start farther from
-/// their solution than the LMPC's, and the guesses between 0.3 and 0.5
-/// are where semismooth Newton crawls to its budget before the interior
-/// point takes over. On 300 closed-loop matches of seeds 1000–1299 (170 090
+/// farthest guess kept at 0.3: its relinearised rows move the active set
+/// more than the LMPC's, and a guess 0.3–0.5 from its solution can crawl
+/// to the budget before the interior point takes over (one of the MPC
+/// bench's ticks: 27 Newton steps at 0.5, 13 at 0.3). On 300 closed-loop
+/// matches of seeds 1000–1299 (170 090
 /// ticks; Newton steps a tick, mean / p99 / p99.99 / max, and the work
 /// with an interior-point iteration counted as 1.65 steps) 0.3 gives 1.77
 /// / 8 / 29 / 30 and 1.84, 0.5 1.74 / 6 / 29 / 32 and 1.76, 1 and ∞ 1.75 /
