@@ -351,16 +351,24 @@ pub const QP_FORCING: f64 = 1e-3;
 /// more than the LMPC's, and a guess 0.3–0.5 from its solution can crawl
 /// to the budget before the interior point takes over (one of the MPC
 /// bench's ticks: 27 Newton steps at 0.5, 13 at 0.3). On 300 closed-loop
-/// matches of seeds 1000–1299 (170 090
-/// ticks; Newton steps a tick, mean / p99 / p99.99 / max, and the work
-/// with an interior-point iteration counted as 1.65 steps) 0.3 gives 1.77
-/// / 8 / 29 / 30 and 1.84, 0.5 1.74 / 6 / 29 / 32 and 1.76, 1 and ∞ 1.75 /
-/// 6 / 30 / 32 and 1.77: the worst tick decides a hard real-time loop.
-pub const RTI_QP_METHOD: OcpMethod = OcpMethod::AugmentedLagrangian {
-    rho: 1e6,
-    budget: 15,
-    far_guess: 0.3,
-    prediction: 1.0,
+/// matches of seeds 1000–1299 (170 090 ticks; Newton steps a tick, mean /
+/// p99 / p99.99 / max, and the work with an interior-point iteration
+/// counted as 1.65 steps) 0.3 gives 1.77 / 8 / 29 / 30 and 1.84, 0.5 1.74
+/// / 6 / 29 / 32 and 1.76, 1 and ∞ 1.75 / 6 / 30 / 32 and 1.77: the worst
+/// tick decides a hard real-time loop.
+pub const RTI_QP_METHOD: OcpMethod = match OcpMethod::AUGMENTED_LAGRANGIAN {
+    OcpMethod::AugmentedLagrangian {
+        rho,
+        budget,
+        prediction,
+        ..
+    } => OcpMethod::AugmentedLagrangian {
+        rho,
+        budget,
+        far_guess: 0.3,
+        prediction,
+    },
+    other => other,
 };
 
 impl StagewiseNonlinearMpc {
