@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 2 bad input or usage, 3 no path, 4 solver failure.
 #![deny(missing_docs)]
 
+mod bench;
 mod demo;
 mod mpc;
 mod plan;
@@ -150,6 +151,31 @@ enum Command {
         #[arg(long, value_name = "RUNS", default_value_t = 0)]
         replay: usize,
     },
+    /// Benchmark the MPC backends and the planners on test sets and write
+    /// a report folder (results.json, report.md, report.html, SVG plots,
+    /// OMPL benchmark logs).
+    Bench {
+        /// The one-minute run (fewer problems, scenes and horizons).
+        #[arg(long)]
+        quick: bool,
+        /// Report folder.
+        #[arg(long, value_name = "DIR", default_value = "bench-out")]
+        out: PathBuf,
+        /// Backends, comma-separated (default: every preset in this build).
+        #[arg(long)]
+        backends: Option<String>,
+        /// Planners, comma-separated: vg, avg, davg (default: all three).
+        #[arg(long)]
+        planners: Option<String>,
+        /// Horizons of the closed-loop problems, comma-separated (default
+        /// 10,20 with --quick, else 10,20,50,100).
+        #[arg(long)]
+        horizons: Option<String>,
+        /// Folder of the public vectors' MPC problems (default
+        /// tests/data/vectors/mpc, skipped when missing).
+        #[arg(long, value_name = "DIR")]
+        vectors: Option<PathBuf>,
+    },
     /// Solve one cf-MPC problem file (SPEC §6) and print the solution.
     Mpc {
         /// MPC problem JSON file.
@@ -278,6 +304,11 @@ fn command() -> clap::Command {
         .mut_subcommand("mpc", |c| c.mut_arg("solver", |a| a.help(mpc)))
 }
 
+/// Counts each thread's allocations (a thread-local add per allocation),
+/// so that `sidestep bench` reports the allocations of a warm solve.
+#[global_allocator]
+static ALLOCATOR: sidestep_test_support::Counting = sidestep_test_support::Counting;
+
 fn main() -> ExitCode {
     quiet_broken_pipe();
     let cli = Cli::from_arg_matches(&command().get_matches()).unwrap_or_else(|e| e.exit());
@@ -300,6 +331,21 @@ fn main() -> ExitCode {
             mcap,
             ros2_bag,
         } => demo::run(&out, mcap.as_deref(), ros2_bag.as_deref()),
+        Command::Bench {
+            quick,
+            out,
+            backends,
+            planners,
+            horizons,
+            vectors,
+        } => bench::run(&bench::BenchArgs {
+            quick,
+            out: &out,
+            backends: backends.as_deref(),
+            planners: planners.as_deref(),
+            horizons: horizons.as_deref(),
+            vectors: vectors.as_deref(),
+        }),
         Command::View { port, scenario } => view::run(port, scenario.as_deref()),
         #[cfg(feature = "ros2")]
         Command::Ros2 { params, check } => ros2::run(params.as_deref(), check),

@@ -120,6 +120,46 @@ impl<S: QpSolver> LinearMpc<S> {
         &self.solver
     }
 
+    /// The QP that [`LinearMpc::solve`] hands its backend for this tick, as
+    /// data (rows of absent obstacle slots included, with bounds ±1e30):
+    /// for exporting the LMPC's problems and for solving them with another
+    /// interface. Allocates; not for the control loop.
+    ///
+    /// # Errors
+    /// As [`LinearMpc::solve`].
+    pub fn qp_problem(
+        &mut self,
+        x0: &[f64; 3],
+        reference: &Reference,
+        obstacles: &[Obstacle],
+    ) -> Result<QpProblem, MpcError> {
+        let radius = self.asm.model.radius();
+        let m = self.asm.layout.m;
+        self.inputs
+            .begin(&self.asm.settings, m, radius, x0, reference, obstacles)?;
+        let inputs = std::mem::take(&mut self.inputs);
+        let mut triplets = Vec::new();
+        self.asm
+            .assemble(x0, &inputs.reference, &inputs, &mut |r, c, v| {
+                triplets.push((r, c, v))
+            });
+        self.inputs = inputs;
+        let pattern: Vec<(usize, usize)> = triplets.iter().map(|&(r, c, _)| (r, c)).collect();
+        let lay = self.asm.layout;
+        let (mut a, perm) = csc_from_pattern(lay.rows(), lay.vars(), &pattern);
+        for (t, &(_, _, v)) in triplets.iter().enumerate() {
+            a.nzval[perm[t]] = v;
+        }
+        let qp = &self.asm.qp;
+        Ok(QpProblem::new(
+            self.asm.hessian(),
+            qp.q.clone(),
+            a,
+            qp.l.clone(),
+            qp.u.clone(),
+        )?)
+    }
+
     /// Solves one tick from state `x0` along `reference` among `obstacles`
     /// (radii not inflated; the model's radius is added).
     ///

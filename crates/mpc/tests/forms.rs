@@ -630,3 +630,45 @@ fn an_exhausted_budget_answers_with_the_lmpc_or_the_reference() {
         assert!((a - b).abs() < 1e-12, "the reference's inputs: {a} {b}");
     }
 }
+
+#[test]
+fn the_lmpc_qp_as_data_is_the_qp_it_solves() {
+    // The exported QP, solved by Clarabel set up afresh on it, gives the
+    // LMPC's own inputs (and the LMPC's J is the QP's objective plus the
+    // constant ‖X_r‖²_Q dropped from it).
+    use sidestep_solvers::{QpSettings, QpSolver};
+    let robot = Arc::new(Humanoid::new());
+    let mut s = MpcSettings::defaults_for(robot.as_ref());
+    s.horizon = 8;
+    let path = Path::from_points(
+        [Point2::new(0.0, 0.0), Point2::new(4.0, 0.0)],
+        0.0,
+        None,
+        0.0,
+    );
+    let reference = Reference::along_path(&path, None, 0.0, &s.sampling(1.0, 3));
+    let obstacles = [Obstacle::new(Point2::new(1.2, 0.05), 0.3).unwrap()];
+    let mut mpc = LinearMpc::<ClarabelQp>::new(robot, s.clone()).unwrap();
+    let qp = mpc.qp_problem(&[0.0; 3], &reference, &obstacles).unwrap();
+    assert_eq!((qp.n(), qp.m()), (8 * 3 + 8 * 3 + s.slots(), mpc_rows(&s)));
+    let sol = mpc
+        .solve(&[0.0; 3], &reference, &obstacles)
+        .unwrap()
+        .clone();
+    let mut direct = ClarabelQp::setup(&qp, &QpSettings::default()).unwrap();
+    let d = direct.solve().unwrap();
+    assert!(d.status.is_success());
+    let u0 = &d.x[8 * 3..8 * 3 + 3];
+    for (a, b) in u0.iter().zip(sol.u_at(0)) {
+        assert!((a - b).abs() < 1e-6, "{u0:?} against {:?}", sol.u_at(0));
+    }
+    // The obstacle pushes the path off the line: the QP is not the free one.
+    let off = sol.x.iter().map(|x| x[1].abs()).fold(0.0, f64::max);
+    assert!(off > 0.05, "{off} {:?}", sol.slack);
+}
+
+/// Rows of the sparse LMPC: dynamics, input bounds, slacks, then one per
+/// slot and step.
+fn mpc_rows(s: &MpcSettings) -> usize {
+    3 * s.horizon + 3 * s.horizon + s.slots() + s.slots() * s.horizon
+}

@@ -793,6 +793,56 @@ impl MpcProblem {
         })
     }
 
+    /// The problem as a SPEC §6 file (`form`, `solver`, `dt`, `x0`, the
+    /// reference, obstacles, weights, bounds, range, and the field and
+    /// zones of SPEC §5.1): [`MpcProblem::from_value`] reads it back to the
+    /// same problem (the field's rectangle up to rounding: the file holds
+    /// the field, the problem its playable area).
+    #[must_use]
+    pub fn to_json(&self) -> Value {
+        let s = &self.settings;
+        let m = self.reference.input_dim;
+        let mut v = json!({
+            "robot": {"model": self.model.name(), "radius": self.radius},
+            "form": self.form.name(),
+            "solver": self.backend.name(),
+            "dt": s.dt,
+            "x0": self.x0,
+            "reference": {
+                "x": self.reference.x,
+                "u": self.reference.u.chunks(m).collect::<Vec<_>>(),
+            },
+            "obstacles": self.obstacles.iter().map(|o| json!({
+                "x": o.center().x, "y": o.center().y, "radius": o.radius(),
+                "vx": o.velocity().x, "vy": o.velocity().y,
+            })).collect::<Vec<_>>(),
+            "q": s.q,
+            "r": s.r,
+            "rho": s.rho,
+            "u_min": s.bounds.min(),
+            "u_max": s.bounds.max(),
+            "obstacle_range": s.obstacle_range,
+        });
+        if let Some(f) = &s.boundary.field {
+            let (lo, hi, r) = (f.min(), f.max(), self.radius);
+            v["field"] = json!({
+                "x_min": lo.x - r, "x_max": hi.x + r, "y_min": lo.y - r, "y_max": hi.y + r,
+            });
+        }
+        if !s.boundary.zones.is_empty() {
+            v["zones"] = json!(
+                s.boundary
+                    .zones
+                    .iter()
+                    .map(|z| json!({
+                        "vertices": z.vertices().iter().map(|p| [p.x, p.y]).collect::<Vec<_>>()
+                    }))
+                    .collect::<Vec<_>>()
+            );
+        }
+        v
+    }
+
     /// A tracker of `backend` (the file's when `None`) for this problem.
     ///
     /// # Errors

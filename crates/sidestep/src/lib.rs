@@ -15,6 +15,7 @@
 //! | [`solvers`] | `sidestep-solvers` | QP and NLP backends |
 //! | [`mpc`] | `sidestep-mpc` | the reference and the MPC forms |
 //! | [`sim`] | `sidestep-sim` | the closed-loop simulator |
+//! | [`bench`] | here | the benchmark report (`sidestep bench`) |
 //!
 //! Plan a path, then track it with the linear MPC:
 //!
@@ -43,6 +44,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod bench;
 pub mod files;
 pub mod log;
 pub mod matches;

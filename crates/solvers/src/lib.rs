@@ -43,6 +43,7 @@ mod nlp;
 #[cfg(feature = "osqp")]
 mod osqp_qp;
 mod panoc;
+pub mod reference;
 mod riccati;
 mod sqp;
 mod stages;
@@ -60,6 +61,16 @@ pub use riccati::{OcpDims, OcpGuess, OcpMethod, OcpQp, OcpSolution, RiccatiQp};
 pub use sqp::{Sqp, SqpMode, SqpSettings, csc_from_pattern};
 
 use std::time::Duration;
+
+/// The third-party solvers this build links, with their versions (the
+/// crates' in `Cargo.lock`; OSQP's is its C library's, which the `osqp`
+/// crate's version follows).
+pub const VERSIONS: &[(&str, &str)] = &[
+    ("clarabel", "0.11.1"),
+    ("optimization_engine", "0.12.0"),
+    #[cfg(feature = "osqp")]
+    ("osqp", "0.6.3"),
+];
 
 /// Bounds at or beyond this magnitude are infinite.
 pub const INFINITY_BOUND: f64 = 1e20;

@@ -23,7 +23,7 @@ pub struct OsqpQp {
     solution: QpSolution,
 }
 
-fn csc<'a>(
+pub(crate) fn csc<'a>(
     nrows: usize,
     ncols: usize,
     indptr: &'a [usize],
@@ -39,7 +39,7 @@ fn csc<'a>(
     }
 }
 
-fn clamp(dst: &mut Vec<f64>, src: &[f64]) {
+pub(crate) fn clamp(dst: &mut Vec<f64>, src: &[f64]) {
     dst.clear();
     dst.extend(src.iter().map(|v| v.clamp(-OSQP_INFTY, OSQP_INFTY)));
 }
