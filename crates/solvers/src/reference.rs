@@ -163,12 +163,13 @@ mod tests {
 
     #[test]
     fn clarabel_by_its_own_interface_solves_a_box_qp_by_hand() {
-        // min ½(x² + y²) − x − 2y  s.t.  x + y = 1, 0 ≤ x ≤ 0.2: with
-        // y = 1 − x the cost is x² − 3/2, least at x = 0, y = 1.
+        // min ½(x² + y²) + x − 2y  s.t.  x + y = 1, 0 ≤ x ≤ 0.2: with
+        // y = 1 − x the cost is x² + 2x − 3/2, rising from x = 0, where the
+        // lower bound holds with multiplier 2: x = 0, y = 1.
         let p = CscMatrix::new(2, 2, vec![0, 1, 2], vec![0, 1], vec![1.0, 1.0]);
         let a = CscMatrix::new(2, 2, vec![0, 2, 3], vec![0, 1, 0], vec![1.0, 1.0, 1.0]);
         let qp =
-            QpProblem::new(p, vec![-1.0, -2.0], a, vec![1.0, 0.0], vec![1.0, 0.2]).expect("valid");
+            QpProblem::new(p, vec![1.0, -2.0], a, vec![1.0, 0.0], vec![1.0, 0.2]).expect("valid");
         let r = clarabel(&qp, &QpSettings::default());
         assert_eq!(r.status, SolveStatus::Solved);
         assert!(
