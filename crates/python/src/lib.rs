@@ -851,6 +851,27 @@ type Group<'py> = (String, Bound<'py, PyAny>, Ticks, Ticks);
 /// the records, and each block's wall and CPU ticks.
 type Pooled<'py> = (String, Bound<'py, PyAny>, Vec<(Ticks, Ticks)>);
 
+/// `sidestep bench` from Python: runs the benchmark `spec` (a dict as
+/// [`sidestep::bench::BenchSpec::from_value`] reads it) and writes the
+/// report folder `out`; returns the paths written. Bad input raises
+/// `InputError` naming the field (`backends[1]`). The GIL is released while
+/// it runs; allocations are not counted (a Python process's allocator is
+/// its own).
+#[pyfunction]
+#[pyo3(signature = (spec, out, command))]
+fn _bench(py: Python<'_>, spec: &Bound<'_, PyAny>, out: &str, command: &str) -> PyResult<Vec<String>> {
+    let spec = sidestep::bench::BenchSpec::from_value(to_json(spec)?).map_err(|e| input_error(py, &e))?;
+    let out = std::path::PathBuf::from(out);
+    let result = py.detach(|| {
+        let mut results = sidestep::bench::run(&spec, None, &mut |_| {})?;
+        results.command = command.to_owned();
+        sidestep::bench::report::write(&results, &out)
+            .map_err(|e| RustInputError::at("out", format!("{}: {e}", out.display())))
+    });
+    let files = result.map_err(|e| input_error(py, &e))?;
+    Ok(files.iter().map(|f| f.display().to_string()).collect())
+}
+
 /// Validates a run (`sidestep.runs.RunSpec`: family and stack settings);
 /// bad input raises `InputError` naming the field.
 #[pyfunction]
@@ -983,6 +1004,7 @@ fn _sidestep(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mpc, m)?)?;
     m.add_function(wrap_pyfunction!(reference, m)?)?;
     m.add_function(wrap_pyfunction!(_validate, m)?)?;
+    m.add_function(wrap_pyfunction!(_bench, m)?)?;
     m.add_function(wrap_pyfunction!(_simulate, m)?)?;
     m.add_function(wrap_pyfunction!(_table, m)?)?;
     m.add_class::<Planner>()?;

@@ -8,7 +8,8 @@ Bad input raises ``InputError`` (a ``ValueError``) whose ``field`` names the
 field; no path raises ``NoPathError``. ``monte_carlo``, ``compare`` and
 ``run_episode`` run the simulator's seeded matches (``sidestep sim``) and
 return records; ``sidestep.sweep`` runs them on a Ray cluster
-(``pip install sidestep[ray]``).
+(``pip install sidestep[ray]``). ``bench`` writes the benchmark report
+of ``sidestep bench``.
 """
 
 from ._sidestep import (
@@ -24,6 +25,7 @@ from ._sidestep import (
     reference,
 )
 from ._runs import Records, compare, monte_carlo, run_episode
+from ._bench import bench
 
 __all__ = [
     "InputError",
@@ -34,6 +36,7 @@ __all__ = [
     "Solution",
     "Tracker",
     "Records",
+    "bench",
     "compare",
     "monte_carlo",
     "mpc",

@@ -268,3 +268,17 @@ def compare(
     threads: Optional[int] = None,
 ) -> Records:
     """``sidestep sim --compare``: the stack and its ablations on the same episodes."""
+
+def bench(
+    out: str = "bench-out",
+    *,
+    quick: bool = False,
+    backends: Optional[Sequence[str]] = None,
+    planners: Optional[Sequence[str]] = None,
+    horizons: Optional[Sequence[int]] = None,
+    vectors: Optional[str] = "tests/data/vectors/mpc",
+    matches: Optional[int] = None,
+    scenes: Optional[int] = None,
+) -> List[str]:
+    """The benchmark report of ``sidestep bench``, written to ``out``;
+    returns the files written."""
