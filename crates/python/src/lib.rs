@@ -859,8 +859,14 @@ type Pooled<'py> = (String, Bound<'py, PyAny>, Vec<(Ticks, Ticks)>);
 /// its own).
 #[pyfunction]
 #[pyo3(signature = (spec, out, command))]
-fn _bench(py: Python<'_>, spec: &Bound<'_, PyAny>, out: &str, command: &str) -> PyResult<Vec<String>> {
-    let spec = sidestep::bench::BenchSpec::from_value(to_json(spec)?).map_err(|e| input_error(py, &e))?;
+fn _bench(
+    py: Python<'_>,
+    spec: &Bound<'_, PyAny>,
+    out: &str,
+    command: &str,
+) -> PyResult<Vec<String>> {
+    let spec =
+        sidestep::bench::BenchSpec::from_value(to_json(spec)?).map_err(|e| input_error(py, &e))?;
     let out = std::path::PathBuf::from(out);
     let result = py.detach(|| {
         let mut results = sidestep::bench::run(&spec, None, &mut |_| {})?;
