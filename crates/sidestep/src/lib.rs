@@ -15,7 +15,7 @@
 //! | [`solvers`] | `sidestep-solvers` | QP and NLP backends |
 //! | [`mpc`] | `sidestep-mpc` | the reference and the MPC forms |
 //! | [`sim`] | `sidestep-sim` | the closed-loop simulator |
-//! | [`bench`] | here | the benchmark report (`sidestep bench`) |
+//! | [`bench`](mod@bench) | here | the benchmark report (`sidestep bench`) |
 //!
 //! Plan a path, then track it with the linear MPC:
 //!
