@@ -300,6 +300,9 @@ pub struct BenchResults {
     /// The harvested LMPC QPs as data ([`qps`]), written to `qps/`.
     #[serde(skip)]
     pub qps: Vec<(String, Value)>,
+    /// Harvested ticks as SPEC §6 MPC files, written to `problems/`.
+    #[serde(skip)]
+    pub problems: Vec<(String, Value)>,
 }
 
 /// The versions of sidestep and of the third-party solvers it links.
@@ -337,6 +340,7 @@ pub fn run(
     let planners = plan::run(spec, progress);
     let fair = fair::compare(spec, &sets, progress);
     let qps = qps::export(&sets);
+    let problems = qps::problem_files(&sets);
     Ok(BenchResults {
         command: String::new(),
         date,
@@ -348,6 +352,7 @@ pub fn run(
         fair,
         seconds: t0.elapsed().as_secs_f64(),
         qps,
+        problems,
     })
 }
 

@@ -25,6 +25,31 @@ fn bounds(v: &[f64]) -> Vec<Option<f64>> {
         .collect()
 }
 
+/// At most this many MPC problem files per horizon, match and form.
+pub const FILES_PER_MATCH: usize = 10;
+
+/// `(file stem, SPEC §6 MPC file)` for the first [`FILES_PER_MATCH`]
+/// ticks of each sequence, in both forms: `loop-N<horizon>-s<seed>-t<tick>-<form>`
+/// (`sidestep mpc FILE` solves one again).
+pub(crate) fn problem_files(sets: &[Sequence]) -> Vec<(String, Value)> {
+    let mut out = Vec::new();
+    for s in sets {
+        for t in s.ticks.iter().take(FILES_PER_MATCH) {
+            for form in [Form::Linear, Form::Nonlinear] {
+                let name = format!(
+                    "loop-N{}-s{}-t{:05}-{}",
+                    s.horizon,
+                    s.seed,
+                    t.index,
+                    form.name()
+                );
+                out.push((name, s.problem(t, form).to_json()));
+            }
+        }
+    }
+    out
+}
+
 /// `(file stem, QP)` for the first [`PER_MATCH`] ticks of each sequence.
 pub(crate) fn export(sets: &[Sequence]) -> Vec<(String, Value)> {
     let mut out = Vec::new();

@@ -39,6 +39,10 @@ pub fn write(results: &BenchResults, dir: &Path) -> std::io::Result<Vec<PathBuf>
     for (name, qp) in &results.qps {
         put(&format!("qps/{name}.json"), &qp.to_string())?;
     }
+    std::fs::create_dir_all(dir.join("problems"))?;
+    for (name, file) in &results.problems {
+        put(&format!("problems/{name}.json"), &file.to_string())?;
+    }
     put("report.md", &markdown(results, &plots))?;
     put("report.html", &html(results, &plots))?;
     Ok(files)
