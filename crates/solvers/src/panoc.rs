@@ -3,7 +3,9 @@
 //! variable bounds by projection.
 
 use crate::{NlpProblem, NlpSettings, NlpSolution, NlpSolver, SolveStatus, SolverError};
-use optimization_engine::alm::{AlmCache, AlmOptimizer, AlmProblem, NO_MAPPING};
+use optimization_engine::alm::{
+    AlmCache, AlmFactory, AlmOptimizer, AlmProblem, NO_JACOBIAN_MAPPING, NO_MAPPING,
+};
 use optimization_engine::constraints::{Constraint, Rectangle};
 use optimization_engine::core::ExitStatus;
 use optimization_engine::panoc::PANOCCache;
@@ -16,6 +18,9 @@ use std::time::Instant;
 /// the same formulas; with the kept cache a warm solve allocates nothing.
 pub struct Panoc {
     settings: NlpSettings,
+    /// ψ and ∇ψ by optimization_engine's own `AlmFactory` instead of ours
+    /// ([`Panoc::with_factory`]).
+    factory: bool,
     cache: Option<(usize, usize, AlmCache)>,
     buffers: Buffers,
     solution: NlpSolution,
@@ -50,9 +55,26 @@ impl Panoc {
         settings.validate()?;
         Ok(Self {
             settings,
+            factory: false,
             cache: None,
             buffers: Buffers::default(),
             solution: NlpSolution::unsolved(),
+        })
+    }
+}
+
+impl Panoc {
+    /// The same solver with ψ and ∇ψ from optimization_engine's own
+    /// `AlmFactory`, as the crate's users write it: the reference the
+    /// benchmark times this backend against (the factory allocates on
+    /// every call).
+    ///
+    /// # Errors
+    /// Invalid settings.
+    pub fn with_factory(settings: NlpSettings) -> Result<Self, SolverError> {
+        Ok(Self {
+            factory: true,
+            ..Self::new(settings)?
         })
     }
 }
@@ -142,31 +164,46 @@ impl NlpSolver for Panoc {
                 .for_each(|(g, j)| *g += c * *j);
             Ok(())
         };
-        let alm = AlmProblem::new(
-            bounds,
-            Some(set_c),
-            Some(set_y),
-            psi,
-            d_psi,
-            Some(f1),
-            NO_MAPPING,
-            m,
-            0,
-        );
-        let mut optimizer = AlmOptimizer::new(cache, alm)
-            .with_delta_tolerance(tol)
-            .with_epsilon_tolerance(tol)
-            .with_max_outer_iterations((self.settings.max_iter as usize).min(60))
-            .with_max_inner_iterations(2000)
-            .with_initial_penalty(100.0)
-            .with_penalty_update_factor(2.0);
-        if let Some(limit) = self.settings.time_limit {
-            optimizer = optimizer.with_max_duration(limit);
-        }
         let z = &mut b.z;
         z.clear();
         z.extend(z0.iter().enumerate().map(|(i, &v)| v.clamp(zl[i], zu[i])));
-        let result = optimizer.solve(z);
+        let limits = (tol, self.settings.max_iter, self.settings.time_limit);
+        let result = if self.factory {
+            let f = |u: &[f64], cost: &mut f64| {
+                *cost = problem.cost(u);
+                Ok(())
+            };
+            let df = |u: &[f64], g: &mut [f64]| {
+                problem.gradient(u, g);
+                Ok(())
+            };
+            let jf1t = |u: &[f64], d: &[f64], res: &mut [f64]| {
+                jt(u, d, res);
+                Ok(())
+            };
+            let factory = AlmFactory::new(
+                f,
+                df,
+                Some(f1),
+                Some(jf1t),
+                NO_MAPPING,
+                NO_JACOBIAN_MAPPING,
+                Some(Rectangle::new(Some(cl), Some(cu))),
+                0,
+            );
+            optimise(
+                cache,
+                (bounds, set_c, set_y),
+                |u: &[f64], xi: &[f64], cost: &mut f64| factory.psi(u, xi, cost),
+                |u: &[f64], xi: &[f64], g: &mut [f64]| factory.d_psi(u, xi, g),
+                f1,
+                m,
+                limits,
+                z,
+            )
+        } else {
+            optimise(cache, (bounds, set_c, set_y), psi, d_psi, f1, m, limits, z)
+        };
         let s = &mut self.solution;
         match result {
             Ok(status) => {
@@ -193,4 +230,47 @@ impl NlpSolver for Panoc {
         s.solve_time = t0.elapsed();
         Ok(&self.solution)
     }
+}
+
+/// optimization_engine's ALM over PANOC on `psi` and `d_psi` with the
+/// backend's tolerances, iteration limits, penalty schedule and time limit,
+/// from `z` (overwritten with the answer).
+#[allow(clippy::too_many_arguments)]
+fn optimise<'a, Psi, DPsi, F1>(
+    cache: &mut AlmCache,
+    (bounds, set_c, set_y): (Rectangle<'a>, Rectangle<'a>, Rectangle<'a>),
+    psi: Psi,
+    d_psi: DPsi,
+    f1: F1,
+    m: usize,
+    (tol, max_iter, time_limit): (f64, u32, Option<std::time::Duration>),
+    z: &mut [f64],
+) -> Result<optimization_engine::alm::AlmOptimizerStatus, optimization_engine::SolverError>
+where
+    Psi: Fn(&[f64], &[f64], &mut f64) -> optimization_engine::FunctionCallResult,
+    DPsi: Fn(&[f64], &[f64], &mut [f64]) -> optimization_engine::FunctionCallResult,
+    F1: Fn(&[f64], &mut [f64]) -> optimization_engine::FunctionCallResult,
+{
+    let alm = AlmProblem::new(
+        bounds,
+        Some(set_c),
+        Some(set_y),
+        psi,
+        d_psi,
+        Some(f1),
+        NO_MAPPING,
+        m,
+        0,
+    );
+    let mut optimizer = AlmOptimizer::new(cache, alm)
+        .with_delta_tolerance(tol)
+        .with_epsilon_tolerance(tol)
+        .with_max_outer_iterations((max_iter as usize).min(60))
+        .with_max_inner_iterations(2000)
+        .with_initial_penalty(100.0)
+        .with_penalty_update_factor(2.0);
+    if let Some(limit) = time_limit {
+        optimizer = optimizer.with_max_duration(limit);
+    }
+    optimizer.solve(z)
 }

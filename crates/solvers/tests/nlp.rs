@@ -94,6 +94,34 @@ fn panoc_solves_the_disc_problem() {
     );
 }
 
+/// ψ and ∇ψ written here and optimization_engine's own `AlmFactory` are
+/// the same functions: the two take the same path to the same answer, and
+/// only the factory allocates in its calls.
+#[test]
+fn panoc_with_the_crates_own_factory_is_the_same_solver() {
+    let settings = NlpSettings {
+        tolerance: 1e-8,
+        ..NlpSettings::default()
+    };
+    let mut ours = Panoc::new(settings).unwrap();
+    let mut theirs = Panoc::with_factory(settings).unwrap();
+    let a = ours.solve(&Disc, &[0.5, -0.5]).unwrap().clone();
+    let b = theirs.solve(&Disc, &[0.5, -0.5]).unwrap().clone();
+    assert_eq!(
+        (a.iterations, a.qp_iterations),
+        (b.iterations, b.qp_iterations)
+    );
+    for (x, y) in a.z.iter().zip(&b.z) {
+        assert!((x - y).abs() < 1e-12, "{:?} against {:?}", a.z, b.z);
+    }
+    let before = allocations();
+    theirs.solve(&Disc, &[0.5, -0.5]).unwrap();
+    let factory = allocations() - before;
+    let before = allocations();
+    ours.solve(&Disc, &[0.5, -0.5]).unwrap();
+    assert!(factory > 10 * (allocations() - before), "{factory}");
+}
+
 /// A warm PANOC solve allocates nothing on our side; inside
 /// optimization_engine 0.12, where its API cannot reach, twice per solve
 /// and twice per outer (ALM) iteration: `PANOCCache::set_akkt_tolerance`

@@ -9,10 +9,13 @@
 //! state it (rows with no finite side left out), the library's default
 //! settings with the backend's tolerances, and only its `solve()` timed —
 //! a stricter reference than the library's Python package, which adds the
-//! interpreter's overhead to the same Rust or C solve. Each side is the
-//! median of [`REPEATS`] runs. PANOC and IPOPT solve our NLP through
-//! their own APIs with our callbacks: there is no wrapper-free interface
-//! to compare them with, so they are not in the table.
+//! interpreter's overhead to the same Rust or C solve. PANOC's reference is
+//! optimization_engine's own `AlmFactory` for the augmented Lagrangian's ψ
+//! and ∇ψ (what the crate's users write), against ours on kept buffers,
+//! each the whole NMPC tick on the same condensed NLP from the same start
+//! ([`sidestep_solvers::Panoc::with_factory`]). Each side is the median of
+//! [`REPEATS`] runs. IPOPT's comparison, through CasADi, is a Python
+//! script (`benches/fair/ipopt_casadi.py`) that adds its rows to a report.
 
 use super::mpc::Sequence;
 use super::{BenchSpec, Progress, quantile};
@@ -61,6 +64,9 @@ pub(crate) fn compare(
     if spec.backends.contains(&Backend::OSQP) {
         candidates.push((Backend::OSQP, "OSQP's Problem::solve"));
     }
+    if spec.backends.contains(&Backend::PANOC) {
+        candidates.push((Backend::PANOC, "optimization_engine's AlmFactory"));
+    }
     let mut rows = Vec::new();
     let total = (candidates.len() * spec.horizons.len()) as u64;
     let mut done = 0;
@@ -83,7 +89,7 @@ pub(crate) fn compare(
 fn one(backend: Backend, reference: &'static str, n: usize, sets: &[Sequence]) -> Option<FairRow> {
     let settings = match backend {
         Backend::Linear { settings, .. } => settings,
-        Backend::Nonlinear { .. } => return None,
+        Backend::Nonlinear { .. } => return panoc(reference, n, sets),
     };
     let mut ours_all = Vec::new();
     let mut ref_all = Vec::new();
@@ -135,6 +141,71 @@ fn one(backend: Backend, reference: &'static str, n: usize, sets: &[Sequence]) -
     }
     Some(FairRow {
         backend: backend.name(),
+        reference,
+        horizon: n,
+        problems: ratios.len(),
+        ours_us: quantile(&mut ours_all, 0.5),
+        reference_us: quantile(&mut ref_all, 0.5),
+        ratio: quantile(&mut ratios, 0.5),
+        max_input_difference: max_du,
+    })
+}
+
+/// PANOC with our ψ and ∇ψ against optimization_engine's `AlmFactory`:
+/// the same NMPC, NLP and first guess around either.
+fn panoc(reference: &'static str, n: usize, sets: &[Sequence]) -> Option<FairRow> {
+    use sidestep_mpc::{FirstGuess, Formulation, NonlinearMpc, PANOC_MPC};
+    use sidestep_solvers::Panoc;
+    let mut ours_all = Vec::new();
+    let mut ref_all = Vec::new();
+    let mut ratios = Vec::new();
+    let mut max_du = 0.0f64;
+    let ticks = sets
+        .iter()
+        .filter(|s| s.horizon == n)
+        .flat_map(|s| s.ticks.iter().map(move |t| (s, t)))
+        .take(PROBLEMS / 2);
+    for (s, t) in ticks {
+        let p = s.problem(t, Form::Nonlinear);
+        let mut times = [Vec::new(), Vec::new()];
+        let mut inputs = [Vec::new(), Vec::new()];
+        for _ in 0..REPEATS {
+            for (side, factory) in [false, true].into_iter().enumerate() {
+                let robot = p.model.build(p.radius).ok()?;
+                let solver = if factory {
+                    Panoc::with_factory(PANOC_MPC)
+                } else {
+                    Panoc::new(PANOC_MPC)
+                }
+                .ok()?;
+                let mut mpc = NonlinearMpc::new(
+                    robot,
+                    p.settings.clone(),
+                    solver,
+                    Formulation::Condensed,
+                    FirstGuess::Lmpc,
+                )
+                .ok()?;
+                let t0 = Instant::now();
+                let sol = mpc.solve(&p.x0, &p.reference, &p.obstacles).ok()?;
+                times[side].push(t0.elapsed().as_secs_f64() * 1e6);
+                inputs[side] = sol.u.clone();
+            }
+        }
+        for (a, b) in inputs[0].iter().zip(&inputs[1]) {
+            max_du = max_du.max((a - b).abs());
+        }
+        let [mut ours, mut theirs] = times;
+        let (o, r) = (quantile(&mut ours, 0.5), quantile(&mut theirs, 0.5));
+        ours_all.push(o);
+        ref_all.push(r);
+        ratios.push(o / r);
+    }
+    if ratios.is_empty() {
+        return None;
+    }
+    Some(FairRow {
+        backend: "panoc",
         reference,
         horizon: n,
         problems: ratios.len(),

@@ -237,12 +237,13 @@ fn sections(results: &BenchResults) -> Vec<(String, String, Vec<Table>)> {
     };
     out.push((
         "Fair wrappers".into(),
-        "Each third-party QP backend's whole cold tick (assembly, the values handed over, the \
-         solve, the answer read back) against the library's own `solve()` alone on the same QP \
-         (stated without rows that have no finite side, the library's defaults with the \
-         backend's tolerances), medians of 5 runs each. PANOC and IPOPT solve our NLP through \
-         their own APIs with our callbacks; there is no wrapper-free interface to time them \
-         against."
+        "Clarabel and OSQP: the backend's whole cold tick (assembly, the values handed over, \
+         the solve, the answer read back) against the library's own `solve()` alone on the same \
+         QP (stated without rows that have no finite side, the library's defaults with the \
+         backend's tolerances). PANOC: the NMPC tick with our augmented Lagrangian ψ and ∇ψ \
+         against the same tick with optimization_engine's own AlmFactory. Medians of 5 runs \
+         each; a ratio below 1 is faster than the reference. IPOPT through CasADi: \
+         `benches/fair/ipopt_casadi.py` adds its rows below."
             .into(),
         vec![fair],
     ));
