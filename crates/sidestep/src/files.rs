@@ -770,7 +770,11 @@ impl MpcProblem {
             rho: f.rho,
             bounds,
             obstacle_range: f.obstacle_range.unwrap_or(3.0),
-            max_obstacles: obstacles.len().max(8),
+            // One row slot per obstacle of the file (at least one): a file
+            // is one problem, and unused slots are rows every solver pays
+            // for (IPOPT: 240 against 140 inequality rows on an N = 20 tick
+            // with three opponents and a field).
+            max_obstacles: obstacles.len().max(1),
             warm_start: sidestep_mpc::WarmStart::Shift,
             boundary,
         };
