@@ -12,13 +12,24 @@ IPOPT's defaults with tol 1e-8 and at most 3000 iterations; each side is
 timed three times, the median kept: ours the backend's solve
 (`solve_time_us`, setup excluded), CasADi's the call of its `nlpsol`
 (built once, not timed). The J of both must agree (the same problem, the
-same local optimum); the rows go into `results.json`'s `fair` list, a
-section of `report.md` and `report.html`, and `fair-ipopt.json`.
+same local optimum).
+
+Two IPOPT builds meet here: the one the backend links (the system's
+libipopt) and the one CasADi bundles (a newer IPOPT with its own MUMPS and
+OpenBLAS). So ours runs twice: on the system's library, and on CasADi's —
+the backend's C calls are IPOPT's stable C interface, so the binary runs on
+CasADi's libipopt through a soname link (LD_LIBRARY_PATH), and that row
+compares the wrappers alone, on one IPOPT build. The rows go into
+`results.json`'s `fair` list, a section of `report.md` and `report.html`,
+and `fair-ipopt.json`.
 """
 
 import json
 import math
+import os
 import pathlib
+import re
+import tempfile
 import statistics
 import subprocess
 import sys
@@ -154,6 +165,44 @@ def nlp(doc):
     return solver, dict(x0=guess, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg), n
 
 
+def ipopt_version(binary, problem, env):
+    """The IPOPT version `binary` runs with (its banner, via an ipopt.opt)."""
+    with tempfile.TemporaryDirectory() as d:
+        pathlib.Path(d, "ipopt.opt").write_text("print_level 5\n")
+        out = subprocess.run(
+            [binary, "mpc", str(problem), "--solver", "ipopt"],
+            capture_output=True, text=True, cwd=d, env=env, check=False,
+        ).stdout
+    m = re.search(r"Ipopt version ([0-9.]+)", out)
+    return m.group(1) if m else "unknown"
+
+
+def casadi_ipopt_env():
+    """An environment whose loader finds CasADi's libipopt under the
+    backend's soname."""
+    lib = pathlib.Path(ca.__file__).parent
+    links = pathlib.Path(tempfile.mkdtemp())
+    (links / "libipopt.so.1").symlink_to((lib / "libipopt.so.3").resolve())
+    env = dict(os.environ)
+    env["LD_LIBRARY_PATH"] = f"{links}:{lib}:" + env.get("LD_LIBRARY_PATH", "")
+    full = sorted(p.name for p in lib.glob("libipopt.so.3.*"))
+    version = re.search(r"libipopt\.so\.([0-9.]+)$", full[-1]) if full else None
+    return env, version.group(1) if version else "unknown"
+
+
+def ours(binary, f, env):
+    times, J = [], None
+    for _ in range(3):
+        out = subprocess.run(
+            [binary, "mpc", str(f), "--solver", "ipopt", "--json"],
+            capture_output=True, text=True, check=False, env=env,
+        )
+        res = json.loads(out.stdout)
+        times.append(res["solve_time_us"])
+        J = res["objective"]
+    return statistics.median(times), J
+
+
 def main():
     report = pathlib.Path(sys.argv[1])
     binary = sys.argv[2]
@@ -162,9 +211,18 @@ def main():
     for f in sorted((report / "problems").glob("*-nonlinear.json")):
         doc = json.loads(f.read_text())
         by_n.setdefault(len(doc["reference"]["u"]), []).append((f, doc))
+    if not by_n:
+        sys.exit(f"no nonlinear problems in {report / 'problems'}")
+    shared_env, casadi_ipopt = casadi_ipopt_env()
+    first = next(iter(by_n.values()))[0][0]
+    system = ipopt_version(binary, first, dict(os.environ))
+    sides = [
+        (f"system IPOPT {system}", dict(os.environ)),
+        (f"CasADi's IPOPT {casadi_ipopt}", shared_env),
+    ]
     rows = []
     for n, files in sorted(by_n.items()):
-        ours, theirs, ratios, agree = [], [], [], 0
+        stats = {label: ([], [], 0) for label, _ in sides}
         for f, doc in files[:per]:
             solver, args, _ = nlp(doc)
             t, J = [], None
@@ -173,32 +231,28 @@ def main():
                 sol = solver(**args)
                 t.append((time.perf_counter() - t0) * 1e6)
                 J = float(sol["f"])
-            o, Jo = [], None
-            for _ in range(3):
-                out = subprocess.run(
-                    [binary, "mpc", str(f), "--solver", "ipopt", "--json"],
-                    capture_output=True, text=True, check=False,
-                )
-                res = json.loads(out.stdout)
-                o.append(res["solve_time_us"])
-                Jo = res["objective"]
-            mo, mt = statistics.median(o), statistics.median(t)
-            ours.append(mo)
-            theirs.append(mt)
-            ratios.append(mo / mt)
-            agree += abs(Jo - J) <= 1e-6 * max(1.0, abs(J))
-        rows.append({
-            "backend": "ipopt",
-            "reference": f"IPOPT through CasADi {ca.__version__} (nlpsol call)",
-            "horizon": n,
-            "problems": len(ratios),
-            "ours_us": statistics.median(ours),
-            "reference_us": statistics.median(theirs),
-            "ratio": statistics.median(ratios),
-            "same_j": agree / len(ratios),
-        })
-        print(f"ipopt N = {n}: ours / CasADi = {rows[-1]['ratio']:.2f}, "
-              f"J agrees on {agree}/{len(ratios)}")
+            mt = statistics.median(t)
+            for label, env in sides:
+                mo, Jo = ours(binary, f, env)
+                o, r, agree = stats[label]
+                o.append(mo)
+                r.append(mt)
+                stats[label] = (o, r, agree + (abs(Jo - J) <= 1e-6 * max(1.0, abs(J))))
+        for label, _ in sides:
+            o, r, agree = stats[label]
+            ratios = [a / b for a, b in zip(o, r)]
+            rows.append({
+                "backend": f"ipopt ({label})",
+                "reference": f"IPOPT {casadi_ipopt} through CasADi {ca.__version__} (nlpsol call)",
+                "horizon": n,
+                "problems": len(ratios),
+                "ours_us": statistics.median(o),
+                "reference_us": statistics.median(r),
+                "ratio": statistics.median(ratios),
+                "same_j": agree / len(ratios),
+            })
+            print(f"{rows[-1]['backend']} N = {n}: ours / CasADi = {rows[-1]['ratio']:.2f}, "
+                  f"J agrees on {agree}/{len(ratios)}")
     (report / "fair-ipopt.json").write_text(json.dumps(rows, indent=1))
     results = json.loads((report / "results.json").read_text())
     results["fair"] += rows

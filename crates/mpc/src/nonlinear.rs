@@ -473,15 +473,26 @@ impl NlpProblem for Nmpc<'_> {
     }
 
     fn jacobian_pattern(&self) -> Vec<(usize, usize)> {
+        // Dynamics rows: X_{k+1}, then X_k (k ≥ 1) and u_k where the
+        // model's structure has a non-zero; disc rows: p_k and δ.
         let lay = self.lay;
+        let st = self.model.structure().jacobian;
         let mut p = Vec::new();
         for k in 0..lay.n {
             for i in 0..3 {
                 p.push((3 * k + i, lay.x(k + 1) + i));
                 if k >= 1 {
-                    p.extend((0..3).map(|c| (3 * k + i, lay.x(k) + c)));
+                    p.extend(
+                        (0..3)
+                            .filter(|&c| st[i][c])
+                            .map(|c| (3 * k + i, lay.x(k) + c)),
+                    );
                 }
-                p.extend((0..lay.m).map(|c| (3 * k + i, lay.u(k) + c)));
+                p.extend(
+                    (0..lay.m)
+                        .filter(|&c| st[i][3 + c])
+                        .map(|c| (3 * k + i, lay.u(k) + c)),
+                );
             }
         }
         let n3 = 3 * lay.n;
@@ -495,13 +506,18 @@ impl NlpProblem for Nmpc<'_> {
     }
 
     fn jacobian_len(&self) -> usize {
-        // Dynamics rows: X_{k+1}, X_k (k ≥ 1) and u_k; disc rows: p_k and δ.
         let lay = self.lay;
-        3 * lay.n * (1 + lay.m) + 9 * (lay.n - 1) + 3 * lay.n * lay.k
+        let st = self.model.structure().jacobian;
+        let a: usize = (0..3).map(|i| (0..3).filter(|&c| st[i][c]).count()).sum();
+        let b: usize = (0..3)
+            .map(|i| (0..lay.m).filter(|&c| st[i][3 + c]).count())
+            .sum();
+        3 * lay.n + a * (lay.n - 1) + b * lay.n + 3 * lay.n * lay.k
     }
 
     fn jacobian_values(&self, z: &[f64], v: &mut [f64]) {
         let lay = self.lay;
+        let st = self.model.structure().jacobian;
         let mut t = 0;
         let mut put = |x: f64| {
             v[t] = x;
@@ -513,11 +529,11 @@ impl NlpProblem for Nmpc<'_> {
             for i in 0..3 {
                 put(1.0);
                 if k >= 1 {
-                    for c in 0..3 {
+                    for c in (0..3).filter(|&c| st[i][c]) {
                         put(-a[(i, c)]);
                     }
                 }
-                for c in 0..lay.m {
+                for c in (0..lay.m).filter(|&c| st[i][3 + c]) {
                     put(-b[(i, c)]);
                 }
             }
@@ -542,13 +558,19 @@ impl NlpProblem for Nmpc<'_> {
     }
 
     fn hessian_pattern(&self) -> Vec<(usize, usize)> {
+        // Each stage's block, where the model's curvature couples two of
+        // its variables (the cost and the discs add only diagonals, so the
+        // block's positive semi-definite projection keeps that structure).
         let lay = self.lay;
+        let coupled = stage_coupling(self.model);
         let mut p = Vec::new();
         for k in 0..=lay.n {
-            let vars = stage_vars(lay, k);
+            let (vars, local) = stage_vars(lay, k);
             for a in 0..vars.len() {
                 for b in a..vars.len() {
-                    p.push((vars[a].min(vars[b]), vars[a].max(vars[b])));
+                    if coupled[local[a]][local[b]] {
+                        p.push((vars[a].min(vars[b]), vars[a].max(vars[b])));
+                    }
                 }
             }
         }
@@ -559,6 +581,7 @@ impl NlpProblem for Nmpc<'_> {
     fn hessian_values(&self, z: &[f64], y: &[f64], v: &mut [f64]) {
         let lay = self.lay;
         let (m, dt) = (lay.m, self.settings.dt);
+        let coupled = stage_coupling(self.model);
         let n3 = 3 * lay.n;
         let mut t = 0;
         // A 6 × 6 block (3 + m ≤ 6): nothing allocates.
@@ -606,8 +629,10 @@ impl NlpProblem for Nmpc<'_> {
             let psd = project_psd6(&block, lo, d);
             for a in 0..d {
                 for b in a..d {
-                    v[t] = psd[(a, b)];
-                    t += 1;
+                    if coupled[lo + a][lo + b] {
+                        v[t] = psd[(a, b)];
+                        t += 1;
+                    }
                 }
             }
         }
@@ -619,15 +644,45 @@ impl NlpProblem for Nmpc<'_> {
 }
 
 /// Global indices of stage `k`'s variables: `X_k` (k ≥ 1), then `u_k` (k < N).
-fn stage_vars(lay: Layout, k: usize) -> Vec<usize> {
-    let mut v = Vec::new();
+fn stage_vars(lay: Layout, k: usize) -> (Vec<usize>, Vec<usize>) {
+    let (mut v, mut local) = (Vec::new(), Vec::new());
     if k >= 1 {
         v.extend(lay.x(k)..lay.x(k) + 3);
+        local.extend(0..3);
     }
     if k < lay.n {
         v.extend(lay.u(k)..lay.u(k) + lay.m);
+        local.extend(3..3 + lay.m);
     }
-    v
+    (v, local)
+}
+
+/// Which pairs of a stage's variables `(X, u)` (local indices, as in the
+/// model's [`sidestep_robot::Structure`]) share a connected component of
+/// the curvature's graph: the pairs a stage's Hessian block can couple.
+fn stage_coupling(model: &dyn RobotModel) -> [[bool; 6]; 6] {
+    let c = model.structure().curvature;
+    let mut component: [usize; 6] = [0, 1, 2, 3, 4, 5];
+    // Union of every coupled pair, by relabelling (six variables).
+    for a in 0..6 {
+        for b in 0..6 {
+            if c[a][b] && component[a] != component[b] {
+                let (from, to) = (component[b], component[a]);
+                for x in &mut component {
+                    if *x == from {
+                        *x = to;
+                    }
+                }
+            }
+        }
+    }
+    let mut out = [[false; 6]; 6];
+    for a in 0..6 {
+        for b in 0..6 {
+            out[a][b] = component[a] == component[b];
+        }
+    }
+    out
 }
 
 /// The symmetric `d × d` block of `h` at `(lo, lo)` made positive

@@ -159,6 +159,57 @@ impl Bounds {
     }
 }
 
+/// Which derivatives of a model's `f_d` can be non-zero, over the
+/// variables `v = (X, u)` (state first, then the inputs; `3 + MAX_INPUTS`
+/// columns, those past `3 + input_dim` unused): `jacobian[i][j]` for
+/// `∂f_d,i/∂v_j`, `curvature[a][b]` for `∂²f_d,i/∂v_a∂v_b` of any `i`. The
+/// sparse NMPC leaves the others out of its Jacobian and Hessian. A
+/// structure that says "maybe" everywhere ([`Structure::dense`], the
+/// default) is right for any model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Structure {
+    /// Structural non-zeros of `[A B]`.
+    pub jacobian: [[bool; STATE_DIM + MAX_INPUTS]; STATE_DIM],
+    /// Structural non-zeros of the curvature `∇²f_d,i`, symmetric.
+    pub curvature: [[bool; STATE_DIM + MAX_INPUTS]; STATE_DIM + MAX_INPUTS],
+}
+
+impl Structure {
+    /// Every derivative may be non-zero.
+    #[must_use]
+    pub fn dense() -> Self {
+        Self {
+            jacobian: [[true; STATE_DIM + MAX_INPUTS]; STATE_DIM],
+            curvature: [[true; STATE_DIM + MAX_INPUTS]; STATE_DIM + MAX_INPUTS],
+        }
+    }
+
+    /// `X⁺ = X + Rot(θ) B u dt`-type kinematics: each position row depends
+    /// on itself, θ and `planar` inputs, θ on itself and `turn`; the
+    /// curvature couples θ with θ and with the `planar` inputs.
+    fn kinematic(planar: &[usize], turn: usize) -> Self {
+        let mut s = Self {
+            jacobian: [[false; STATE_DIM + MAX_INPUTS]; STATE_DIM],
+            curvature: [[false; STATE_DIM + MAX_INPUTS]; STATE_DIM + MAX_INPUTS],
+        };
+        for i in 0..2 {
+            s.jacobian[i][i] = true;
+            s.jacobian[i][2] = true;
+            for &u in planar {
+                s.jacobian[i][STATE_DIM + u] = true;
+            }
+        }
+        s.jacobian[2][2] = true;
+        s.jacobian[2][STATE_DIM + turn] = true;
+        s.curvature[2][2] = true;
+        for &u in planar {
+            s.curvature[2][STATE_DIM + u] = true;
+            s.curvature[STATE_DIM + u][2] = true;
+        }
+        s
+    }
+}
+
 /// A robot's discrete kinematics over the state `X = (x, y, θ)`.
 ///
 /// Implementations must be cheap and allocation-free: the MPC calls them for
@@ -182,6 +233,12 @@ pub trait RobotModel: Send + Sync {
     /// `A = ∂f_d/∂X` (3 × 3) and `B = ∂f_d/∂u` (3 × [`MAX_INPUTS`], the
     /// columns past `input_dim` zero) at `(x, u)`.
     fn jacobians(&self, x: &State, u: &[f64], dt: f64) -> (Matrix3<f64>, Matrix3<f64>);
+
+    /// Which derivatives of `f_d` can be non-zero ([`Structure`]); the
+    /// default says all may be.
+    fn structure(&self) -> Structure {
+        Structure::dense()
+    }
 
     /// `Σ_i w_i ∇²f_d,i(x, u)` over `v = (X, u)`, in the top-left
     /// `(3 + input_dim)` square of a 6 × 6 matrix (zero elsewhere): the
@@ -315,6 +372,9 @@ impl RobotModel for Humanoid {
         (a, b)
     }
     /// Analytic: only θ couples, with itself and with `v_x`, `v_y`.
+    fn structure(&self) -> Structure {
+        Structure::kinematic(&[0, 1], 2)
+    }
     fn weighted_hessian(&self, x: &State, u: &[f64], dt: f64, w: &[f64; 3]) -> Matrix6<f64> {
         let (s, c) = x[2].sin_cos();
         let mut out = Matrix6::zeros();
@@ -361,6 +421,9 @@ impl RobotModel for Unicycle {
         (a, b)
     }
     /// Analytic: only θ couples, with itself and with `v`.
+    fn structure(&self) -> Structure {
+        Structure::kinematic(&[0], 1)
+    }
     fn weighted_hessian(&self, x: &State, u: &[f64], dt: f64, w: &[f64; 3]) -> Matrix6<f64> {
         let (s, c) = x[2].sin_cos();
         let mut out = Matrix6::zeros();
@@ -465,6 +528,49 @@ mod tests {
         assert!((h[(2, 3)] + s * dt).abs() < 1e-7 && (h[(3, 2)] + s * dt).abs() < 1e-7);
         assert!((h[(2, 4)] + c * dt).abs() < 1e-7);
         assert!(h[(0, 0)].abs() < 1e-9 && h[(3, 3)].abs() < 1e-9);
+    }
+
+    /// Every derivative a model's structure leaves out is zero, at random
+    /// points (SplitMix-style seeds): the Jacobians and the curvature of
+    /// each state row.
+    #[test]
+    fn the_structures_cover_every_non_zero_derivative() {
+        let models: [&dyn RobotModel; 2] = [&Humanoid::new(), &Unicycle::new()];
+        for model in models {
+            let st = model.structure();
+            let m = model.input_dim();
+            let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+            let mut next = || {
+                seed = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+                (seed >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+            };
+            let mut seen = Structure::dense();
+            seen.jacobian = [[false; 6]; 3];
+            seen.curvature = [[false; 6]; 6];
+            for _ in 0..50 {
+                let x = [next(), next(), next() * 3.0];
+                let u: Vec<f64> = (0..m).map(|_| next()).collect();
+                let (a, b) = model.jacobians(&x, &u, 0.25);
+                for i in 0..3 {
+                    for j in 0..3 + m {
+                        let v = if j < 3 { a[(i, j)] } else { b[(i, j - 3)] };
+                        seen.jacobian[i][j] |= v != 0.0;
+                    }
+                    let mut w = [0.0; 3];
+                    w[i] = 1.0;
+                    let h = model.weighted_hessian(&x, &u, 0.25, &w);
+                    for a in 0..3 + m {
+                        for b in 0..3 + m {
+                            seen.curvature[a][b] |= h[(a, b)] != 0.0;
+                        }
+                    }
+                }
+            }
+            // What is seen is in the structure, and the structure is tight.
+            assert_eq!(seen, st, "{}", model.name());
+        }
+        let dense = FdOnly(Humanoid::new()).structure();
+        assert_eq!(dense, Structure::dense());
     }
 
     /// A model that keeps the trait's finite-difference `weighted_hessian`.

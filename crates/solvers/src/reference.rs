@@ -115,10 +115,11 @@ pub fn clarabel(problem: &QpProblem, settings: &QpSettings) -> ReferenceSolve {
     }
 }
 
-/// OSQP (the C library of the `osqp` crate, 0.6) as its users call it:
-/// `Problem::new(P, q, A, l, u)` with OSQP's defaults but the tolerances,
-/// iteration limit and polishing of `settings` and the backend; then
-/// `solve()`, cold.
+/// OSQP (the C library of the `osqp` crate, 0.6) as a control loop's
+/// users call it: `Problem::new(P, q, A, l, u)` once (not timed), with
+/// OSQP's defaults but the tolerances, iteration limit and polishing of
+/// `settings` and the backend; then, timed, the tick's update of A, q and
+/// the bounds (OSQP refactors its KKT matrix on a new A) and `solve()`.
 #[cfg(feature = "osqp")]
 #[must_use]
 pub fn osqp(problem: &QpProblem, settings: &QpSettings) -> ReferenceSolve {
@@ -144,6 +145,15 @@ pub fn osqp(problem: &QpProblem, settings: &QpSettings) -> ReferenceSolve {
         };
     };
     let t0 = Instant::now();
+    solver.update_A(csc(
+        m,
+        n,
+        &problem.a.colptr,
+        &problem.a.rowval,
+        &problem.a.nzval,
+    ));
+    solver.update_lin_cost(&problem.q);
+    solver.update_bounds(&l, &u);
     let result = solver.solve();
     let time = t0.elapsed();
     let (status, x) = match result {

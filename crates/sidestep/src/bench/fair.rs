@@ -7,7 +7,9 @@
 //! solution back. The reference is the library alone
 //! ([`sidestep_solvers::reference`]): the same QP stated as its users
 //! state it (rows with no finite side left out), the library's default
-//! settings with the backend's tolerances, and only its `solve()` timed —
+//! settings with the backend's tolerances, and only its `solve()` timed
+//! (OSQP: the tick's update of A, q and bounds and `solve()`, since OSQP
+//! factors at setup and again on a new A) —
 //! a stricter reference than the library's Python package, which adds the
 //! interpreter's overhead to the same Rust or C solve. PANOC's reference is
 //! optimization_engine's own `AlmFactory` for the augmented Lagrangian's ψ
@@ -62,7 +64,7 @@ pub(crate) fn compare(
     }
     #[cfg(feature = "osqp")]
     if spec.backends.contains(&Backend::OSQP) {
-        candidates.push((Backend::OSQP, "OSQP's Problem::solve"));
+        candidates.push((Backend::OSQP, "OSQP's update_A, q, bounds + solve"));
     }
     if spec.backends.contains(&Backend::PANOC) {
         candidates.push((Backend::PANOC, "optimization_engine's AlmFactory"));
