@@ -9,9 +9,9 @@ field and zones) in CasADi, solves it with CasADi's IPOPT from the
 reference (as the backend starts a cold solve), and runs `SIDESTEP_BIN mpc
 FILE --solver ipopt --json` (a build with the `ipopt` feature). Both use
 IPOPT's defaults with tol 1e-8 and at most 3000 iterations; each side is
-timed three times, the median kept: ours the backend's solve
-(`solve_time_us`, setup excluded), CasADi's the call of its `nlpsol`
-(built once, not timed). The J of both must agree (the same problem, the
+timed five times in one process, the median kept: ours the backend's
+solve (`sidestep mpc --repeat 5`, a fresh tracker each, setup excluded),
+CasADi's the call of its `nlpsol` (built once, not timed). The J of both must agree (the same problem, the
 same local optimum).
 
 Two IPOPT builds meet here: the one the backend links (the system's
@@ -191,16 +191,14 @@ def casadi_ipopt_env():
 
 
 def ours(binary, f, env):
-    times, J = [], None
-    for _ in range(3):
-        out = subprocess.run(
-            [binary, "mpc", str(f), "--solver", "ipopt", "--json"],
-            capture_output=True, text=True, check=False, env=env,
-        )
-        res = json.loads(out.stdout)
-        times.append(res["solve_time_us"])
-        J = res["objective"]
-    return statistics.median(times), J
+    """The backend's median of 5 cold solves in one process (as CasADi's
+    side runs in one): `sidestep mpc --repeat 5`."""
+    out = subprocess.run(
+        [binary, "mpc", str(f), "--solver", "ipopt", "--json", "--repeat", "5"],
+        capture_output=True, text=True, check=False, env=env,
+    )
+    res = json.loads(out.stdout)
+    return res["solve_time_us"], res["objective"]
 
 
 def main():
@@ -226,7 +224,7 @@ def main():
         for f, doc in files[:per]:
             solver, args, _ = nlp(doc)
             t, J = [], None
-            for _ in range(3):
+            for _ in range(5):
                 t0 = time.perf_counter()
                 sol = solver(**args)
                 t.append((time.perf_counter() - t0) * 1e6)
@@ -255,7 +253,8 @@ def main():
                   f"J agrees on {agree}/{len(ratios)}")
     (report / "fair-ipopt.json").write_text(json.dumps(rows, indent=1))
     results = json.loads((report / "results.json").read_text())
-    results["fair"] += rows
+    # A second run replaces the first's rows.
+    results["fair"] = [r for r in results["fair"] if not r["backend"].startswith("ipopt")] + rows
     (report / "results.json").write_text(json.dumps(results, indent=1))
     head = "| backend | reference | N | problems | ours (median) | reference (median) | ours / reference | same J |"
     md = ["", "## Fair wrappers: IPOPT", "", head, "|---|---|---|---|---|---|---|---|"]

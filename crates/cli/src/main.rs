@@ -190,6 +190,11 @@ enum Command {
         /// Draw the reference, the prediction and the obstacles to this SVG file.
         #[arg(long, value_name = "OUT")]
         svg: Option<PathBuf>,
+        /// Solve this many times, each with a fresh tracker, and report the
+        /// median time (the first solve of a process also pays for loading
+        /// the solver's code).
+        #[arg(long, value_name = "K", default_value_t = 1)]
+        repeat: usize,
     },
     /// Run the ROS 2 node (DDS domain 0): odometry, goal and opponents in;
     /// cmd_vel, plan, horizon and diagnostics out, at the control rate;
@@ -325,7 +330,8 @@ fn main() -> ExitCode {
             json,
             solver,
             svg,
-        } => mpc::run(&file, json, solver.as_deref(), svg.as_deref()),
+            repeat,
+        } => mpc::run(&file, json, solver.as_deref(), svg.as_deref(), repeat),
         Command::Demo {
             out,
             mcap,

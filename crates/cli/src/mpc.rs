@@ -11,13 +11,27 @@ pub fn run(
     json: bool,
     solver: Option<&str>,
     svg: Option<&std::path::Path>,
+    repeat: usize,
 ) -> Result<(), CliError> {
     let p = MpcProblem::from_json(&files::read(file)?)?;
     let backend = match solver {
         Some(name) => Some(files::backend_for(p.form, "--solver", Some(name))?),
         None => None,
     };
-    let report = p.solve(backend)?;
+    if repeat == 0 {
+        return Err(CliError::input("--repeat: at least 1"));
+    }
+    // Each repeat a fresh tracker (a cold solve); the reported time is the
+    // median, the answer the last (every repeat gives the same).
+    let mut times = Vec::with_capacity(repeat);
+    let mut report = p.solve(backend)?;
+    times.push(report.solution.solve_time);
+    for _ in 1..repeat {
+        report = p.solve(backend)?;
+        times.push(report.solution.solve_time);
+    }
+    times.sort();
+    report.solution.solve_time = times[(times.len() - 1) / 2];
     let sol = &report.solution;
     if let Some(out) = svg {
         let doc = draw(

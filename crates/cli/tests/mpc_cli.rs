@@ -196,3 +196,18 @@ fn bad_input_is_exit_2_naming_the_field() {
         assert!(err.contains("feature osqp"), "{err}");
     }
 }
+
+/// `--repeat K` solves K times with a fresh tracker each: the same answer,
+/// one median time; 0 repeats is bad input naming the option.
+#[test]
+fn repeated_solves_give_the_same_answer_and_one_time() {
+    let file = vector("mpc_unicycle_lin_N10_dt025_00.json");
+    let (code, out, err) = run(&["mpc", &file, "--json", "--repeat", "5"]);
+    assert_eq!(code, 0, "{err}");
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert!((v["objective"].as_f64().unwrap() - 49.751978974802476).abs() < 1e-4);
+    assert!(v["solve_time_us"].as_f64().unwrap() > 0.0);
+    let (code, _, err) = run(&["mpc", &file, "--repeat", "0"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--repeat"), "{err}");
+}

@@ -499,7 +499,14 @@ impl NlpProblem for Nmpc<'_> {
         for k in 1..=lay.n {
             for slot in 0..lay.k {
                 let row = n3 + (k - 1) * lay.k + slot;
-                p.extend([(row, lay.x(k)), (row, lay.x(k) + 1), (row, lay.d(slot))]);
+                let (x, y) = self.slot_reads(slot);
+                if x {
+                    p.push((row, lay.x(k)));
+                }
+                if y {
+                    p.push((row, lay.x(k) + 1));
+                }
+                p.push((row, lay.d(slot)));
             }
         }
         p
@@ -512,7 +519,13 @@ impl NlpProblem for Nmpc<'_> {
         let b: usize = (0..3)
             .map(|i| (0..lay.m).filter(|&c| st[i][3 + c]).count())
             .sum();
-        3 * lay.n + a * (lay.n - 1) + b * lay.n + 3 * lay.n * lay.k
+        let rows: usize = (0..lay.k)
+            .map(|slot| {
+                let (x, y) = self.slot_reads(slot);
+                1 + usize::from(x) + usize::from(y)
+            })
+            .sum();
+        3 * lay.n + a * (lay.n - 1) + b * lay.n + lay.n * rows
     }
 
     fn jacobian_values(&self, z: &[f64], v: &mut [f64]) {
@@ -540,19 +553,21 @@ impl NlpProblem for Nmpc<'_> {
         }
         for k in 1..=lay.n {
             for slot in 0..lay.k {
-                match self.table[(k - 1) * lay.k + slot] {
+                let (x, y) = self.slot_reads(slot);
+                let (gx, gy, gd) = match self.table[(k - 1) * lay.k + slot] {
                     Some(row) => {
                         let (gx, gy) = row.gradient(z[lay.x(k)], z[lay.x(k) + 1]);
-                        put(gx);
-                        put(gy);
-                        put(1.0);
+                        (gx, gy, 1.0)
                     }
-                    None => {
-                        put(0.0);
-                        put(0.0);
-                        put(0.0);
-                    }
+                    None => (0.0, 0.0, 0.0),
+                };
+                if x {
+                    put(gx);
                 }
+                if y {
+                    put(gy);
+                }
+                put(gd);
             }
         }
     }
@@ -579,6 +594,31 @@ impl NlpProblem for Nmpc<'_> {
     }
 
     fn hessian_values(&self, z: &[f64], y: &[f64], v: &mut [f64]) {
+        self.hessian_into(z, y, v, true);
+    }
+
+    fn exact_hessian_values(&self, z: &[f64], y: &[f64], v: &mut [f64]) {
+        self.hessian_into(z, y, v, false);
+    }
+}
+
+impl Nmpc<'_> {
+    /// Which of `p_k`'s coordinates a slot's rows read: both for discs and
+    /// zones, `x` alone for F's west and east sides, `y` alone for its
+    /// south and north ones (SPEC §5.1; the field's slots follow the
+    /// obstacles', W, E, S, N).
+    fn slot_reads(&self, slot: usize) -> (bool, bool) {
+        let first = self.settings.max_obstacles;
+        if self.settings.boundary.field.is_some() && (first..first + 4).contains(&slot) {
+            (slot - first < 2, slot - first >= 2)
+        } else {
+            (true, true)
+        }
+    }
+
+    /// The Lagrangian's Hessian in the pattern's order, each stage's block
+    /// made positive semi-definite when `convex` (an SQP's QP must be).
+    fn hessian_into(&self, z: &[f64], y: &[f64], v: &mut [f64], convex: bool) {
         let lay = self.lay;
         let (m, dt) = (lay.m, self.settings.dt);
         let coupled = stage_coupling(self.model);
@@ -626,7 +666,11 @@ impl NlpProblem for Nmpc<'_> {
                 (true, false) => (0, 3),
                 _ => (3, m),
             };
-            let psd = project_psd6(&block, lo, d);
+            let psd = if convex {
+                project_psd6(&block, lo, d)
+            } else {
+                embed6(&block, lo, d, 0.0)
+            };
             for a in 0..d {
                 for b in a..d {
                     if coupled[lo + a][lo + b] {

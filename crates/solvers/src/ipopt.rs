@@ -285,7 +285,7 @@ extern "C" fn eval_h(
         }
         let (c, z) = parts(data, n, x);
         let out = std::slice::from_raw_parts_mut(values, nele);
-        c.problem.hessian_values(z, &c.y, out);
+        c.problem.exact_hessian_values(z, &c.y, out);
         for v in out.iter_mut() {
             *v *= obj_factor;
         }

@@ -43,6 +43,13 @@ pub trait NlpProblem {
     /// iteration: the Gauss–Newton Hessian of the cost), made positive
     /// semi-definite where it is not (each QP must stay convex).
     fn hessian_values(&self, z: &[f64], y: &[f64], values: &mut [f64]);
+    /// The same Hessian as it is, not made positive semi-definite: for a
+    /// solver that handles indefinite Hessians itself (IPOPT corrects the
+    /// inertia of its KKT matrix). The default is
+    /// [`NlpProblem::hessian_values`].
+    fn exact_hessian_values(&self, z: &[f64], y: &[f64], values: &mut [f64]) {
+        self.hessian_values(z, y, values);
+    }
     /// Whether this problem's constraint rows are the last solve's (an MPC
     /// tick with the same obstacles in its slots): a real-time iteration
     /// then starts its QP from the last QP's active set. `false` (the
