@@ -203,7 +203,8 @@ def ours(binary, f, env):
 
 def main():
     report = pathlib.Path(sys.argv[1])
-    binary = sys.argv[2]
+    # Absolute: the version probe runs the binary in a folder of its own.
+    binary = str(pathlib.Path(sys.argv[2]).resolve())
     per = int(sys.argv[3]) if len(sys.argv) > 3 else 10
     by_n = {}
     for f in sorted((report / "problems").glob("*-nonlinear.json")):
