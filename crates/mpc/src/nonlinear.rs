@@ -576,21 +576,12 @@ impl NlpProblem for Nmpc<'_> {
         // Each stage's block, where the model's curvature couples two of
         // its variables (the cost and the discs add only diagonals, so the
         // block's positive semi-definite projection keeps that structure).
-        let lay = self.lay;
-        let coupled = stage_coupling(self.model);
-        let mut p = Vec::new();
-        for k in 0..=lay.n {
-            let (vars, local) = stage_vars(lay, k);
-            for a in 0..vars.len() {
-                for b in a..vars.len() {
-                    if coupled[local[a]][local[b]] {
-                        p.push((vars[a].min(vars[b]), vars[a].max(vars[b])));
-                    }
-                }
-            }
-        }
-        p.extend((0..lay.k).map(|s| (lay.d(s), lay.d(s))));
-        p
+        self.hessian_pattern_of(&stage_coupling(self.model))
+    }
+
+    fn exact_hessian_pattern(&self) -> Vec<(usize, usize)> {
+        // As it is, the block has the diagonal and the model's curvature.
+        self.hessian_pattern_of(&stage_curvature(self.model))
     }
 
     fn hessian_values(&self, z: &[f64], y: &[f64], v: &mut [f64]) {
@@ -616,12 +607,35 @@ impl Nmpc<'_> {
         }
     }
 
+    /// The Hessian's upper triangle: each stage's pairs that `mask` (over
+    /// the local variables `(X, u)`) keeps, then the slacks' diagonal.
+    fn hessian_pattern_of(&self, mask: &[[bool; 6]; 6]) -> Vec<(usize, usize)> {
+        let lay = self.lay;
+        let mut p = Vec::new();
+        for k in 0..=lay.n {
+            let (vars, local) = stage_vars(lay, k);
+            for a in 0..vars.len() {
+                for b in a..vars.len() {
+                    if mask[local[a]][local[b]] {
+                        p.push((vars[a].min(vars[b]), vars[a].max(vars[b])));
+                    }
+                }
+            }
+        }
+        p.extend((0..lay.k).map(|s| (lay.d(s), lay.d(s))));
+        p
+    }
+
     /// The Lagrangian's Hessian in the pattern's order, each stage's block
     /// made positive semi-definite when `convex` (an SQP's QP must be).
     fn hessian_into(&self, z: &[f64], y: &[f64], v: &mut [f64], convex: bool) {
         let lay = self.lay;
         let (m, dt) = (lay.m, self.settings.dt);
-        let coupled = stage_coupling(self.model);
+        let coupled = if convex {
+            stage_coupling(self.model)
+        } else {
+            stage_curvature(self.model)
+        };
         let n3 = 3 * lay.n;
         let mut t = 0;
         // A 6 × 6 block (3 + m ≤ 6): nothing allocates.
@@ -699,6 +713,17 @@ fn stage_vars(lay: Layout, k: usize) -> (Vec<usize>, Vec<usize>) {
         local.extend(3..3 + lay.m);
     }
     (v, local)
+}
+
+/// The pairs of a stage's variables `(X, u)` whose second derivative can
+/// be non-zero: the diagonal (the cost) and the model's curvature.
+fn stage_curvature(model: &dyn RobotModel) -> [[bool; 6]; 6] {
+    let c = model.structure().curvature;
+    let mut out = c;
+    for (a, row) in out.iter_mut().enumerate() {
+        row[a] = true;
+    }
+    out
 }
 
 /// Which pairs of a stage's variables `(X, u)` (local indices, as in the

@@ -364,7 +364,7 @@ impl NlpSolver for Ipopt {
         let mut ctx = Context {
             problem,
             jac: problem.jacobian_pattern(),
-            hess: problem.hessian_pattern(),
+            hess: problem.exact_hessian_pattern(),
             y: vec![0.0; m],
             iterations: 0,
         };

@@ -43,10 +43,16 @@ pub trait NlpProblem {
     /// iteration: the Gauss–Newton Hessian of the cost), made positive
     /// semi-definite where it is not (each QP must stay convex).
     fn hessian_values(&self, z: &[f64], y: &[f64], values: &mut [f64]);
-    /// The same Hessian as it is, not made positive semi-definite: for a
-    /// solver that handles indefinite Hessians itself (IPOPT corrects the
-    /// inertia of its KKT matrix). The default is
-    /// [`NlpProblem::hessian_values`].
+    /// The pattern of [`NlpProblem::exact_hessian_values`], which may be
+    /// sparser than [`NlpProblem::hessian_pattern`] (making a block
+    /// positive semi-definite can fill it). The default is that pattern.
+    fn exact_hessian_pattern(&self) -> Vec<(usize, usize)> {
+        self.hessian_pattern()
+    }
+    /// The same Hessian as it is, not made positive semi-definite, in the
+    /// order of [`NlpProblem::exact_hessian_pattern`]: for a solver that
+    /// handles indefinite Hessians itself (IPOPT corrects the inertia of
+    /// its KKT matrix). The default is [`NlpProblem::hessian_values`].
     fn exact_hessian_values(&self, z: &[f64], y: &[f64], values: &mut [f64]) {
         self.hessian_values(z, y, values);
     }
