@@ -19,8 +19,14 @@
 //!   within the field and round zones, on seeded scenes: time, cost, length
 //!   excess over exact discs, graph size; also in OMPL's benchmark log
 //!   format.
-//! * **Fair wrappers**: each third-party QP backend against the library's
-//!   own interface on the same QPs ([`fair`]).
+//! * **Fair wrappers**: each third-party backend against the library's
+//!   own interface on the same problems ([`fair`]; IPOPT through CasADi is
+//!   `benches/fair/ipopt_casadi.py`).
+//! * **For others to re-run**: the harvested ticks as SPEC §6 MPC files
+//!   (`problems/`) and the LMPC's QPs as data for other suites (`qps/`,
+//!   [`qps`]).
+//!
+//! [`report::write`] writes the folder.
 //!
 //! ```
 //! use sidestep::bench::{BenchSpec, run};
