@@ -18,6 +18,23 @@ use std::time::Duration;
 /// LMPC test problem with 1e9, none with 1).
 const CLAMP: f64 = 1e9;
 
+/// Clarabel's status as ours.
+pub(crate) fn status_of(status: SolverStatus) -> SolveStatus {
+    match status {
+        SolverStatus::Solved => SolveStatus::Solved,
+        SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
+        SolverStatus::MaxIterations => SolveStatus::MaxIterations,
+        SolverStatus::MaxTime => SolveStatus::MaxTime,
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+            SolveStatus::PrimalInfeasible
+        }
+        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
+            SolveStatus::DualInfeasible
+        }
+        _ => SolveStatus::NumericalError,
+    }
+}
+
 #[derive(Clone, Copy)]
 enum Side {
     Eq,
@@ -268,19 +285,7 @@ impl QpSolver for ClarabelQp {
         self.solver.solve();
         let s = &self.solver.solution;
         let out = &mut self.solution;
-        out.status = match s.status {
-            SolverStatus::Solved => SolveStatus::Solved,
-            SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
-            SolverStatus::MaxIterations => SolveStatus::MaxIterations,
-            SolverStatus::MaxTime => SolveStatus::MaxTime,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                SolveStatus::PrimalInfeasible
-            }
-            SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-                SolveStatus::DualInfeasible
-            }
-            _ => SolveStatus::NumericalError,
-        };
+        out.status = status_of(s.status);
         out.x.copy_from_slice(&s.x);
         out.y.iter_mut().for_each(|y| *y = 0.0);
         for (&z, &(i, side)) in s.z.iter().zip(&self.rows) {

@@ -25,9 +25,7 @@ pub struct ReferenceSolve {
 #[must_use]
 pub fn clarabel(problem: &QpProblem, settings: &QpSettings) -> ReferenceSolve {
     use clarabel::algebra::CscMatrix;
-    use clarabel::solver::{
-        DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
-    };
+    use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
     let (m, n) = (problem.m(), problem.n());
     // Row-wise copies of A's entries, then the stacked rows.
     let mut by_row: Vec<Vec<(usize, f64)>> = vec![Vec::new(); m];
@@ -95,19 +93,7 @@ pub fn clarabel(problem: &QpProblem, settings: &QpSettings) -> ReferenceSolve {
     let t0 = Instant::now();
     solver.solve();
     let time = t0.elapsed();
-    let status = match solver.solution.status {
-        SolverStatus::Solved => SolveStatus::Solved,
-        SolverStatus::AlmostSolved => SolveStatus::AlmostSolved,
-        SolverStatus::MaxIterations => SolveStatus::MaxIterations,
-        SolverStatus::MaxTime => SolveStatus::MaxTime,
-        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-            SolveStatus::PrimalInfeasible
-        }
-        SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
-            SolveStatus::DualInfeasible
-        }
-        _ => SolveStatus::NumericalError,
-    };
+    let status = crate::clarabel_qp::status_of(solver.solution.status);
     ReferenceSolve {
         status,
         x: solver.solution.x.clone(),

@@ -19,11 +19,12 @@
 //! [`REPEATS`] runs. IPOPT's comparison, through CasADi, is a Python
 //! script (`benches/fair/ipopt_casadi.py`) that adds its rows to a report.
 
-use super::mpc::Sequence;
+use super::mpc::{Sequence, Tick};
 use super::{BenchSpec, Progress, quantile};
 use serde::Serialize;
 use sidestep_mpc::{Backend, Form, LinearMpc, QP_MPC};
-use sidestep_solvers::ClarabelQp;
+use sidestep_solvers::reference::ReferenceSolve;
+use sidestep_solvers::{ClarabelQp, QpProblem, QpSettings};
 use std::time::Instant;
 
 /// Runs of each side per problem.
@@ -53,29 +54,53 @@ pub struct FairRow {
     pub max_input_difference: f64,
 }
 
+/// How a backend's reference is run on one horizon's problems.
+#[derive(Clone, Copy)]
+enum Side {
+    /// A QP backend against the library's own call on the same QP.
+    Qp(fn(&QpProblem, &QpSettings) -> ReferenceSolve),
+    /// PANOC against optimization_engine's own `AlmFactory`.
+    Panoc,
+}
+
 pub(crate) fn compare(
     spec: &BenchSpec,
     sets: &[Sequence],
     progress: &mut dyn FnMut(Progress<'_>),
 ) -> Vec<FairRow> {
-    let mut candidates: Vec<(Backend, &'static str)> = Vec::new();
+    let mut candidates: Vec<(Backend, &'static str, Side)> = Vec::new();
     if spec.backends.contains(&Backend::CLARABEL) {
-        candidates.push((Backend::CLARABEL, "Clarabel's DefaultSolver::solve"));
+        let clarabel = Side::Qp(sidestep_solvers::reference::clarabel);
+        candidates.push((
+            Backend::CLARABEL,
+            "Clarabel's DefaultSolver::solve",
+            clarabel,
+        ));
     }
     #[cfg(feature = "osqp")]
     if spec.backends.contains(&Backend::OSQP) {
-        candidates.push((Backend::OSQP, "OSQP's update_A, q, bounds + solve"));
+        let osqp = Side::Qp(sidestep_solvers::reference::osqp);
+        candidates.push((Backend::OSQP, "OSQP's update_A, q, bounds + solve", osqp));
     }
     if spec.backends.contains(&Backend::PANOC) {
-        candidates.push((Backend::PANOC, "optimization_engine's AlmFactory"));
+        candidates.push((
+            Backend::PANOC,
+            "optimization_engine's AlmFactory",
+            Side::Panoc,
+        ));
     }
     let mut rows = Vec::new();
     let total = (candidates.len() * spec.horizons.len()) as u64;
     let mut done = 0;
-    for &(backend, reference) in &candidates {
+    for &(backend, reference, side) in &candidates {
         for &n in &spec.horizons {
-            if let Some(row) = one(backend, reference, n, sets) {
-                rows.push(row);
+            let mut tally = Tally::default();
+            let measured = match side {
+                Side::Qp(solve) => qp(backend, solve, n, sets, &mut tally),
+                Side::Panoc => panoc(n, sets, &mut tally),
+            };
+            if measured.is_some() {
+                rows.extend(tally.row(backend.name(), reference, n));
             }
             done += 1;
             progress(Progress {
@@ -88,21 +113,62 @@ pub(crate) fn compare(
     rows
 }
 
-fn one(backend: Backend, reference: &'static str, n: usize, sets: &[Sequence]) -> Option<FairRow> {
-    let settings = match backend {
-        Backend::Linear { settings, .. } => settings,
-        Backend::Nonlinear { .. } => return panoc(reference, n, sets),
-    };
-    let mut ours_all = Vec::new();
-    let mut ref_all = Vec::new();
-    let mut ratios = Vec::new();
-    let mut max_du = 0.0f64;
-    let ticks = sets
-        .iter()
-        .filter(|s| s.horizon == n)
+/// Per problem, each side's median time and the largest input difference.
+#[derive(Default)]
+struct Tally {
+    ours: Vec<f64>,
+    reference: Vec<f64>,
+    ratios: Vec<f64>,
+    max_du: f64,
+}
+
+impl Tally {
+    /// One problem: `REPEATS` times of each side (µs) and both answers.
+    fn add(&mut self, mut ours: Vec<f64>, mut theirs: Vec<f64>, u: &[f64], v: &[f64]) {
+        for (a, b) in u.iter().zip(v) {
+            self.max_du = self.max_du.max((a - b).abs());
+        }
+        let (o, r) = (quantile(&mut ours, 0.5), quantile(&mut theirs, 0.5));
+        self.ours.push(o);
+        self.reference.push(r);
+        self.ratios.push(o / r);
+    }
+
+    fn row(mut self, backend: &'static str, reference: &'static str, n: usize) -> Option<FairRow> {
+        (!self.ratios.is_empty()).then(|| FairRow {
+            backend,
+            reference,
+            horizon: n,
+            problems: self.ratios.len(),
+            ours_us: quantile(&mut self.ours, 0.5),
+            reference_us: quantile(&mut self.reference, 0.5),
+            ratio: quantile(&mut self.ratios, 0.5),
+            max_input_difference: self.max_du,
+        })
+    }
+}
+
+/// The first `count` harvested ticks at horizon `n`.
+fn ticks(sets: &[Sequence], n: usize, count: usize) -> impl Iterator<Item = (&Sequence, &Tick)> {
+    sets.iter()
+        .filter(move |s| s.horizon == n)
         .flat_map(|s| s.ticks.iter().map(move |t| (s, t)))
-        .take(PROBLEMS);
-    for (s, t) in ticks {
+        .take(count)
+}
+
+/// A QP backend's whole cold tick against `solve`, the library's own call,
+/// on the QP the tick hands it.
+fn qp(
+    backend: Backend,
+    solve: fn(&QpProblem, &QpSettings) -> ReferenceSolve,
+    n: usize,
+    sets: &[Sequence],
+    tally: &mut Tally,
+) -> Option<()> {
+    let Backend::Linear { settings, .. } = backend else {
+        return None;
+    };
+    for (s, t) in ticks(sets, n, PROBLEMS) {
         let p = s.problem(t, Form::Linear);
         let robot = p.model.build(p.radius).ok()?;
         let mut exporter =
@@ -112,62 +178,30 @@ fn one(backend: Backend, reference: &'static str, n: usize, sets: &[Sequence]) -
             .ok()?;
         let mut ours = Vec::with_capacity(REPEATS);
         let mut theirs = Vec::with_capacity(REPEATS);
-        let mut u = Vec::new();
-        let mut x = Vec::new();
+        let (mut u, mut x) = (Vec::new(), Vec::new());
         for _ in 0..REPEATS {
             let mut tracker = p.tracker(Some(backend)).ok()?;
             let t0 = Instant::now();
             let sol = tracker.solve(&p.x0, &p.reference, &p.obstacles).ok()?;
             ours.push(t0.elapsed().as_secs_f64() * 1e6);
             u = sol.u.clone();
-            let r = match backend.name() {
-                #[cfg(feature = "osqp")]
-                "osqp" => sidestep_solvers::reference::osqp(&qp, &settings),
-                _ => sidestep_solvers::reference::clarabel(&qp, &settings),
-            };
+            let r = solve(&qp, &settings);
             theirs.push(r.time.as_secs_f64() * 1e6);
             x = r.x;
         }
         // The sparse LMPC's variables: states X_1..N, then the inputs.
         let at = 3 * p.settings.horizon;
-        for (a, b) in u.iter().zip(x.get(at..).unwrap_or_default()) {
-            max_du = max_du.max((a - b).abs());
-        }
-        let (o, r) = (quantile(&mut ours, 0.5), quantile(&mut theirs, 0.5));
-        ours_all.push(o);
-        ref_all.push(r);
-        ratios.push(o / r);
+        tally.add(ours, theirs, &u, x.get(at..).unwrap_or_default());
     }
-    if ratios.is_empty() {
-        return None;
-    }
-    Some(FairRow {
-        backend: backend.name(),
-        reference,
-        horizon: n,
-        problems: ratios.len(),
-        ours_us: quantile(&mut ours_all, 0.5),
-        reference_us: quantile(&mut ref_all, 0.5),
-        ratio: quantile(&mut ratios, 0.5),
-        max_input_difference: max_du,
-    })
+    Some(())
 }
 
 /// PANOC with our ψ and ∇ψ against optimization_engine's `AlmFactory`:
 /// the same NMPC, NLP and first guess around either.
-fn panoc(reference: &'static str, n: usize, sets: &[Sequence]) -> Option<FairRow> {
+fn panoc(n: usize, sets: &[Sequence], tally: &mut Tally) -> Option<()> {
     use sidestep_mpc::{FirstGuess, Formulation, NonlinearMpc, PANOC_MPC};
     use sidestep_solvers::Panoc;
-    let mut ours_all = Vec::new();
-    let mut ref_all = Vec::new();
-    let mut ratios = Vec::new();
-    let mut max_du = 0.0f64;
-    let ticks = sets
-        .iter()
-        .filter(|s| s.horizon == n)
-        .flat_map(|s| s.ticks.iter().map(move |t| (s, t)))
-        .take(PROBLEMS / 2);
-    for (s, t) in ticks {
+    for (s, t) in ticks(sets, n, PROBLEMS / 2) {
         let p = s.problem(t, Form::Nonlinear);
         let mut times = [Vec::new(), Vec::new()];
         let mut inputs = [Vec::new(), Vec::new()];
@@ -194,26 +228,8 @@ fn panoc(reference: &'static str, n: usize, sets: &[Sequence]) -> Option<FairRow
                 inputs[side] = sol.u.clone();
             }
         }
-        for (a, b) in inputs[0].iter().zip(&inputs[1]) {
-            max_du = max_du.max((a - b).abs());
-        }
-        let [mut ours, mut theirs] = times;
-        let (o, r) = (quantile(&mut ours, 0.5), quantile(&mut theirs, 0.5));
-        ours_all.push(o);
-        ref_all.push(r);
-        ratios.push(o / r);
+        let [ours, theirs] = times;
+        tally.add(ours, theirs, &inputs[0], &inputs[1]);
     }
-    if ratios.is_empty() {
-        return None;
-    }
-    Some(FairRow {
-        backend: "panoc",
-        reference,
-        horizon: n,
-        problems: ratios.len(),
-        ours_us: quantile(&mut ours_all, 0.5),
-        reference_us: quantile(&mut ref_all, 0.5),
-        ratio: quantile(&mut ratios, 0.5),
-        max_input_difference: max_du,
-    })
+    Some(())
 }

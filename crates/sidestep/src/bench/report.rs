@@ -355,7 +355,6 @@ fn html(results: &BenchResults, plots: &[(String, String, String)]) -> String {
 /// The plots: `(file stem, caption, SVG)`.
 fn plots(results: &BenchResults) -> Vec<(String, String, String)> {
     let mut out = Vec::new();
-    let limit = results.settings["time_limit_ms"].as_f64().unwrap_or(1000.0) * 1e3;
     let mut groups: BTreeMap<(&str, &str, &str), Vec<&MpcRun>> = BTreeMap::new();
     for r in &results.mpc {
         groups
@@ -364,7 +363,7 @@ fn plots(results: &BenchResults) -> Vec<(String, String, String)> {
             .push(r);
     }
     for ((set, form, profile), runs) in &groups {
-        if let Some(svg) = performance_profile(runs, limit) {
+        if let Some(svg) = performance_profile(runs) {
             out.push((
                 format!("profile-{set}-{form}-{profile}"),
                 format!(
@@ -388,14 +387,16 @@ fn plots(results: &BenchResults) -> Vec<(String, String, String)> {
                 .find(|&h| h >= 20)
         })
         .unwrap_or(10) as usize;
-    for form in ["linear", "nonlinear"] {
-        let cold: Vec<&MpcRun> = results
+    let loop_runs = |form: &str, profile: &str| -> Vec<&MpcRun> {
+        results
             .mpc
             .iter()
-            .filter(|r| r.test_set == "loop" && r.form == form && r.profile == "cold")
+            .filter(|r| r.test_set == "loop" && r.form == form && r.profile == profile)
             .filter(|r| r.horizon == n)
-            .collect();
-        if let Some(svg) = per_problem(&cold) {
+            .collect()
+    };
+    for form in ["linear", "nonlinear"] {
+        if let Some(svg) = per_problem(&loop_runs(form, "cold")) {
             out.push((
                 format!("time-{form}-cold-N{n}"),
                 format!(
@@ -405,13 +406,7 @@ fn plots(results: &BenchResults) -> Vec<(String, String, String)> {
                 svg,
             ));
         }
-        let warm: Vec<&MpcRun> = results
-            .mpc
-            .iter()
-            .filter(|r| r.test_set == "loop" && r.form == form && r.profile == "warm")
-            .filter(|r| r.horizon == n)
-            .collect();
-        if let Some(svg) = tick_distribution(&warm) {
+        if let Some(svg) = tick_distribution(&loop_runs(form, "warm")) {
             out.push((
                 format!("ticks-{form}-warm-N{n}"),
                 format!(
@@ -433,7 +428,7 @@ fn by_backend<'a>(runs: &[&'a MpcRun]) -> BTreeMap<&'static str, Vec<&'a MpcRun>
     m
 }
 
-fn performance_profile(runs: &[&MpcRun], _limit: f64) -> Option<String> {
+fn performance_profile(runs: &[&MpcRun]) -> Option<String> {
     let mut best: BTreeMap<(&str, usize), f64> = BTreeMap::new();
     for r in runs.iter().filter(|r| r.success) {
         let e = best.entry((&r.problem, r.horizon)).or_insert(f64::INFINITY);
